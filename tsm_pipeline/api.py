@@ -1,0 +1,187 @@
+"""``simulate(config)``: validate a run, compile it to parameter records, run the loop, wrap the result."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+
+from . import trajectories
+from .dynamics import regressor_from_physical
+from .noise import noise_paths
+from .params import STATUS_NAMES, STATUS_REASONS, TSM, ZERGEROGLU, Bounds, Diff, Model, Sim, Tsm, Zerg
+from .result import SimulationResult
+from .schemas import (
+    Circle,
+    Lemniscate,
+    NoNoise,
+    PhysicalDynamics,
+    RunConfig,
+    SetPoint,
+    TSMController,
+    WhiteNoise,
+)
+from .simulator import simulate_loop
+
+
+def as_config(config: RunConfig | dict[str, Any]) -> RunConfig:
+    """A RunConfig from a RunConfig or a plain dict (validated)."""
+    return config if isinstance(config, RunConfig) else RunConfig.model_validate(config)
+
+
+def true_regressor(cfg: RunConfig) -> np.ndarray:
+    """Y_1..Y_9 of the true plant, from the regressor or the physical description."""
+    dyn = cfg.robot.dynamics
+    if isinstance(dyn, PhysicalDynamics):
+        return regressor_from_physical(dyn.masses, dyn.com, dyn.inertias, cfg.robot.X, dyn.gravity)
+    return np.array(dyn.Y, float)
+
+
+def friction_vector(cfg: RunConfig) -> np.ndarray:
+    fr = cfg.uncertainty.friction
+    return np.array([fr.d0, fr.d1, fr.d2, fr.d3, fr.d4], float)
+
+
+def q_rest(cfg: RunConfig) -> np.ndarray:
+    return np.array(cfg.objective.q_rest if cfg.objective.q_rest is not None else cfg.robot.q0, float)
+
+
+def trajectory_params(cfg: RunConfig) -> tuple[int, np.ndarray]:
+    tr = cfg.trajectory
+    params = np.zeros(5)
+    if isinstance(tr, Circle):
+        params[:] = (*tr.center, tr.radius, tr.omega, tr.phase)
+        return trajectories.CIRCLE, params
+    if isinstance(tr, SetPoint):
+        params[:2] = tr.point
+        return trajectories.SETPOINT, params
+    assert isinstance(tr, Lemniscate)
+    params[:4] = (*tr.center, tr.a, tr.omega)
+    return trajectories.LEMNISCATE, params
+
+
+def model_params(cfg: RunConfig) -> Model:
+    kind, tp = trajectory_params(cfg)
+    obj = cfg.objective
+    return Model(
+        X=np.array(cfg.robot.X, float),
+        X_hat=np.array(cfg.uncertainty.X_hat, float),
+        Y=true_regressor(cfg),
+        d=friction_vector(cfg),
+        q_init=np.array(cfg.robot.q0, float),
+        qd_init=np.array(cfg.robot.qd0, float),
+        q_rest=q_rest(cfg),
+        cK=obj.c_A * np.array(obj.K_A, float),
+        normalized=obj.null_space == "normalized",
+        traj_kind=int(kind),
+        traj_params=tp,
+    )
+
+
+def bounds_params(cfg: RunConfig) -> Bounds:
+    b = cfg.uncertainty.bounds
+    f = b.friction
+    return Bounds(
+        a=float(b.a), Lambda_max=float(b.Lambda_max),
+        c1=float(b.c1), c2=float(b.c2), c3=float(b.c3), c4=float(b.c4), c5=float(b.c5), c6=float(b.c6),
+        dbar=np.array([f.d0_upper, f.d1_upper, f.d2_upper, f.d3_upper, f.d4_lower], float),
+    )
+
+
+def compile_config(cfg: RunConfig) -> tuple:
+    """The parameter records the compiled loop reads: (kind, Model, Bounds, Diff, Tsm, Zerg, Sim)."""
+    ctl = cfg.controller
+    noisy = not isinstance(cfg.uncertainty.noise, NoNoise)
+    d = ctl.differentiator
+    estimated = d.positions == "estimated" or (d.positions == "auto" and noisy)
+    diff = Diff(
+        enabled=ctl.velocities == "differentiator", use_estimates=bool(estimated and ctl.velocities == "differentiator"),
+        l0q=float(d.lambda0_q), l1q=float(d.lambda1_q), l0e=float(d.lambda0_e), l1e=float(d.lambda1_e),
+        zero_init=d.init == "zero",
+    )
+    model = model_params(cfg)
+    if isinstance(ctl, TSMController):
+        kind = TSM
+        tsm = Tsm(
+            with_objective=bool(ctl.objective), boundary_layer=ctl.switching == "boundary_layer",
+            epsilon=float(ctl.epsilon), true_norms=ctl.norms == "true_norms",
+            c=float(ctl.c), c_prime=float(ctl.c_prime), lambda0=float(ctl.lambda_0), lambda1=float(ctl.lambda_1),
+            alpha1=ctl.alpha1, alpha2=ctl.alpha2,
+        )
+        zerg = _ZERG_UNUSED
+    else:
+        kind = ZERGEROGLU
+        tsm = _TSM_UNUSED
+        Y_hat = cfg.uncertainty.Y_hat
+        if Y_hat is None:
+            Y_hat = (*model.Y, model.d[0], model.d[1])
+        zerg = Zerg(
+            K=float(ctl.K), alpha=float(ctl.alpha), k_null=float(ctl.k_null), Delta=float(ctl.Delta),
+            eps_R=float(ctl.epsilon),
+            r_sign=1.0 if ctl.r_sign == "desired_minus_actual" else -1.0,
+            null_sign=-1.0 if ctl.null_space_sign == "descend" else 1.0,
+            Y_hat=np.array(Y_hat, float),
+            X_model=model.X if ctl.kinematics == "exact" else model.X_hat,
+        )
+    s = cfg.simulation
+    sim = Sim(n_steps=int(s.n_steps), substeps=int(s.substeps), h=float(s.dt), record_every=int(s.record_every),
+              max_speed=float(s.max_joint_speed), noise=noisy)
+    return kind, model, bounds_params(cfg), diff, tsm, zerg, sim
+
+
+_TSM_UNUSED = Tsm(True, False, 1.0, False, 1.0, 1.0, 1.0, 1.0, 0.6, 0.75)
+_ZERG_UNUSED = Zerg(1.0, 1.0, 0.0, 1.0, 1.0, 1.0, -1.0, np.zeros(11), np.ones(3))
+
+
+def task_dims(cfg: RunConfig) -> tuple[int, int]:
+    """(columns of e_hat, columns of s) recorded for this controller."""
+    ctl = cfg.controller
+    if isinstance(ctl, TSMController):
+        nt = 3 if ctl.objective else 2
+        return nt, nt
+    return 2, 3
+
+
+def simulate(config: RunConfig | dict[str, Any]) -> SimulationResult:
+    """Simulate one closed-loop run.
+
+    Parameters
+    ----------
+    config : RunConfig or dict
+        The run; a dict is validated into a RunConfig first.
+
+    Returns
+    -------
+    SimulationResult
+        Recorded time series (see its docstring for shapes), status and metrics.
+    """
+    cfg = as_config(config)
+    kind, model, bnd, diff, tsm, zerg, sim = compile_config(cfg)
+    ne, ns = task_dims(cfg)
+    noise = cfg.uncertainty.noise
+    if isinstance(noise, NoNoise):
+        eta_q, eta_e = np.zeros((1, 3)), np.zeros((1, 3))
+    else:
+        level = noise.std if isinstance(noise, WhiteNoise) else noise.scale
+        eta_q, eta_e = noise_paths(noise.kind, level, sim.n_steps, cfg.simulation.control_period, (3, ne),
+                                   cfg.simulation.seed)
+    n_rec = sim.n_steps // sim.record_every + 1
+    rec = dict(
+        t=np.zeros(n_rec), q=np.zeros((n_rec, 3)), qd=np.zeros((n_rec, 3)), v=np.zeros((n_rec, 3)),
+        e=np.zeros((n_rec, 3)), e_hat=np.zeros((n_rec, ne)), s=np.zeros((n_rec, ns)), A=np.zeros(n_rec),
+        v_peak=np.zeros(n_rec), cum=np.zeros((n_rec, 3)),
+    )
+    start = time.perf_counter()
+    status, n_done, t_stop = simulate_loop(kind, model, bnd, diff, tsm, zerg, sim, eta_q, eta_e, *rec.values())
+    wall = time.perf_counter() - start
+    rec = {key: value[:n_done] for key, value in rec.items()}
+    return SimulationResult(
+        config=cfg,
+        status=STATUS_NAMES[int(status)],
+        reason=STATUS_REASONS.get(int(status)),
+        t_stop=float(t_stop),
+        wall_time=wall,
+        steps=int(round(t_stop / cfg.simulation.control_period)),
+        **rec,
+    )

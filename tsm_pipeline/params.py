@@ -1,0 +1,80 @@
+"""Flat, typed parameter records that the compiled core reads (built from a RunConfig by ``compile``).
+
+Named tuples are plain Python outside numba and typed records inside it, so the same step code runs
+compiled and under NUMBA_DISABLE_JIT=1.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+# Plant, kinematics, objective and reference. Arrays are float64.
+Model = namedtuple(
+    "Model",
+    [
+        "X",  # (3,) true link lengths [m]
+        "X_hat",  # (3,) estimated link lengths [m]
+        "Y",  # (9,) true regressor parameters of M and G, Eqs (4.2), (4.4)
+        "d",  # (5,) true friction d0..d4, Eq. (2.3)
+        "q_init",  # (3,) initial posture q(0) [rad]
+        "qd_init",  # (3,) initial velocity [rad/s]
+        "q_rest",  # (3,) rest posture of A [rad]
+        "cK",  # (3,) c_A K_A, Eq. (2.9)
+        "normalized",  # bool: unit null-space row N
+        "traj_kind",  # int, trajectories.CIRCLE / SETPOINT / LEMNISCATE
+        "traj_params",  # (5,) trajectory parameters
+    ],
+)
+
+# Known bounds shared by the TSM controller and the differentiators' L(t).
+Bounds = namedtuple(
+    "Bounds",
+    ["a", "Lambda_max", "c1", "c2", "c3", "c4", "c5", "c6", "dbar"],  # dbar (5,)
+)
+
+# Levant differentiators (3.27)-(3.28).
+Diff = namedtuple(
+    "Diff",
+    [
+        "enabled",  # bool: estimate qd and e-dot (velocities: differentiator)
+        "use_estimates",  # bool: feed y0, z0 to the controller in place of raw q, e
+        "l0q", "l1q", "l0e", "l1e",  # lambda-hat gains
+        "zero_init",  # bool: start y1 = z1 = 0 instead of the exact initial values
+    ],
+)
+
+Tsm = namedtuple(
+    "Tsm",
+    [
+        "with_objective",  # bool
+        "boundary_layer",  # bool: (3.23) instead of (3.12)
+        "epsilon",  # boundary-layer width
+        "true_norms",  # bool: W from online ||J_hat||_F, ||dJ_hat/dq||_F instead of c3..c6
+        "c", "c_prime", "lambda0", "lambda1", "alpha1", "alpha2",
+    ],
+)
+
+Zerg = namedtuple(
+    "Zerg",
+    [
+        "K", "alpha", "k_null", "Delta", "eps_R",
+        "r_sign",  # +1: r = qd_r - qd (default); -1: as printed
+        "null_sign",  # -1: null-space term descends A (default); +1: as printed
+        "Y_hat",  # (11,) best-guess (Y1..Y9, d0, d1)
+        "X_model",  # (3,) link lengths the controller uses
+    ],
+)
+
+Sim = namedtuple(
+    "Sim",
+    ["n_steps", "substeps", "h", "record_every", "max_speed", "noise"],  # noise: bool
+)
+
+TSM = 0
+ZERGEROGLU = 1
+
+OK = 0
+NONFINITE = 1
+RUNAWAY = 2
+STATUS_NAMES = {OK: "ok", NONFINITE: "diverged", RUNAWAY: "diverged"}
+STATUS_REASONS = {NONFINITE: "non-finite state or torque", RUNAWAY: "joint speed above simulation.max_joint_speed"}

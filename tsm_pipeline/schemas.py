@@ -1,0 +1,383 @@
+"""Pydantic schemas of one run. The defaults are exactly the paper's Section 4 setting.
+
+Every open choice of NOTES.md is a field with NOTES.md's default. All models are frozen and
+forbid unknown keys; variants are discriminated unions on ``kind``. Units are in the field
+descriptions. ``RunConfig()`` is the paper's first controller, Eqs (3.12)-(3.13), on the circle (4.6).
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+from typing import Annotated, Literal, Union
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+SCHEMA_VERSION = 1
+
+Vec2 = tuple[float, float]
+Vec3 = tuple[float, float, float]
+Pos = Annotated[float, Field(gt=0)]
+
+
+class Spec(BaseModel):
+    """Strict, immutable base of every schema."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- robot -----------------------------------------------------------------------------------
+
+
+class RegressorDynamics(Spec):
+    """M and G through the paper's parameters Y_1..Y_9, Eqs (4.2), (4.4)."""
+
+    kind: Literal["regressor"] = "regressor"
+    Y: tuple[float, float, float, float, float, float, float, float, float] = Field(
+        (7.7, 2.4, 0.4, 2.6, 1.3, 1.2, 128.0, 64.0, 16.0),
+        description="Y_1..Y_9: Y_1..Y_6 in kg m^2, Y_7..Y_9 in N m (Section 4 nominal values)",
+    )
+
+
+class PhysicalDynamics(Spec):
+    """M and G of a planar 3R arm in a vertical plane from physical link parameters."""
+
+    kind: Literal["physical"] = "physical"
+    masses: tuple[Pos, Pos, Pos] = Field(description="link masses m_i [kg]")
+    com: Vec3 = Field(description="distance from joint i to the centre of mass of link i [m]")
+    inertias: tuple[Annotated[float, Field(ge=0)], ...] = Field(
+        description="link inertias about the centre of mass, normal to the plane [kg m^2]"
+    )
+    gravity: float = Field(9.81, ge=0, description="gravitational acceleration along -y [m/s^2]")
+
+
+class Robot(Spec):
+    """The planar 3R arm of Fig. 1: true kinematics, dynamics and initial state."""
+
+    X: tuple[Pos, ...] = Field((0.4, 0.36, 0.3), description="true link lengths X [m]")
+    dynamics: Annotated[Union[RegressorDynamics, PhysicalDynamics], Field(discriminator="kind")] = (
+        RegressorDynamics()
+    )
+    q0: tuple[float, ...] = Field((-math.pi / 2, math.pi / 2, 0.0), description="initial joint positions q(0) [rad]")
+    qd0: tuple[float, ...] = Field((0.0, 0.0, 0.0), description="initial joint velocities [rad/s]")
+
+    @model_validator(mode="after")
+    def _three_joints(self) -> Robot:
+        for name in ("X", "q0", "qd0"):
+            if len(getattr(self, name)) != 3:
+                raise ValueError(
+                    f"robot.{name} has {len(getattr(self, name))} entries; the dynamics (4.2)-(4.4) "
+                    "are those of a planar 3R arm, so it needs 3"
+                )
+        if isinstance(self.dynamics, PhysicalDynamics) and len(self.dynamics.inertias) != 3:
+            raise ValueError("robot.dynamics.inertias needs 3 entries, one per link")
+        return self
+
+
+# --- uncertainty -----------------------------------------------------------------------------
+
+
+class Friction(Spec):
+    """True friction and disturbance D of Eq. (2.3)."""
+
+    d0: float = Field(2.0, ge=0, description="position stiffness at velocity reversal [N m/rad]")
+    d1: float = Field(2.0, ge=0, description="viscous coefficient [N m s/rad]")
+    d2: float = Field(5.0, ge=0, description="Coulomb coefficient [N m]")
+    d3: float = Field(2.0, ge=0, description="Stribeck coefficient [N m]")
+    d4: float = Field(0.2, ge=0, description="Stribeck velocity constant [s^2/rad^2]")
+
+
+class FrictionBounds(Spec):
+    """The controller's estimates of the friction constants in alpha_0, Eq. (2.4)."""
+
+    d0_upper: float = Field(2.0, ge=0, description="upper estimate of d0 [N m/rad]")
+    d1_upper: float = Field(2.0, ge=0, description="upper estimate of d1 [N m s/rad]")
+    d2_upper: float = Field(7.0, ge=0, description="upper estimate of d2 [N m]")
+    d3_upper: float = Field(3.0, ge=0, description="upper estimate of d3 [N m]")
+    d4_lower: float = Field(
+        0.0, ge=0, description="LOWER estimate of d4 [s^2/rad^2] (the paper's 'd4 bar = 0', NOTES.md)"
+    )
+
+
+class ModelBounds(Spec):
+    """Known bounds of Theorem 1: (2.13), (2.15), (3.3). Section 4 calls them rough and conservative."""
+
+    a: float = Field(0.2, gt=0, description="estimate of lambda_min(J_hat M^-1 J_hat^T), Eq. (3.3) (a = a_e)")
+    Lambda_max: float = Field(6.0, gt=0, description="bound on ||M^-1||_F, Eq. (2.13) [1/(kg m^2)]")
+    c1: float = Field(10.0, ge=0, description="||C qd|| <= c1 ||qd||^2, Eq. (2.13) [kg m^2]")
+    c2: float = Field(240.0, ge=0, description="||G|| <= c2, Eq. (2.13) [N m]")
+    c3: float = Field(0.07, ge=0, description="||J||_F <= c3 + c4 ||q - q_rest||, Eq. (2.15)")
+    c4: float = Field(0.0007, ge=0, description="see c3 [1/rad]")
+    c5: float = Field(0.00022, ge=0, description="||dJ/dq||_F <= c5 + c6 ||q - q_rest||, Eq. (2.15)")
+    c6: float = Field(0.000022, ge=0, description="see c5 [1/rad]")
+    friction: FrictionBounds = FrictionBounds()
+
+
+class NoNoise(Spec):
+    kind: Literal["none"] = "none"
+
+
+class WienerNoise(Spec):
+    """Experiment 3 as read in NOTES.md: eta_{k+1} = eta_k + scale sqrt(t_k) sqrt(h) xi_k."""
+
+    kind: Literal["wiener"] = "wiener"
+    scale: float = Field(1e-3, ge=0, description="the 1e-3 of d eta = 1e-3 sqrt(t) X(t) dt [unit/s]")
+
+
+class LiteralNoise(Spec):
+    """Experiment 3 as printed: eta_{k+1} = eta_k + scale sqrt(t_k) h xi_k (practically no noise)."""
+
+    kind: Literal["literal"] = "literal"
+    scale: float = Field(1e-3, ge=0, description="the 1e-3 of d eta = 1e-3 sqrt(t) X(t) dt [unit/s^1.5]")
+
+
+class WhiteNoise(Spec):
+    """White Gaussian measurement noise, independent at each control step."""
+
+    kind: Literal["white"] = "white"
+    std: float = Field(ge=0, description="standard deviation on each channel [rad for q, m or task units for e]")
+
+
+Noise = Annotated[Union[NoNoise, WienerNoise, LiteralNoise, WhiteNoise], Field(discriminator="kind")]
+
+
+class Uncertainty(Spec):
+    """What the controllers do not know exactly: kinematics, dynamics, friction, measurements."""
+
+    X_hat: tuple[Pos, ...] = Field((0.5, 0.28, 0.35), description="estimated link lengths X_hat [m] (Section 4)")
+    X_lower: tuple[Pos, ...] = Field(
+        (0.3, 0.25, 0.25), description="lower bounds X_l of Eq. (2.6) [m] (not given by the paper)"
+    )
+    X_upper: tuple[Pos, ...] = Field(
+        (0.55, 0.45, 0.4), description="upper bounds X_u of Eq. (2.6) [m] (not given by the paper)"
+    )
+    Y_hat: tuple[float, ...] | None = Field(
+        None,
+        description="best guess (Y_1..Y_9, d0, d1) of the baseline (4.5); null means exact (Y_hat = Y, as in experiment 2)",
+    )
+    friction: Friction = Friction()
+    bounds: ModelBounds = ModelBounds()
+    noise: Noise = NoNoise()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Uncertainty:
+        for name in ("X_hat", "X_lower", "X_upper"):
+            if len(getattr(self, name)) != 3:
+                raise ValueError(f"uncertainty.{name} needs 3 entries, one per link")
+        if self.Y_hat is not None and len(self.Y_hat) != 11:
+            raise ValueError(f"uncertainty.Y_hat needs 11 entries (Y_1..Y_9, d0, d1), got {len(self.Y_hat)}")
+        for i, (lo, x, hi) in enumerate(zip(self.X_lower, self.X_hat, self.X_upper)):
+            if not lo <= x <= hi:
+                raise ValueError(f"uncertainty.X_hat[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")
+        return self
+
+
+# --- objective, differentiator, controllers ---------------------------------------------------
+
+
+class Objective(Spec):
+    """Objective A(q) = c_A/2 <q - q_rest, K_A (q - q_rest)> of Eq. (2.9) and the null-space row."""
+
+    c_A: float = Field(1.0, gt=0, description="c_A [1/rad^2]")
+    K_A: tuple[Pos, ...] = Field((0.05, 0.05, 0.05), description="diagonal of K_A")
+    q_rest: tuple[float, ...] | None = Field(None, description="rest posture [rad]; null means q(0), as in Section 4")
+    null_space: Literal["normalized", "unnormalized"] = Field(
+        "normalized", description="N of (2.8): unit vector (default) or the plain cross product of the rows of j"
+    )
+
+
+class Differentiator(Spec):
+    """Levant differentiators (3.27)-(3.28), Section 4 values."""
+
+    lambda0_q: float = Field(1.1, gt=0, description="lambda-hat_0^q")
+    lambda1_q: float = Field(1.4, gt=0, description="lambda-hat_1^q")
+    lambda0_e: float = Field(1.1, gt=0, description="lambda-hat_0^e")
+    lambda1_e: float = Field(1.4, gt=0, description="lambda-hat_1^e")
+    init: Literal["exact", "zero"] = Field(
+        "exact", description="exact: y0 = q(0), y1 = qd(0), z0 = e(0), z1 = e-dot(0) (Section 4); zero: y1 = z1 = 0"
+    )
+    positions: Literal["auto", "measured", "estimated"] = Field(
+        "auto",
+        description="positions fed to the controller: the raw measurements, the estimates y0, z0, "
+        "or auto = estimates when there is measurement noise (NOTES.md)",
+    )
+
+
+def _parse_ratio(text: str) -> Fraction:
+    a, _, b = str(text).partition("/")
+    return Fraction(int(a), int(b or 1))
+
+
+class TSMController(Spec):
+    """Terminal sliding mode with estimated transpose Jacobian, Eqs (3.10)-(3.30).
+
+    Paper variants: (3.12)-(3.13) = defaults; (3.13),(3.23) = switching boundary_layer;
+    (3.25)-(3.26) = objective false; (3.29)-(3.30) = boundary_layer + velocities differentiator.
+    """
+
+    kind: Literal["tsm"] = "tsm"
+    objective: bool = Field(True, description="track the extended task (e^e, e^a) with A; false: e^e only, (3.25)")
+    switching: Literal["unit_vector", "boundary_layer"] = Field(
+        "unit_vector", description="s/||s|| everywhere (3.12), or s/epsilon inside ||s|| < epsilon (3.23)"
+    )
+    epsilon: float = Field(0.1, gt=0, description="boundary-layer width of (3.23), in units of s [m/s]")
+    velocities: Literal["exact", "differentiator"] = Field(
+        "exact", description="qd and e-dot measured exactly, or estimated by (3.27)-(3.28) from q and e"
+    )
+    differentiator: Differentiator = Differentiator()
+    norms: Literal["paper", "true_norms"] = Field(
+        "paper",
+        description="W of (3.9) from the constants c3..c6 (paper) or from ||J_hat||_F, ||dJ_hat/dq||_F evaluated online",
+    )
+    c: float = Field(1.46, gt=1, description="gain c > 1/(1 - delta), Theorem 1 (c = c_e)")
+    c_prime: float = Field(0.5, gt=0, description="gain c' > 0 (c' = c'_e)")
+    lambda_0: float = Field(51.0, gt=0, description="lambda_0 of (3.10) (scalar diagonal) [1/s^2 m^(1-alpha1)]")
+    lambda_1: float = Field(46.0, gt=0, description="lambda_1 of (3.10) (scalar diagonal)")
+    alpha_1: str = Field("3/5", description="alpha_1 = a/b with a, b positive odd integers, a < b < 2a")
+
+    @field_validator("alpha_1", mode="before")
+    @classmethod
+    def _odd_ratio(cls, value: object) -> str:
+        text = str(value).replace(" ", "")
+        try:
+            a, _, b = text.partition("/")
+            num, den = int(a), int(b)
+        except ValueError:
+            raise ValueError(f"alpha_1 must be written a/b with integers a and b, got {value!r}") from None
+        if num <= 0 or den <= 0 or num % 2 == 0 or den % 2 == 0:
+            raise ValueError(f"alpha_1 = {text}: a and b must be positive odd integers (3.10)")
+        if not num < den < 2 * num:
+            raise ValueError(f"alpha_1 = {text}: needs a < b < 2a, i.e. 1/2 < alpha_1 < 1 (3.10)")
+        return f"{num}/{den}"
+
+    @property
+    def alpha1(self) -> float:
+        """alpha_1 as a float."""
+        return float(_parse_ratio(self.alpha_1))
+
+    @property
+    def alpha2(self) -> float:
+        """alpha_2 = 2 alpha_1 / (1 + alpha_1), Eq. (3.10)."""
+        a1 = _parse_ratio(self.alpha_1)
+        return float(2 * a1 / (1 + a1))
+
+
+class ZergerogluController(Spec):
+    """Robust baseline of Zergeroglu et al. / Ozbay et al., Eq. (4.5), with Section 4 gains."""
+
+    kind: Literal["zergeroglu"] = "zergeroglu"
+    K: float = Field(245.0, gt=0, description="gain K [N m s/rad]")
+    alpha: float = Field(374.5, gt=0, description="gain alpha of the reference velocity [1/s]")
+    k_null: float = Field(10.0, ge=0, description="null-space gain (the printed 10) [1/s]")
+    Delta: float = Field(10.0, gt=0, description="robust term bound Delta of v_R [N m]")
+    epsilon: float = Field(0.01, gt=0, description="epsilon of v_R [N m]")
+    r_sign: Literal["desired_minus_actual", "as_printed"] = Field(
+        "desired_minus_actual", description="r = qd_r - qd (Zergeroglu et al., default) or r = qd - qd_r (as printed)"
+    )
+    null_space_sign: Literal["descend", "as_printed"] = Field(
+        "descend", description="null-space term descends A (default) or climbs it (as printed)"
+    )
+    kinematics: Literal["exact", "estimated"] = Field(
+        "exact", description="link lengths of j: the true X (the paper: (4.5) needs X) or X_hat"
+    )
+    velocities: Literal["exact", "differentiator"] = Field(
+        "exact", description="qd measured exactly or estimated by (3.27) from q"
+    )
+    differentiator: Differentiator = Differentiator()
+
+
+Controller = Annotated[Union[TSMController, ZergerogluController], Field(discriminator="kind")]
+
+
+# --- trajectory, simulation, run -------------------------------------------------------------
+
+
+class Circle(Spec):
+    """The paper's circle, Eq. (4.6): p_d = center + radius (cos(omega t + phase), sin(omega t + phase))."""
+
+    kind: Literal["circle"] = "circle"
+    center: Vec2 = Field((0.4, 0.4), description="centre [m]")
+    radius: float = Field(0.15, gt=0, description="radius [m]")
+    omega: float = Field(1.0, description="angular rate [rad/s]")
+    phase: float = Field(0.0, description="phase at t = 0 [rad]")
+
+
+class SetPoint(Spec):
+    """A constant end-effector target."""
+
+    kind: Literal["setpoint"] = "setpoint"
+    point: Vec2 = Field(description="target [m]")
+
+
+class Lemniscate(Spec):
+    """Lemniscate of Gerono: p_d = center + (a sin(omega t), a/2 sin(2 omega t))."""
+
+    kind: Literal["lemniscate"] = "lemniscate"
+    center: Vec2 = Field((0.4, 0.4), description="centre [m]")
+    a: float = Field(0.15, gt=0, description="half width [m]")
+    omega: float = Field(1.0, description="rate [rad/s]")
+
+
+Trajectory = Annotated[Union[Circle, SetPoint, Lemniscate], Field(discriminator="kind")]
+
+
+class Simulation(Spec):
+    """Time grid and safeguards. Defaults of NOTES.md: control period = integration step = 1e-5 s."""
+
+    t_final: float = Field(9.0, gt=0, description="horizon [s] (Section 4: t in [0, 9])")
+    dt: float = Field(1e-5, gt=0, description="RK4 integration step [s]; must divide control_period")
+    control_period: float = Field(1e-5, gt=0, description="zero-order-hold period of the control [s]")
+    record_period: float = Field(1e-3, gt=0, description="sampling period of the recorded time series [s]")
+    seed: int = Field(0, ge=0, description="seed of the measurement noise")
+    max_joint_speed: float = Field(1e3, gt=0, description="a run whose |qd_i| exceeds this is stopped as diverged [rad/s]")
+
+    @model_validator(mode="after")
+    def _grid(self) -> Simulation:
+        def multiple(big: float, small: float) -> bool:
+            ratio = big / small
+            return abs(ratio - round(ratio)) < 1e-6 * max(1.0, ratio) and round(ratio) >= 1
+
+        if not multiple(self.control_period, self.dt):
+            raise ValueError(f"simulation.dt = {self.dt} must divide simulation.control_period = {self.control_period}")
+        if not multiple(self.record_period, self.control_period):
+            raise ValueError(
+                f"simulation.record_period = {self.record_period} must be a multiple of control_period = {self.control_period}"
+            )
+        if not multiple(self.t_final, self.control_period):
+            raise ValueError(f"simulation.t_final = {self.t_final} must be a multiple of control_period")
+        return self
+
+    @property
+    def substeps(self) -> int:
+        return round(self.control_period / self.dt)
+
+    @property
+    def n_steps(self) -> int:
+        return round(self.t_final / self.control_period)
+
+    @property
+    def record_every(self) -> int:
+        return round(self.record_period / self.control_period)
+
+
+class RunConfig(Spec):
+    """One simulated run. ``RunConfig()`` is the paper's Section 4 setting with controller (3.12)-(3.13)."""
+
+    schema_version: Literal[1] = SCHEMA_VERSION
+    robot: Robot = Robot()
+    uncertainty: Uncertainty = Uncertainty()
+    objective: Objective = Objective()
+    controller: Controller = TSMController()
+    trajectory: Trajectory = Circle()
+    simulation: Simulation = Simulation()
+
+    @model_validator(mode="after")
+    def _lengths(self) -> RunConfig:
+        for name in ("K_A", "q_rest"):
+            value = getattr(self.objective, name)
+            if value is not None and len(value) != 3:
+                raise ValueError(f"objective.{name} needs 3 entries, one per joint, got {len(value)}")
+        for i, (lo, x, hi) in enumerate(zip(self.uncertainty.X_lower, self.robot.X, self.uncertainty.X_upper)):
+            if not lo <= x <= hi:
+                raise ValueError(f"robot.X[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")
+        return self
