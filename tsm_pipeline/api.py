@@ -95,8 +95,9 @@ def compile_config(cfg: RunConfig) -> tuple:
     noisy = not isinstance(cfg.uncertainty.noise, NoNoise)
     d = ctl.differentiator
     estimated = d.positions == "estimated" or (d.positions == "auto" and noisy)
+    enabled = ctl.velocities == "differentiator"
     diff = Diff(
-        enabled=ctl.velocities == "differentiator", use_estimates=bool(estimated and ctl.velocities == "differentiator"),
+        enabled=enabled, use_estimates=bool(estimated and enabled),
         l0q=float(d.lambda0_q), l1q=float(d.lambda1_q), l0e=float(d.lambda0_e), l1e=float(d.lambda1_e),
         zero_init=d.init == "zero",
     )

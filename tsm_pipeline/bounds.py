@@ -8,10 +8,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from ._jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def _norm(x):
     acc = 0.0
     for i in range(x.shape[0]):
@@ -19,7 +19,7 @@ def _norm(x):
     return math.sqrt(acc)
 
 
-@njit(cache=True)
+@kernel
 def _dist(x, y):
     acc = 0.0
     for i in range(x.shape[0]):
@@ -27,21 +27,21 @@ def _dist(x, y):
     return math.sqrt(acc)
 
 
-@njit(cache=True)
+@kernel
 def alpha0(q, qd, q_init, dbar):
     """alpha_0 = d0 ||q - q(0)|| + d1 ||qd|| + d2 + d3 exp(-d4 ||qd||^2), Eq. (2.4), with bar estimates."""
     nqd = _norm(qd)
     return dbar[0] * _dist(q, q_init) + dbar[1] * nqd + dbar[2] + dbar[3] * math.exp(-dbar[4] * nqd * nqd)
 
 
-@njit(cache=True)
+@kernel
 def bound_E(q, qd, q_init, dbar, c1, c2):
     """E = c1 ||qd||^2 + c2 + alpha_0, the bound ||F|| <= E of Eq. (2.14)."""
     nqd = _norm(qd)
     return c1 * nqd * nqd + c2 + alpha0(q, qd, q_init, dbar)
 
 
-@njit(cache=True)
+@kernel
 def jacobian_norm_bounds(q, q_rest, c3, c4, c5, c6, with_objective):
     """(||J||_F, ||dJ/dq||_F) bounds of Eq. (2.15); without objective, ||j||_F <= c3, ||dj/dq||_F <= c5 (Remark 8)."""
     if not with_objective:
@@ -50,7 +50,7 @@ def jacobian_norm_bounds(q, q_rest, c3, c4, c5, c6, with_objective):
     return c3 + c4 * r, c5 + c6 * r
 
 
-@njit(cache=True)
+@kernel
 def bound_W(norm_J, norm_dJ, Lambda_max, E, qd):
     """W = ||J||_F Lambda_max E + ||dJ/dq||_F ||qd||^2, the bound ||Q|| <= W of Eq. (3.9)."""
     nqd = _norm(qd)

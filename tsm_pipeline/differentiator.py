@@ -12,10 +12,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def levant_step(y0, y1, f, L, lam0, lam1, h):
     """Advance (y0, y1) in place by one explicit Euler step of length h [s]."""
     sqL = math.sqrt(L)
@@ -27,7 +28,7 @@ def levant_step(y0, y1, f, L, lam0, lam1, h):
         y0[i] = y0_next
 
 
-@njit(cache=True)
+@kernel
 def _run(f, L, lam0, lam1, h, y0, y1, out):
     for k in range(f.shape[0]):
         out[k, 0] = y0[0]

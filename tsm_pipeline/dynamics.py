@@ -20,22 +20,23 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 
-@njit(cache=True)
-def trig3(q):
+@kernel
+def trig3(q1, q2, q3):
     """(c1, s1, c2, s2, c3, s3, c12, s12, c23, s23, c123, s123) of a 3R arm."""
-    c1, s1 = math.cos(q[0]), math.sin(q[0])
-    c2, s2 = math.cos(q[1]), math.sin(q[1])
-    c3, s3 = math.cos(q[2]), math.sin(q[2])
+    c1, s1 = math.cos(q1), math.sin(q1)
+    c2, s2 = math.cos(q2), math.sin(q2)
+    c3, s3 = math.cos(q3), math.sin(q3)
     c12, s12 = c1 * c2 - s1 * s2, s1 * c2 + c1 * s2
     c23, s23 = c2 * c3 - s2 * s3, s2 * c3 + c2 * s3
     c123, s123 = c12 * c3 - s12 * s3, s12 * c3 + c12 * s3
     return c1, s1, c2, s2, c3, s3, c12, s12, c23, s23, c123, s123
 
 
-@njit(cache=True)
+@kernel
 def mass_entries(Y, c2, c3, c23):
     """Unique entries (M11, M12, M13, M22, M23, M33) of M, Eq. (4.2) with c_2^3 = cos(q2 + q3)."""
     m11 = Y[0] + 2.0 * Y[3] * c2 + Y[4] * c23 + Y[5] * c3
@@ -47,7 +48,7 @@ def mass_entries(Y, c2, c3, c23):
     return m11, m12, m13, m22, m23, m33
 
 
-@njit(cache=True)
+@kernel
 def mass_partials(Y, s2, s3, s23):
     """Unique entries of dM/dq2 and dM/dq3 (dM/dq1 = 0), from Eq. (4.2)."""
     a11 = -2.0 * Y[3] * s2 - Y[4] * s23
@@ -62,7 +63,7 @@ def mass_partials(Y, s2, s3, s23):
     return a11, a12, a13, b11, b12, b13, b22, b23
 
 
-@njit(cache=True)
+@kernel
 def gravity_entries(Y, c1, c12, c123):
     """G(q), Eq. (4.4)."""
     g3 = Y[8] * c123
@@ -71,21 +72,21 @@ def gravity_entries(Y, c1, c12, c123):
     return g1, g2, g3
 
 
-@njit(cache=True)
-def coriolis_times(Y, s2, s3, s23, qd, w):
-    """C(q, qd) w with the Christoffel C (module docstring), for any vector w."""
+@kernel
+def coriolis_times(Y, s2, s3, s23, u0, u1, u2, w0, w1, w2):
+    """C(q, qd) w with the Christoffel C (module docstring), qd = (u0, u1, u2), w = (w0, w1, w2)."""
     a11, a12, a13, b11, b12, b13, b22, b23 = mass_partials(Y, s2, s3, s23)
     # Mdot = M_2 qd2 + M_3 qd3 (symmetric)
-    d11 = a11 * qd[1] + b11 * qd[2]
-    d12 = a12 * qd[1] + b12 * qd[2]
-    d13 = a13 * qd[1] + b13 * qd[2]
-    d22 = b22 * qd[2]
-    d23 = b23 * qd[2]
+    d11 = a11 * u1 + b11 * u2
+    d12 = a12 * u1 + b12 * u2
+    d13 = a13 * u1 + b13 * u2
+    d22 = b22 * u2
+    d23 = b23 * u2
     # C_ij = 1/2 (Mdot_ij + (M_j qd)_i - (M_i qd)_j), with M_1 = 0, p = M_2 qd, r = M_3 qd
-    p1 = a11 * qd[0] + a12 * qd[1] + a13 * qd[2]
-    p3 = a13 * qd[0]
-    r1 = b11 * qd[0] + b12 * qd[1] + b13 * qd[2]
-    r2 = b12 * qd[0] + b22 * qd[1] + b23 * qd[2]
+    p1 = a11 * u0 + a12 * u1 + a13 * u2
+    p3 = a13 * u0
+    r1 = b11 * u0 + b12 * u1 + b13 * u2
+    r2 = b12 * u0 + b22 * u1 + b23 * u2
     c11 = 0.5 * d11
     c12 = 0.5 * (d12 + p1)
     c13 = 0.5 * (d13 + r1)
@@ -95,13 +96,13 @@ def coriolis_times(Y, s2, s3, s23, qd, w):
     c31 = 0.5 * (d13 - r1)
     c32 = 0.5 * (d23 + p3 - r2)
     return (
-        c11 * w[0] + c12 * w[1] + c13 * w[2],
-        c21 * w[0] + c22 * w[1] + c23 * w[2],
-        c31 * w[0] + c32 * w[1],  # C_33 = 1/2 dM33/dt = 0
+        c11 * w0 + c12 * w1 + c13 * w2,
+        c21 * w0 + c22 * w1 + c23 * w2,
+        c31 * w0 + c32 * w1,  # C_33 = 1/2 dM33/dt = 0
     )
 
 
-@njit(cache=True)
+@kernel
 def friction_into(q, qd, q_init, d, D):
     """D = d0 (q - q(0)) + d1 qd + d2 sign(qd) + d3 exp(-d4 ||qd||^2) sign(qd), Eq. (2.3).
 
@@ -113,11 +114,10 @@ def friction_into(q, qd, q_init, d, D):
         qd2 += qd[i] * qd[i]
     stribeck = d[3] * math.exp(-d[4] * qd2)
     for i in range(n):
-        sg = 1.0 if qd[i] > 0.0 else (-1.0 if qd[i] < 0.0 else 0.0)
-        D[i] = d[0] * (q[i] - q_init[i]) + d[1] * qd[i] + (d[2] + stribeck) * sg
+        D[i] = d[0] * (q[i] - q_init[i]) + d[1] * qd[i] + (d[2] + stribeck) * _sign(qd[i])
 
 
-@njit(cache=True)
+@kernel
 def solve_spd3(m11, m12, m13, m22, m23, m33, b0, b1, b2):
     """x = M^-1 b for a symmetric positive definite 3x3 M, by Cholesky."""
     l11 = math.sqrt(m11)
@@ -135,48 +135,45 @@ def solve_spd3(m11, m12, m13, m22, m23, m33, b0, b1, b2):
     return x0, x1, x2
 
 
-@njit(cache=True)
-def forward_dynamics_into(q, qd, v, Y, d, q_init, D, qdd):
-    """qdd = M^-1 (v - C qd - G - D), Eq. (2.1). ``D`` is scratch (3,)."""
-    c1, s1, c2, s2, c3, s3, c12, s12, c23, s23, c123, s123 = trig3(q)
+@kernel
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@kernel
+def accel(x0, x1, x2, u0, u1, u2, v, Y, d, q_init):
+    """qdd = M^-1 (v - C qd - G - D) at q = (x0, x1, x2), qd = (u0, u1, u2), Eqs (2.1), (2.3)."""
+    c1, s1, c2, s2, c3, s3, c12, s12, c23, s23, c123, s123 = trig3(x0, x1, x2)
     m11, m12, m13, m22, m23, m33 = mass_entries(Y, c2, c3, c23)
-    h1, h2, h3 = coriolis_times(Y, s2, s3, s23, qd, qd)
+    h1, h2, h3 = coriolis_times(Y, s2, s3, s23, u0, u1, u2, u0, u1, u2)
     g1, g2, g3 = gravity_entries(Y, c1, c12, c123)
-    friction_into(q, qd, q_init, d, D)
-    a0, a1, a2 = solve_spd3(
-        m11, m12, m13, m22, m23, m33,
-        v[0] - h1 - g1 - D[0], v[1] - h2 - g2 - D[1], v[2] - h3 - g3 - D[2],
-    )
-    qdd[0] = a0
-    qdd[1] = a1
-    qdd[2] = a2
+    # friction (2.3), written out so the plant evaluation touches no arrays
+    fs = d[2] + d[3] * math.exp(-d[4] * (u0 * u0 + u1 * u1 + u2 * u2))
+    D0 = d[0] * (x0 - q_init[0]) + d[1] * u0 + fs * _sign(u0)
+    D1 = d[0] * (x1 - q_init[1]) + d[1] * u1 + fs * _sign(u1)
+    D2 = d[0] * (x2 - q_init[2]) + d[1] * u2 + fs * _sign(u2)
+    return solve_spd3(m11, m12, m13, m22, m23, m33, v[0] - h1 - g1 - D0, v[1] - h2 - g2 - D1, v[2] - h3 - g3 - D2)
 
 
-@njit(cache=True)
-def rk4_step_into(q, qd, v, Y, d, q_init, h, ws):
-    """One classical RK4 step of the plant under a constant torque v (zero-order hold).
-
-    ``ws`` is a (12, 3) scratch array; q and qd are advanced in place.
-    """
-    q1, qd1, a1, q2, qd2, a2, q3, qd3, a3, a4, D, _ = (
-        ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8], ws[9], ws[10], ws[11]
-    )
-    forward_dynamics_into(q, qd, v, Y, d, q_init, D, a1)
-    for i in range(3):
-        q1[i] = q[i] + 0.5 * h * qd[i]
-        qd1[i] = qd[i] + 0.5 * h * a1[i]
-    forward_dynamics_into(q1, qd1, v, Y, d, q_init, D, a2)
-    for i in range(3):
-        q2[i] = q[i] + 0.5 * h * qd1[i]
-        qd2[i] = qd[i] + 0.5 * h * a2[i]
-    forward_dynamics_into(q2, qd2, v, Y, d, q_init, D, a3)
-    for i in range(3):
-        q3[i] = q[i] + h * qd2[i]
-        qd3[i] = qd[i] + h * a3[i]
-    forward_dynamics_into(q3, qd3, v, Y, d, q_init, D, a4)
-    for i in range(3):
-        q[i] += h / 6.0 * (qd[i] + 2.0 * qd1[i] + 2.0 * qd2[i] + qd3[i])
-        qd[i] += h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i])
+@kernel
+def rk4_step_into(q, qd, v, Y, d, q_init, h):
+    """One classical RK4 step of the plant under a constant torque v (zero-order hold); q, qd in place."""
+    x0, x1, x2, u0, u1, u2 = q[0], q[1], q[2], qd[0], qd[1], qd[2]
+    hh = 0.5 * h
+    a0, a1, a2 = accel(x0, x1, x2, u0, u1, u2, v, Y, d, q_init)
+    p0, p1, p2 = u0 + hh * a0, u1 + hh * a1, u2 + hh * a2
+    b0, b1, b2 = accel(x0 + hh * u0, x1 + hh * u1, x2 + hh * u2, p0, p1, p2, v, Y, d, q_init)
+    r0, r1, r2 = u0 + hh * b0, u1 + hh * b1, u2 + hh * b2
+    c0, c1, c2 = accel(x0 + hh * p0, x1 + hh * p1, x2 + hh * p2, r0, r1, r2, v, Y, d, q_init)
+    w0, w1, w2 = u0 + h * c0, u1 + h * c1, u2 + h * c2
+    e0, e1, e2 = accel(x0 + h * r0, x1 + h * r1, x2 + h * r2, w0, w1, w2, v, Y, d, q_init)
+    k = h / 6.0
+    q[0] = x0 + k * (u0 + 2.0 * p0 + 2.0 * r0 + w0)
+    q[1] = x1 + k * (u1 + 2.0 * p1 + 2.0 * r1 + w1)
+    q[2] = x2 + k * (u2 + 2.0 * p2 + 2.0 * r2 + w2)
+    qd[0] = u0 + k * (a0 + 2.0 * b0 + 2.0 * c0 + e0)
+    qd[1] = u1 + k * (a1 + 2.0 * b1 + 2.0 * c1 + e1)
+    qd[2] = u2 + k * (a2 + 2.0 * b2 + 2.0 * c2 + e2)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -185,14 +182,14 @@ def rk4_step_into(q, qd, v, Y, d, q_init, h, ws):
 
 def mass_matrix(q: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """Inertia matrix M(q), Eq. (4.2). Returns (3, 3) in kg m^2."""
-    t = trig3(np.asarray(q, float))
+    t = trig3(*np.asarray(q, float))
     m11, m12, m13, m22, m23, m33 = mass_entries(np.asarray(Y, float), t[2], t[4], t[8])
     return np.array([[m11, m12, m13], [m12, m22, m23], [m13, m23, m33]])
 
 
 def mass_matrix_dq(q: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """dM[:, :, k] = dM/dq_k. Returns (3, 3, 3)."""
-    t = trig3(np.asarray(q, float))
+    t = trig3(*np.asarray(q, float))
     a11, a12, a13, b11, b12, b13, b22, b23 = mass_partials(np.asarray(Y, float), t[3], t[5], t[9])
     dM = np.zeros((3, 3, 3))
     dM[:, :, 1] = [[a11, a12, a13], [a12, 0.0, 0.0], [a13, 0.0, 0.0]]
@@ -202,16 +199,16 @@ def mass_matrix_dq(q: np.ndarray, Y: np.ndarray) -> np.ndarray:
 
 def coriolis_matrix(q: np.ndarray, qd: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """Christoffel Coriolis matrix C(q, qd) (replaces the garbled Eq. 4.3). Returns (3, 3)."""
-    t = trig3(np.asarray(q, float))
+    t = trig3(*np.asarray(q, float))
     qd = np.asarray(qd, float)
     Yf = np.asarray(Y, float)
-    cols = [coriolis_times(Yf, t[3], t[5], t[9], qd, e) for e in np.eye(3)]
+    cols = [coriolis_times(Yf, t[3], t[5], t[9], *qd, *e) for e in np.eye(3)]
     return np.array(cols).T
 
 
 def gravity(q: np.ndarray, Y: np.ndarray) -> np.ndarray:
     """Gravity torque G(q), Eq. (4.4). Returns (3,) in N m."""
-    t = trig3(np.asarray(q, float))
+    t = trig3(*np.asarray(q, float))
     return np.array(gravity_entries(np.asarray(Y, float), t[0], t[6], t[10]))
 
 
@@ -224,12 +221,9 @@ def friction(q, qd, q_init, d) -> np.ndarray:
 
 def forward_dynamics(q, qd, v, Y, d, q_init) -> np.ndarray:
     """Joint accelerations qdd of Eq. (2.1). Returns (3,) in rad/s^2."""
-    qdd = np.empty(3)
-    forward_dynamics_into(
-        np.asarray(q, float), np.asarray(qd, float), np.asarray(v, float), np.asarray(Y, float),
-        np.asarray(d, float), np.asarray(q_init, float), np.empty(3), qdd,
-    )
-    return qdd
+    q, qd = np.asarray(q, float), np.asarray(qd, float)
+    args = (np.asarray(v, float), np.asarray(Y, float), np.asarray(d, float), np.asarray(q_init, float))
+    return np.array(accel(*q, *qd, *args))
 
 
 def inverse_dynamics(q, qd, qdd, Y, d, q_init) -> np.ndarray:

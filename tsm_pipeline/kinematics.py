@@ -22,10 +22,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 
-@njit(cache=True)
+@kernel
 def link_angles_into(q, c, s):
     """cos and sin of the absolute link angles theta_i = q_1 + ... + q_i."""
     theta = 0.0
@@ -35,7 +36,7 @@ def link_angles_into(q, c, s):
         s[i] = math.sin(theta)
 
 
-@njit(cache=True)
+@kernel
 def tail_sums_into(c, s, X, Sx, Sy):
     """Tail sums Sx[r] = sum_{i>=r} X_i cos(theta_i), Sy[r] likewise with sin."""
     n = c.shape[0]
@@ -46,7 +47,7 @@ def tail_sums_into(c, s, X, Sx, Sy):
         Sy[i] = Sy[i + 1] + X[i] * s[i]
 
 
-@njit(cache=True)
+@kernel
 def null_space_row_into(Sx, Sy, normalized, N, dN):
     """Null-space row N of j and dN[k, l] = dN_k/dq_l, Eq. (2.8), for n = 3.
 
@@ -80,7 +81,7 @@ def null_space_row_into(Sx, Sy, normalized, N, dN):
                 dN[k, l] = (dN[k, l] - N[k] * proj) / nu
 
 
-@njit(cache=True)
+@kernel
 def extended_kinematics_into(c, s, X, q, q_rest, cK, normalized, with_objective, Sx, Sy, N, dN, f, J):
     """Extended task f = (f_e, N dA/dq) and its Jacobian J = df/dq, Eqs (2.8)-(2.10).
 
@@ -109,12 +110,12 @@ def extended_kinematics_into(c, s, X, q, q_rest, cK, normalized, with_objective,
         J[2, k] = acc
 
 
-@njit(cache=True)
+@kernel
 def _dot3(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True)
+@kernel
 def null_space_row_d2(Sx, Sy, normalized):
     """N, dN[k, l] and d2N[k, l, p] = d2 N_k / dq_l dq_p for n = 3 (allocating; off the hot path)."""
     r0 = np.array([-Sy[0], -Sy[1], -Sy[2]])
@@ -167,7 +168,7 @@ def null_space_row_d2(Sx, Sy, normalized):
     return Nu, dNu, d2Nu
 
 
-@njit(cache=True)
+@kernel
 def extended_jacobian_dq_into(Sx, Sy, q, q_rest, cK, normalized, with_objective, dJ):
     """dJ[i, k, l] = d J_ik / d q_l of the extended Jacobian (rows 0..1 only without objective)."""
     n = q.shape[0]

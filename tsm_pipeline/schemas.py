@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -55,7 +55,7 @@ class Robot(Spec):
     """The planar 3R arm of Fig. 1: true kinematics, dynamics and initial state."""
 
     X: tuple[Pos, ...] = Field((0.4, 0.36, 0.3), description="true link lengths X [m]")
-    dynamics: Annotated[Union[RegressorDynamics, PhysicalDynamics], Field(discriminator="kind")] = (
+    dynamics: Annotated[RegressorDynamics | PhysicalDynamics, Field(discriminator="kind")] = (
         RegressorDynamics()
     )
     q0: tuple[float, ...] = Field((-math.pi / 2, math.pi / 2, 0.0), description="initial joint positions q(0) [rad]")
@@ -138,7 +138,7 @@ class WhiteNoise(Spec):
     std: float = Field(ge=0, description="standard deviation on each channel [rad for q, m or task units for e]")
 
 
-Noise = Annotated[Union[NoNoise, WienerNoise, LiteralNoise, WhiteNoise], Field(discriminator="kind")]
+Noise = Annotated[NoNoise | WienerNoise | LiteralNoise | WhiteNoise, Field(discriminator="kind")]
 
 
 class Uncertainty(Spec):
@@ -153,7 +153,8 @@ class Uncertainty(Spec):
     )
     Y_hat: tuple[float, ...] | None = Field(
         None,
-        description="best guess (Y_1..Y_9, d0, d1) of the baseline (4.5); null means exact (Y_hat = Y, as in experiment 2)",
+        description="best guess (Y_1..Y_9, d0, d1) of the baseline (4.5); "
+        "null means exact (Y_hat = Y, as in experiment 2)",
     )
     friction: Friction = Friction()
     bounds: ModelBounds = ModelBounds()
@@ -166,7 +167,7 @@ class Uncertainty(Spec):
                 raise ValueError(f"uncertainty.{name} needs 3 entries, one per link")
         if self.Y_hat is not None and len(self.Y_hat) != 11:
             raise ValueError(f"uncertainty.Y_hat needs 11 entries (Y_1..Y_9, d0, d1), got {len(self.Y_hat)}")
-        for i, (lo, x, hi) in enumerate(zip(self.X_lower, self.X_hat, self.X_upper)):
+        for i, (lo, x, hi) in enumerate(zip(self.X_lower, self.X_hat, self.X_upper, strict=True)):
             if not lo <= x <= hi:
                 raise ValueError(f"uncertainty.X_hat[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")
         return self
@@ -227,7 +228,8 @@ class TSMController(Spec):
     differentiator: Differentiator = Differentiator()
     norms: Literal["paper", "true_norms"] = Field(
         "paper",
-        description="W of (3.9) from the constants c3..c6 (paper) or from ||J_hat||_F, ||dJ_hat/dq||_F evaluated online",
+        description="W of (3.9) from the constants c3..c6 (paper), or from ||J_hat||_F and ||dJ_hat/dq||_F "
+        "evaluated online with the estimated kinematics",
     )
     c: float = Field(1.46, gt=1, description="gain c > 1/(1 - delta), Theorem 1 (c = c_e)")
     c_prime: float = Field(0.5, gt=0, description="gain c' > 0 (c' = c'_e)")
@@ -286,7 +288,7 @@ class ZergerogluController(Spec):
     differentiator: Differentiator = Differentiator()
 
 
-Controller = Annotated[Union[TSMController, ZergerogluController], Field(discriminator="kind")]
+Controller = Annotated[TSMController | ZergerogluController, Field(discriminator="kind")]
 
 
 # --- trajectory, simulation, run -------------------------------------------------------------
@@ -318,7 +320,7 @@ class Lemniscate(Spec):
     omega: float = Field(1.0, description="rate [rad/s]")
 
 
-Trajectory = Annotated[Union[Circle, SetPoint, Lemniscate], Field(discriminator="kind")]
+Trajectory = Annotated[Circle | SetPoint | Lemniscate, Field(discriminator="kind")]
 
 
 class Simulation(Spec):
@@ -329,7 +331,9 @@ class Simulation(Spec):
     control_period: float = Field(1e-5, gt=0, description="zero-order-hold period of the control [s]")
     record_period: float = Field(1e-3, gt=0, description="sampling period of the recorded time series [s]")
     seed: int = Field(0, ge=0, description="seed of the measurement noise")
-    max_joint_speed: float = Field(1e3, gt=0, description="a run whose |qd_i| exceeds this is stopped as diverged [rad/s]")
+    max_joint_speed: float = Field(
+        1e3, gt=0, description="a run whose |qd_i| exceeds this is stopped as diverged [rad/s]"
+    )
 
     @model_validator(mode="after")
     def _grid(self) -> Simulation:
@@ -341,7 +345,8 @@ class Simulation(Spec):
             raise ValueError(f"simulation.dt = {self.dt} must divide simulation.control_period = {self.control_period}")
         if not multiple(self.record_period, self.control_period):
             raise ValueError(
-                f"simulation.record_period = {self.record_period} must be a multiple of control_period = {self.control_period}"
+                f"simulation.record_period = {self.record_period} must be a multiple of "
+                f"simulation.control_period = {self.control_period}"
             )
         if not multiple(self.t_final, self.control_period):
             raise ValueError(f"simulation.t_final = {self.t_final} must be a multiple of control_period")
@@ -377,7 +382,8 @@ class RunConfig(Spec):
             value = getattr(self.objective, name)
             if value is not None and len(value) != 3:
                 raise ValueError(f"objective.{name} needs 3 entries, one per joint, got {len(value)}")
-        for i, (lo, x, hi) in enumerate(zip(self.uncertainty.X_lower, self.robot.X, self.uncertainty.X_upper)):
+        unc = self.uncertainty
+        for i, (lo, x, hi) in enumerate(zip(unc.X_lower, self.robot.X, unc.X_upper, strict=True)):
             if not lo <= x <= hi:
                 raise ValueError(f"robot.X[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")
         return self

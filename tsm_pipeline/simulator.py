@@ -18,8 +18,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from ._jit import kernel
 from .bounds import bound_E
 from .differentiator import levant_step
 from .dynamics import rk4_step_into
@@ -30,7 +30,7 @@ from .tsm import tsm_control_into
 from .zergeroglu import zergeroglu_control_into
 
 
-@njit(cache=True)
+@kernel
 def _frobenius(A, rows):
     acc = 0.0
     for i in range(rows):
@@ -39,7 +39,7 @@ def _frobenius(A, rows):
     return math.sqrt(acc)
 
 
-@njit(cache=True)
+@kernel
 def _frobenius3(T, rows):
     acc = 0.0
     for i in range(rows):
@@ -49,7 +49,7 @@ def _frobenius3(T, rows):
     return math.sqrt(acc)
 
 
-@njit(cache=True)
+@kernel
 def simulate_loop(ctrl_kind, m, bnd, dif, tsm, zp, sim, eta_q, eta_e, rec_t, rec_q, rec_qd, rec_v, rec_e,
                   rec_ehat, rec_s, rec_A, rec_vpeak, rec_cum):
     """Run the closed loop; fill the recording arrays. Returns (status, samples recorded, stop time).
@@ -76,7 +76,6 @@ def simulate_loop(ctrl_kind, m, bnd, dif, tsm, zp, sim, eta_q, eta_e, rec_t, rec
     y0, y1, z0, z1 = np.empty(n), np.empty(n), np.empty(nt), np.empty(nt)
     integral, w, s = np.zeros(nt), np.empty(nt), np.empty(n)
     v, v_prev, r = np.zeros(n), np.zeros(n), np.empty(n)
-    ws = np.empty((12, n))
     Z = np.empty((4, n, n))
     ee_used = np.empty(2)
     cum_v = cum_v2 = cum_tv = 0.0
@@ -180,7 +179,7 @@ def simulate_loop(ctrl_kind, m, bnd, dif, tsm, zp, sim, eta_q, eta_e, rec_t, rec
             break
         # 4. plant, Eq. (2.1), under the held torque
         for _ in range(sim.substeps):
-            rk4_step_into(q, qd, v, m.Y, m.d, m.q_init, sim.h, ws)
+            rk4_step_into(q, qd, v, m.Y, m.d, m.q_init, sim.h)
         fast = 0.0
         finite = True
         for i in range(n):

@@ -14,14 +14,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from ._jit import kernel
 
 CIRCLE = 0
 SETPOINT = 1
 LEMNISCATE = 2
 
 
-@njit(cache=True)
+@kernel
 def desired_into(kind, params, t, p, pd, pdd):
     """p_d^e(t), its time derivative and its second time derivative, each (2,) in m, m/s, m/s^2."""
     if kind == CIRCLE:

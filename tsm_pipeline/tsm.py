@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from ._jit import kernel
 from .bounds import bound_E, bound_W, jacobian_norm_bounds
 
 
-@njit(cache=True)
+@kernel
 def sig(x, p):
     """sig(x)^p = sign(x) |x|^p, with sign(0) = 0."""
     if x > 0.0:
@@ -28,7 +27,7 @@ def sig(x, p):
     return 0.0
 
 
-@njit(cache=True)
+@kernel
 def tsm_control_into(q, qd, e, ed, pdd, integral, J_hat, norm_J_hat, norm_dJ_hat, ctl, bnd, q_init, q_rest, w, s, v):
     """Torque v = J_hat^T u, Eqs (3.10), (3.12)/(3.23), (3.13); with objective off (3.25)-(3.26).
 

@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
-
+from ._jit import kernel
 from .dynamics import coriolis_times, gravity_entries, mass_entries, trig3
 
 
-@njit(cache=True)
+@kernel
 def zergeroglu_control_into(q, qd, Sx, Sy, pe, ped, pedd, zp, q_init, q_rest, cK, Z, r, v):
     """Torque of Eq. (4.5) at positions q and velocities qd.
 
@@ -102,10 +101,9 @@ def zergeroglu_control_into(q, qd, Sx, Sy, pe, ped, pedd, zp, q_init, q_rest, cK
     r[2] = zp.r_sign * (qr2 - qd[2])
     # Theta Y_hat = M_hat qdd_r + C_hat(q, qd) qd_r + G_hat + d0_hat (q - q(0)) + d1_hat qd, Eq. (4.1)
     Yh = zp.Y_hat
-    c1, s1, c2, s2, c3, s3, c12, s12, c23, s23, c123, s123 = trig3(q)
+    c1, s1, c2, s2, c3, s3, c12, s12, c23, s23, c123, s123 = trig3(q[0], q[1], q[2])
     m11, m12, m13, m22, m23, m33 = mass_entries(Yh, c2, c3, c23)
-    Z[0, 2, 0], Z[0, 2, 1], Z[0, 2, 2] = qr0, qr1, qr2  # spare row of the j block holds qd_r
-    h0, h1, h2 = coriolis_times(Yh, s2, s3, s23, qd, Z[0, 2])
+    h0, h1, h2 = coriolis_times(Yh, s2, s3, s23, qd[0], qd[1], qd[2], qr0, qr1, qr2)
     g0, g1, g2 = gravity_entries(Yh, c1, c12, c123)
     th0 = m11 * ar0 + m12 * ar1 + m13 * ar2 + h0 + g0
     th1 = m12 * ar0 + m22 * ar1 + m23 * ar2 + h1 + g1
