@@ -77,6 +77,7 @@ def simulate_loop(ctrl_kind, m, bnd, dif, tsm, zp, sim, eta_q, eta_e, rec_t, rec
     integral, w, s = np.zeros(nt), np.empty(nt), np.empty(n)
     v, v_prev, r = np.zeros(n), np.zeros(n), np.empty(n)
     Z = np.empty((4, n, n))
+    qr, ar = np.empty(n), np.empty(n)
     ee_used = np.empty(2)
     cum_v = cum_v2 = cum_tv = 0.0
     peak = 0.0
@@ -130,7 +131,7 @@ def simulate_loop(ctrl_kind, m, bnd, dif, tsm, zp, sim, eta_q, eta_e, rec_t, rec
         else:
             tail_sums_into(c, s_, zp.X_model, Sx, Sy)
             ee_used[0], ee_used[1] = Sx[0] - p[0], Sy[0] - p[1]
-            zergeroglu_control_into(q_used, qd_used, Sx, Sy, p, pd, pdd, zp, m.q_init, m.q_rest, m.cK, Z, r, v)
+            zergeroglu_control_into(q_used, qd_used, Sx, Sy, p, pd, pdd, zp, m.q_init, m.q_rest, m.cK, Z, qr, ar, r, v)
         nv2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
         if not math.isfinite(nv2):
             status = NONFINITE

@@ -20,12 +20,11 @@ from .dynamics import coriolis_times, gravity_entries, mass_entries, trig3
 
 
 @kernel
-def zergeroglu_control_into(q, qd, Sx, Sy, pe, ped, pedd, zp, q_init, q_rest, cK, Z, r, v):
-    """Torque of Eq. (4.5) at positions q and velocities qd.
+def reference_motion_into(q, qd, Sx, Sy, pe, ped, pedd, zp, q_rest, cK, Z, qr, ar):
+    """Reference velocity qd_r and its exact time derivative (module docstring), written to qr, ar.
 
-    ``Sx, Sy`` are the tail sums of the controller's kinematics (``zp.X_model``) at q, ``pe, ped,
-    pedd`` the desired end-effector position, velocity and acceleration, ``Z`` a (4, 3, 3) scratch.
-    Writes the filtered error r and the torque v.
+    ``Sx, Sy`` are the tail sums of the controller's kinematics at q; ``Z`` is a (4, 3, 3) scratch
+    whose first two blocks hold j and dj/dt on return. Returns e^e = f_e(q) - p_d.
     """
     n = 3
     j, jd, jp, jpd = Z[0], Z[1], Z[2], Z[3]  # j, jd use rows 0..1; jp, jpd use columns 0..1
@@ -78,40 +77,45 @@ def zergeroglu_control_into(q, qd, Sx, Sy, pe, ped, pedd, zp, q_init, q_rest, cK
         jgd0 += j[0, k] * gd
         jgd1 += j[1, k] * gd
     kn = zp.null_sign * zp.k_null
-    qr0 = qr1 = qr2 = 0.0
-    ar0 = ar1 = ar2 = 0.0
     for k in range(n):
         g = cK[k] * (q[k] - q_rest[k])
         gd = cK[k] * qd[k]
         # qd_r = j# x + nu k (g - j# j g)
-        qr = jp[k, 0] * x0 + jp[k, 1] * x1 + kn * (g - jp[k, 0] * jg0 - jp[k, 1] * jg1)
+        qr[k] = jp[k, 0] * x0 + jp[k, 1] * x1 + kn * (g - jp[k, 0] * jg0 - jp[k, 1] * jg1)
         # d/dt qd_r = j#' x + j# x' + nu k (gd - j#' j g - j# jd g - j# j gd)
-        ar = (
+        ar[k] = (
             jpd[k, 0] * x0 + jpd[k, 1] * x1 + jp[k, 0] * xd0 + jp[k, 1] * xd1
             + kn * (gd - jpd[k, 0] * jg0 - jpd[k, 1] * jg1 - jp[k, 0] * (jdg0 + jgd0) - jp[k, 1] * (jdg1 + jgd1))
         )
-        if k == 0:
-            qr0, ar0 = qr, ar
-        elif k == 1:
-            qr1, ar1 = qr, ar
-        else:
-            qr2, ar2 = qr, ar
-    r[0] = zp.r_sign * (qr0 - qd[0])
-    r[1] = zp.r_sign * (qr1 - qd[1])
-    r[2] = zp.r_sign * (qr2 - qd[2])
+    return ee0, ee1
+
+
+@kernel
+def zergeroglu_control_into(q, qd, Sx, Sy, pe, ped, pedd, zp, q_init, q_rest, cK, Z, qr, ar, r, v):
+    """Torque of Eq. (4.5) at positions q and velocities qd.
+
+    ``Sx, Sy`` are the tail sums of the controller's kinematics (``zp.X_model``) at q, ``pe, ped,
+    pedd`` the desired end-effector position, velocity and acceleration, ``Z`` a (4, 3, 3) scratch,
+    ``qr, ar`` (3,) scratch for qd_r and its derivative. Writes the filtered error r and the torque v.
+    """
+    ee0, ee1 = reference_motion_into(q, qd, Sx, Sy, pe, ped, pedd, zp, q_rest, cK, Z, qr, ar)
+    j = Z[0]
+    for k in range(3):
+        r[k] = zp.r_sign * (qr[k] - qd[k])
     # Theta Y_hat = M_hat qdd_r + C_hat(q, qd) qd_r + G_hat + d0_hat (q - q(0)) + d1_hat qd, Eq. (4.1)
     Yh = zp.Y_hat
     c1, s1, c2, s2, c3, s3, c12, s12, c23, s23, c123, s123 = trig3(q[0], q[1], q[2])
     m11, m12, m13, m22, m23, m33 = mass_entries(Yh, c2, c3, c23)
-    h0, h1, h2 = coriolis_times(Yh, s2, s3, s23, qd[0], qd[1], qd[2], qr0, qr1, qr2)
+    h0, h1, h2 = coriolis_times(Yh, s2, s3, s23, qd[0], qd[1], qd[2], qr[0], qr[1], qr[2])
     g0, g1, g2 = gravity_entries(Yh, c1, c12, c123)
-    th0 = m11 * ar0 + m12 * ar1 + m13 * ar2 + h0 + g0
-    th1 = m12 * ar0 + m22 * ar1 + m23 * ar2 + h1 + g1
-    th2 = m13 * ar0 + m23 * ar1 + m33 * ar2 + h2 + g2
+    th = (
+        m11 * ar[0] + m12 * ar[1] + m13 * ar[2] + h0 + g0,
+        m12 * ar[0] + m22 * ar[1] + m23 * ar[2] + h1 + g1,
+        m13 * ar[0] + m23 * ar[1] + m33 * ar[2] + h2 + g2,
+    )
     nr = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    rob = zp.Delta * zp.Delta / (nr * zp.Delta + zp.eps_R)
-    th = (th0, th1, th2)
-    for k in range(n):
+    rob = zp.Delta * zp.Delta / (nr * zp.Delta + zp.eps_R)  # v_R = r Delta^2 / (||r|| Delta + eps)
+    for k in range(3):
         v[k] = (
             th[k] + Yh[9] * (q[k] - q_init[k]) + Yh[10] * qd[k]
             + zp.K * r[k] - (j[0, k] * ee0 + j[1, k] * ee1) + rob * r[k]
