@@ -11,13 +11,24 @@ import math
 from fractions import Fraction
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
 SCHEMA_VERSION = 1
 
 Vec2 = tuple[float, float]
 Vec3 = tuple[float, float, float]
 Pos = Annotated[float, Field(gt=0)]
+
+
+def kind_of(default: str):
+    """Discriminator on ``kind`` that reads a missing kind as ``default`` (a section may omit it)."""
+
+    def kind(value: object) -> str:
+        if isinstance(value, dict):
+            return value.get("kind", default)
+        return getattr(value, "kind", default)
+
+    return Discriminator(kind)
 
 
 class Spec(BaseModel):
@@ -55,9 +66,10 @@ class Robot(Spec):
     """The planar 3R arm of Fig. 1: true kinematics, dynamics and initial state."""
 
     X: tuple[Pos, ...] = Field((0.4, 0.36, 0.3), description="true link lengths X [m]")
-    dynamics: Annotated[RegressorDynamics | PhysicalDynamics, Field(discriminator="kind")] = (
-        RegressorDynamics()
-    )
+    dynamics: Annotated[
+        Annotated[RegressorDynamics, Tag("regressor")] | Annotated[PhysicalDynamics, Tag("physical")],
+        kind_of("regressor"),
+    ] = RegressorDynamics()
     q0: tuple[float, ...] = Field((-math.pi / 2, math.pi / 2, 0.0), description="initial joint positions q(0) [rad]")
     qd0: tuple[float, ...] = Field((0.0, 0.0, 0.0), description="initial joint velocities [rad/s]")
 
@@ -138,7 +150,13 @@ class WhiteNoise(Spec):
     std: float = Field(ge=0, description="standard deviation on each channel [rad for q, m or task units for e]")
 
 
-Noise = Annotated[NoNoise | WienerNoise | LiteralNoise | WhiteNoise, Field(discriminator="kind")]
+Noise = Annotated[
+    Annotated[NoNoise, Tag("none")]
+    | Annotated[WienerNoise, Tag("wiener")]
+    | Annotated[LiteralNoise, Tag("literal")]
+    | Annotated[WhiteNoise, Tag("white")],
+    kind_of("none"),
+]
 
 
 class Uncertainty(Spec):
@@ -288,7 +306,10 @@ class ZergerogluController(Spec):
     differentiator: Differentiator = Differentiator()
 
 
-Controller = Annotated[TSMController | ZergerogluController, Field(discriminator="kind")]
+Controller = Annotated[
+    Annotated[TSMController, Tag("tsm")] | Annotated[ZergerogluController, Tag("zergeroglu")],
+    kind_of("tsm"),
+]
 
 
 # --- trajectory, simulation, run -------------------------------------------------------------
@@ -320,7 +341,10 @@ class Lemniscate(Spec):
     omega: float = Field(1.0, description="rate [rad/s]")
 
 
-Trajectory = Annotated[Circle | SetPoint | Lemniscate, Field(discriminator="kind")]
+Trajectory = Annotated[
+    Annotated[Circle, Tag("circle")] | Annotated[SetPoint, Tag("setpoint")] | Annotated[Lemniscate, Tag("lemniscate")],
+    kind_of("circle"),
+]
 
 
 class Simulation(Spec):

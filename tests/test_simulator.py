@@ -1,0 +1,95 @@
+"""The closed loop: each controller tracks, results are reproducible, failures are statuses."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from tsm_pipeline import RunConfig, simulate
+
+CONTROLLERS = {
+    "eq3.12-3.13": {"kind": "tsm"},
+    "eq3.13-3.23": {"kind": "tsm", "switching": "boundary_layer"},
+    "eq3.25-3.26": {"kind": "tsm", "objective": False},
+    "eq3.29-3.30": {"kind": "tsm", "switching": "boundary_layer", "velocities": "differentiator"},
+    "eq4.5": {"kind": "zergeroglu"},
+}
+
+
+@pytest.mark.parametrize("name", list(CONTROLLERS))
+def test_short_closed_loop_run_reduces_the_task_error(name):
+    r = simulate({"controller": CONTROLLERS[name], "simulation": {"t_final": 1.5}})
+    assert r.status == "ok"
+    e0, e1 = np.linalg.norm(r.e_e[0]), np.linalg.norm(r.e_e[-1])
+    assert e1 < 0.25 * e0, f"{name}: ||e^e|| {e0:.3f} -> {e1:.3f}"
+    assert r.t.shape == (1501,) and r.q.shape == (1501, 3) and r.v.shape == (1501, 3)
+
+
+def test_paper_scenario_tracks_to_below_1e_minus_3():
+    """Section 4: (3.13),(3.23) tracks the circle with |e^e| < 1e-3 over [5, 9] and e^a ~ 0."""
+    r = simulate({"controller": CONTROLLERS["eq3.13-3.23"]})
+    m = r.metrics()
+    assert m["max_abs_ee"] < 1e-3 and m["max_abs_ea"] < 1e-3
+    assert m["settling_time"] < 5.0
+    assert m["torque_norm_integral"] > m["torque_norm_l2"] > 0
+
+
+def test_same_inputs_and_seed_give_bit_identical_results():
+    cfg = {"controller": CONTROLLERS["eq3.29-3.30"], "uncertainty": {"noise": {"kind": "wiener"}},
+           "simulation": {"t_final": 0.3, "seed": 7}}
+    a, b = simulate(cfg), simulate(cfg)
+    for key in ("q", "qd", "v", "e", "e_hat", "s", "cum"):
+        np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
+    c = simulate({**cfg, "simulation": {"t_final": 0.3, "seed": 8}})
+    assert not np.array_equal(a.e_hat, c.e_hat)
+
+
+def test_noise_reaches_the_estimates_not_the_true_error():
+    r = simulate({"controller": CONTROLLERS["eq3.29-3.30"], "uncertainty": {"noise": {"kind": "white", "std": 1e-3}},
+                  "simulation": {"t_final": 0.2}})
+    assert r.status == "ok"
+    assert np.abs(r.e_hat[1:, :2] - r.e_e[1:]).max() > 1e-4  # z0 carries the noise; e is the truth
+
+
+def test_divergence_is_a_status_not_an_exception():
+    """The baseline with both printed signs (NOTES.md) is unstable: recorded as diverged with a time."""
+    r = simulate({"controller": {"kind": "zergeroglu", "r_sign": "as_printed", "null_space_sign": "as_printed"},
+                  "simulation": {"t_final": 2.0}})
+    assert r.status == "diverged" and r.reason
+    assert 0 < r.t_stop < 2.0
+    assert np.isfinite(r.q).all() and r.t[-1] <= r.t_stop
+
+
+def test_coarser_control_period_uses_rk4_substeps():
+    fine = simulate({"controller": CONTROLLERS["eq4.5"], "simulation": {"t_final": 0.5}})
+    sub = simulate({"controller": CONTROLLERS["eq4.5"],
+                    "simulation": {"t_final": 0.5, "dt": 1e-5, "control_period": 1e-4}})
+    assert sub.steps == 5000 and sub.status == "ok"
+    assert np.abs(sub.q[-1] - fine.q[-1]).max() < 1e-2
+
+
+def test_uncompiled_loop_gives_the_same_result():
+    """NUMBA_DISABLE_JIT=1 runs the same code as plain Python (for debugging and coverage)."""
+    cfg = {"controller": CONTROLLERS["eq3.29-3.30"], "simulation": {"t_final": 0.01, "record_period": 1e-3}}
+    code = ("import json, sys; from tsm_pipeline import simulate; r = simulate(json.loads(sys.argv[1])); "
+            "print(json.dumps(r.q.tolist()))")
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-c", code, json.dumps(cfg)], env=env, capture_output=True, text=True,
+                         check=True)
+    q_py = np.array(json.loads(out.stdout))
+    np.testing.assert_allclose(q_py, simulate(cfg).q, rtol=0, atol=1e-12)
+
+
+def test_default_config_is_the_paper_setting():
+    cfg = RunConfig()
+    assert cfg.robot.X == (0.4, 0.36, 0.3) and cfg.uncertainty.X_hat == (0.5, 0.28, 0.35)
+    assert cfg.controller.kind == "tsm" and cfg.controller.alpha_1 == "3/5"
+    assert cfg.controller.alpha2 == pytest.approx(0.75)
+    assert (cfg.controller.c, cfg.controller.c_prime, cfg.controller.lambda_0, cfg.controller.lambda_1) == \
+        (1.46, 0.5, 51.0, 46.0)
+    b = cfg.uncertainty.bounds
+    assert (b.a, b.Lambda_max, b.c1, b.c2, b.c3, b.c4, b.c5, b.c6) == (0.2, 6, 10, 240, 0.07, 0.0007, 0.00022, 0.000022)
+    assert cfg.simulation.dt == cfg.simulation.control_period == 1e-5
