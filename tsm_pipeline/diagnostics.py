@@ -16,55 +16,88 @@ J is the task Jacobian of the run: the extended one, or j when the TSM controlle
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from ._jit import kernel
 from .api import bounds_params, friction_vector, model_params, true_regressor
-from .bounds import alpha0
-from .dynamics import friction, mass_matrix
-from .kinematics import extended_jacobian, extended_jacobian_dq, jacobian, jacobian_dq
+from .dynamics import friction_into, mass_entries, solve_spd3, trig3
+from .kinematics import extended_jacobian, extended_jacobian_dq_into, extended_kinematics_into, link_angles_into
 from .schemas import RunConfig, TSMController
+
+
+@kernel
+def _along_motion(q, qd, X, X_hat, Y, d, q_init, q_rest, cK, normalized, with_obj, J, J_hat, norm_dJ, Minv, norm_D):
+    """Per sample: task Jacobians J (true) and J_hat, ||dJ/dq||_F, M^-1 and ||D||."""
+    n = 3
+    nt = J.shape[1]
+    c, s = np.empty(n), np.empty(n)
+    Sx, Sy, N, dN, f = np.empty(n), np.empty(n), np.empty(n), np.empty((n, n)), np.empty(n)
+    Jw, dJ, D = np.empty((n, n)), np.empty((n, n, n)), np.empty(n)
+    for i in range(q.shape[0]):
+        link_angles_into(q[i], c, s)
+        extended_kinematics_into(c, s, X_hat, q[i], q_rest, cK, normalized, with_obj, Sx, Sy, N, dN, f, Jw)
+        J_hat[i] = Jw[:nt]
+        extended_kinematics_into(c, s, X, q[i], q_rest, cK, normalized, with_obj, Sx, Sy, N, dN, f, Jw)
+        J[i] = Jw[:nt]
+        extended_jacobian_dq_into(Sx, Sy, q[i], q_rest, cK, normalized, with_obj, dJ)
+        acc = 0.0
+        for a in range(nt):
+            for b in range(n):
+                for k in range(n):
+                    acc += dJ[a, b, k] ** 2
+        norm_dJ[i] = math.sqrt(acc)
+        t = trig3(q[i, 0], q[i, 1], q[i, 2])
+        m11, m12, m13, m22, m23, m33 = mass_entries(Y, t[2], t[4], t[8])
+        for k in range(n):
+            e = np.zeros(n)
+            e[k] = 1.0
+            Minv[i, :, k] = solve_spd3(m11, m12, m13, m22, m23, m33, e[0], e[1], e[2])
+        friction_into(q[i], qd[i], q_init, d, D)
+        norm_D[i] = math.sqrt(D[0] ** 2 + D[1] ** 2 + D[2] ** 2)
 
 
 def assumption_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict[str, np.ndarray]:
     """Per-sample diagnostics, each (N,), keyed ``<quantity>`` and ``<quantity>_bound``."""
     m = model_params(cfg)
     b = bounds_params(cfg)
-    Y = true_regressor(cfg)
-    d = friction_vector(cfg)
     ctl = cfg.controller
     with_obj = not (isinstance(ctl, TSMController) and not ctl.objective)
     c_gain = ctl.c if isinstance(ctl, TSMController) else TSMController().c
     delta = 1.0 - 1.0 / c_gain
-    n_s = t.shape[0]
-    out = {k: np.empty(n_s) for k in (
-        "norm_J", "norm_J_bound", "norm_dJ", "norm_dJ_bound", "norm_Minv", "lambda_min", "norm_J_err",
-        "norm_J_err_bound", "norm_D", "alpha0", "det_J",
-    )}
-    args = (m.q_rest, m.cK, m.normalized)
-    for i in range(n_s):
-        qi, qdi = q[i], qd[i]
-        J_ext = extended_jacobian(qi, m.X, *args)
-        if with_obj:
-            J, J_hat, dJ = J_ext, extended_jacobian(qi, m.X_hat, *args), extended_jacobian_dq(qi, m.X, *args)
-        else:
-            J, J_hat, dJ = jacobian(qi, m.X), jacobian(qi, m.X_hat), jacobian_dq(qi, m.X)
-        Minv = np.linalg.inv(mass_matrix(qi, Y))  # explicit inverse wanted: its norm is the diagnostic
-        r = np.linalg.norm(qi - m.q_rest)
-        nJ = np.linalg.norm(J)
-        out["norm_J"][i] = nJ
-        out["norm_J_bound"][i] = b.c3 + b.c4 * r if with_obj else b.c3
-        out["norm_dJ"][i] = np.linalg.norm(dJ)
-        out["norm_dJ_bound"][i] = b.c5 + b.c6 * r if with_obj else b.c5
-        out["norm_Minv"][i] = np.linalg.norm(Minv)
-        out["lambda_min"][i] = np.linalg.eigvalsh(J_hat @ Minv @ J_hat.T)[0]
-        out["norm_J_err"][i] = np.linalg.norm(J_hat - J)
-        out["norm_J_err_bound"][i] = b.a * delta / (b.Lambda_max * nJ)
-        out["norm_D"][i] = np.linalg.norm(friction(qi, qdi, m.q_init, d))
-        out["alpha0"][i] = alpha0(qi, qdi, m.q_init, b.dbar)
-        out["det_J"][i] = np.linalg.det(J_ext)
-    out["Lambda_max"] = np.full(n_s, b.Lambda_max)
-    out["a"] = np.full(n_s, b.a)
-    return out
+    n_s, nt = t.shape[0], 3 if with_obj else 2
+    q, qd = np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float)
+    J, J_hat = np.empty((n_s, nt, 3)), np.empty((n_s, nt, 3))
+    norm_dJ, Minv, norm_D = np.empty(n_s), np.empty((n_s, 3, 3)), np.empty(n_s)
+    _along_motion(q, qd, m.X, m.X_hat, true_regressor(cfg), friction_vector(cfg), m.q_init, m.q_rest, m.cK,
+                  m.normalized, with_obj, J, J_hat, norm_dJ, Minv, norm_D)
+    r = np.linalg.norm(q - m.q_rest, axis=1)
+    norm_J = np.linalg.norm(J, axis=(1, 2))
+    if with_obj:
+        det_J = np.linalg.det(J)
+    else:
+        J_ext = np.stack([extended_jacobian(qi, m.X, m.q_rest, m.cK, m.normalized) for qi in q]) if n_s else J
+        det_J = np.linalg.det(J_ext) if n_s else np.empty(0)
+    nqd = np.linalg.norm(qd, axis=1)
+    dbar = b.dbar
+    return {
+        "norm_J": norm_J,
+        "norm_J_bound": b.c3 + b.c4 * r if with_obj else np.full(n_s, b.c3),
+        "norm_dJ": norm_dJ,
+        "norm_dJ_bound": b.c5 + b.c6 * r if with_obj else np.full(n_s, b.c5),
+        "norm_Minv": np.linalg.norm(Minv, axis=(1, 2)),
+        "Lambda_max": np.full(n_s, b.Lambda_max),
+        "lambda_min": np.linalg.eigvalsh(J_hat @ Minv @ np.swapaxes(J_hat, 1, 2))[:, 0] if n_s else np.empty(0),
+        "a": np.full(n_s, b.a),
+        "norm_J_err": np.linalg.norm(J_hat - J, axis=(1, 2)),
+        "norm_J_err_bound": b.a * delta / (b.Lambda_max * norm_J),
+        "norm_D": norm_D,
+        # alpha_0 of (2.4), vectorised
+        "alpha0": dbar[0] * np.linalg.norm(q - m.q_init, axis=1) + dbar[1] * nqd + dbar[2]
+        + dbar[3] * np.exp(-dbar[4] * nqd**2),
+        "det_J": det_J,
+    }
 
 
 # (quantity, bound, sense): sense "le" means the hypothesis is quantity <= bound.
