@@ -1,7 +1,6 @@
 """Dynamics (4.2)-(4.4) with the Christoffel C: structural properties of a Lagrangian system."""
 
 import numpy as np
-import pytest
 from conftest import Q0, Y_N
 
 from tsm_pipeline import dynamics as dyn

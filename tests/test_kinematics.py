@@ -34,9 +34,9 @@ def test_extended_jacobian_and_its_derivative_match_finite_differences(normalize
         cK = rng.uniform(0.01, 1.0, 3)
         args = (X_N, q_rest, cK, normalized)
         J = kin.extended_jacobian(q, *args)
-        np.testing.assert_allclose(J, central_difference(lambda x: kin.extended_task(x, *args), q), atol=1e-8)
+        np.testing.assert_allclose(J, central_difference(lambda x, a=args: kin.extended_task(x, *a), q), atol=1e-8)
         dJ = kin.extended_jacobian_dq(q, *args)
-        np.testing.assert_allclose(dJ, central_difference(lambda x: kin.extended_jacobian(x, *args), q), atol=1e-7)
+        np.testing.assert_allclose(dJ, central_difference(lambda x, a=args: kin.extended_jacobian(x, *a), q), atol=1e-7)
 
 
 @pytest.mark.parametrize("normalized", [True, False])
