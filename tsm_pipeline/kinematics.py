@@ -71,14 +71,14 @@ def null_space_row_into(Sx, Sy, normalized, N, dN):
         dN[1, l] = (a2 * r1x - a0 * r1z) + (r0z * b0 - r0x * b2)
         dN[2, l] = (a0 * r1y - a1 * r1x) + (r0x * b1 - r0y * b0)
     if normalized:
-        nu = math.sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2])
+        inv_nu = 1.0 / math.sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2])
         for k in range(3):
-            N[k] /= nu
+            N[k] *= inv_nu
         # d(N/nu) = (I - Nu Nu^T) dN / nu
         for l in range(3):
             proj = N[0] * dN[0, l] + N[1] * dN[1, l] + N[2] * dN[2, l]
             for k in range(3):
-                dN[k, l] = (dN[k, l] - N[k] * proj) / nu
+                dN[k, l] = (dN[k, l] - N[k] * proj) * inv_nu
 
 
 @kernel
