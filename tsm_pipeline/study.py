@@ -1,0 +1,538 @@
+"""Declarative studies: a base ``RunConfig`` and the ways it varies, expanded into identified runs.
+
+A study is a YAML file (or a ``Study`` built in Python)::
+
+    schema_version: 1
+    name: ablation_epsilon
+    include: paper_base.yaml          # shared partial RunConfig, relative to this file
+    base: {controller: {kind: tsm, switching: boundary_layer}}
+    grid: {controller.epsilon: [1.0e-4, 1.0e-3, 1.0e-2]}       # cartesian product
+    zip: [{simulation.dt: [1e-4, 1e-5], simulation.control_period: [1e-4, 1e-5]}]
+    cases: {eq3.13-3.23: {}, eq4.5: {controller: {kind: zergeroglu}}}
+    replicates: 5                     # seeds derived from ``seed``
+    seed: 0
+
+Each run's configuration is, from weakest to strongest: the included file, ``base``, the case, the
+grid/zip point, and the replicate's seed. Dicts merge key by key, except that a section whose
+``kind`` changes is replaced (a Zergeroglu controller does not inherit TSM gains). Keys may be
+dotted paths (``controller.epsilon: 0.1``) anywhere in ``base`` or a case.
+
+A run's id is ``run_id(config)``: a hash of the canonical JSON of the resolved configuration (see
+``canonical_json`` for how fields added after schema version 1 keep old ids stable).
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import hashlib
+import itertools
+import json
+import re
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
+
+from .schemas import RunConfig
+
+STUDY_SCHEMA_VERSION = 1
+ID_SCHEME = "tsm-run-id/1"
+DEFAULT_CASE = "base"
+
+# Every field path of RunConfig at schema version 1 (union branches as ``name[kind]``). These fields
+# are always hashed, defaults filled; fields outside this list were added later and are hashed only
+# when they differ from their default, so adding a defaulted field leaves every existing id unchanged.
+_V1_FIELDS = frozenset(
+    """
+    schema_version robot robot.X robot.dynamics robot.dynamics[regressor].kind robot.dynamics[regressor].Y
+    robot.dynamics[physical].kind robot.dynamics[physical].masses robot.dynamics[physical].com
+    robot.dynamics[physical].inertias robot.dynamics[physical].gravity robot.q0 robot.qd0 uncertainty
+    uncertainty.X_hat uncertainty.X_lower uncertainty.X_upper uncertainty.Y_hat uncertainty.friction
+    uncertainty.friction.d0 uncertainty.friction.d1 uncertainty.friction.d2 uncertainty.friction.d3
+    uncertainty.friction.d4 uncertainty.bounds uncertainty.bounds.a uncertainty.bounds.Lambda_max
+    uncertainty.bounds.c1 uncertainty.bounds.c2 uncertainty.bounds.c3 uncertainty.bounds.c4 uncertainty.bounds.c5
+    uncertainty.bounds.c6 uncertainty.bounds.friction uncertainty.bounds.friction.d0_upper
+    uncertainty.bounds.friction.d1_upper uncertainty.bounds.friction.d2_upper
+    uncertainty.bounds.friction.d3_upper uncertainty.bounds.friction.d4_lower uncertainty.noise
+    uncertainty.noise[none].kind uncertainty.noise[wiener].kind uncertainty.noise[wiener].scale
+    uncertainty.noise[literal].kind uncertainty.noise[literal].scale uncertainty.noise[white].kind
+    uncertainty.noise[white].std objective objective.c_A objective.K_A objective.q_rest objective.null_space
+    controller controller[tsm].kind controller[tsm].objective controller[tsm].switching controller[tsm].epsilon
+    controller[tsm].velocities controller[tsm].differentiator controller[tsm].differentiator.lambda0_q
+    controller[tsm].differentiator.lambda1_q controller[tsm].differentiator.lambda0_e
+    controller[tsm].differentiator.lambda1_e controller[tsm].differentiator.init
+    controller[tsm].differentiator.positions controller[tsm].norms controller[tsm].c controller[tsm].c_prime
+    controller[tsm].lambda_0 controller[tsm].lambda_1 controller[tsm].alpha_1 controller[zergeroglu].kind
+    controller[zergeroglu].K controller[zergeroglu].alpha controller[zergeroglu].k_null
+    controller[zergeroglu].Delta controller[zergeroglu].epsilon controller[zergeroglu].r_sign
+    controller[zergeroglu].null_space_sign controller[zergeroglu].kinematics controller[zergeroglu].velocities
+    controller[zergeroglu].differentiator controller[zergeroglu].differentiator.lambda0_q
+    controller[zergeroglu].differentiator.lambda1_q controller[zergeroglu].differentiator.lambda0_e
+    controller[zergeroglu].differentiator.lambda1_e controller[zergeroglu].differentiator.init
+    controller[zergeroglu].differentiator.positions trajectory trajectory[circle].kind trajectory[circle].center
+    trajectory[circle].radius trajectory[circle].omega trajectory[circle].phase trajectory[setpoint].kind
+    trajectory[setpoint].point trajectory[lemniscate].kind trajectory[lemniscate].center trajectory[lemniscate].a
+    trajectory[lemniscate].omega simulation simulation.t_final simulation.dt simulation.control_period
+    simulation.record_period simulation.seed simulation.max_joint_speed
+    """.split()
+)
+
+
+class StudyError(ValueError):
+    """A study that cannot be loaded, expanded or validated; the message names the study and field."""
+
+
+# --- schema introspection --------------------------------------------------------------------
+
+
+def _models_of(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models a field annotation can hold (several for a discriminated union)."""
+    origin = typing.get_origin(annotation)
+    if origin is typing.Annotated:
+        return _models_of(typing.get_args(annotation)[0])
+    if origin in (typing.Union, types.UnionType):
+        return [m for arg in typing.get_args(annotation) for m in _models_of(arg)]
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return []
+
+
+def _kind_of(model: type[BaseModel]) -> str | None:
+    info = model.model_fields.get("kind")
+    return None if info is None else info.default
+
+
+def schema_paths(model: type[BaseModel] = RunConfig, prefix: str = "") -> list[str]:
+    """Every field path of ``model``, union branches written ``name[kind]`` (as in ``_V1_FIELDS``)."""
+    out = []
+    for name, info in model.model_fields.items():
+        path = prefix + name
+        out.append(path)
+        for sub in _models_of(info.annotation):
+            kind = _kind_of(sub)
+            out += schema_paths(sub, f"{path}[{kind}]." if kind is not None else f"{path}.")
+    return out
+
+
+def _path_error(path: str, where: str, name: str, fields: list[str]) -> str:
+    hint = difflib.get_close_matches(name, fields, n=1)
+    maybe = f" Did you mean {hint[0]!r}?" if hint else ""
+    return (f"path {path!r} does not exist in RunConfig: {where} has no field {name!r}.{maybe} "
+            f"Its fields are: {', '.join(fields)}.")
+
+
+def check_path(path: str, data: dict | None = None) -> None:
+    """Raise ``StudyError`` if the dotted ``path`` is not a field of RunConfig.
+
+    With ``data`` (a partial RunConfig dict), discriminated unions follow the branch its ``kind``
+    selects (or the field's default branch), so ``controller.switching`` is an error for a
+    Zergeroglu controller. Without it, the path must exist in at least one branch.
+    """
+    parts = path.split(".")
+    if not all(parts):
+        raise StudyError(f"path {path!r} is not a dotted field path such as 'controller.epsilon'")
+    models: list[type[BaseModel]] = [RunConfig]
+    node: Any = data
+    where = "RunConfig"
+    for depth, name in enumerate(parts):
+        candidates = [m for m in models if name in m.model_fields]
+        if not candidates:
+            fields = sorted({f for m in models for f in m.model_fields})
+            raise StudyError(_path_error(path, where, name, fields))
+        if depth == len(parts) - 1:
+            return
+        subs = [s for m in candidates for s in _models_of(m.model_fields[name].annotation)]
+        if not subs:
+            raise StudyError(
+                f"path {path!r} does not exist in RunConfig: {where}.{name} is a value, not a section "
+                "(vary a vector as a whole, e.g. grid: {uncertainty.X_hat: [[0.4, 0.36, 0.3], [0.5, 0.28, 0.35]]})"
+            )
+        node = node.get(name) if isinstance(node, dict) else None
+        where = name if where == "RunConfig" else f"{where}.{name}"
+        if len(subs) > 1 and data is not None:
+            kind = node.get("kind") if isinstance(node, dict) else None
+            if kind is None:
+                default = candidates[0].model_fields[name].default
+                kind = getattr(default, "kind", None)
+            chosen = [s for s in subs if _kind_of(s) == kind]
+            if chosen:
+                subs = chosen
+                where = f"{where} (kind {kind!r})"
+        models = subs
+
+
+# --- merging ---------------------------------------------------------------------------------
+
+_DEFAULTS = RunConfig().model_dump(mode="json")
+
+
+def expand_dotted(data: dict[str, Any]) -> dict[str, Any]:
+    """``{"a.b": 1, "a": {"c": 2}}`` -> ``{"a": {"b": 1, "c": 2}}`` (recursively)."""
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if not isinstance(key, str):
+            raise StudyError(f"key {key!r} is not a string")
+        value = expand_dotted(value) if isinstance(value, dict) else value
+        head, *rest = key.split(".")
+        for part in reversed(rest):
+            value = {part: value}
+        out = merge(out, {head: value})
+    return out
+
+
+def merge(base: dict[str, Any], over: dict[str, Any], defaults: Any = None) -> dict[str, Any]:
+    """Deep-merge ``over`` into a copy of ``base``; a section whose ``kind`` changes is replaced.
+
+    ``defaults`` is the matching part of ``RunConfig().model_dump()``, which gives the kind a
+    section has when ``base`` does not state it.
+    """
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        old = out.get(key)
+        sub_default = defaults.get(key) if isinstance(defaults, dict) else None
+        if isinstance(value, dict) and isinstance(old, dict):
+            old_kind = old.get("kind", sub_default.get("kind") if isinstance(sub_default, dict) else None)
+            if "kind" in value and value["kind"] != old_kind:
+                out[key] = copy.deepcopy(value)
+            else:
+                out[key] = merge(old, value, sub_default)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+# --- YAML ------------------------------------------------------------------------------------
+
+
+class _Loader(yaml.SafeLoader):
+    """yaml.SafeLoader that reads 1e-3 as a float (YAML 1.2) and rejects duplicate keys."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def _mapping(loader: _Loader, node: yaml.MappingNode, deep: bool = False) -> dict:
+    loader.flatten_mapping(node)
+    out = {}
+    for key_node, value_node in node.value:
+        key = loader.construct_object(key_node, deep=deep)
+        if key in out:
+            raise StudyError(f"duplicate key {key!r} at line {key_node.start_mark.line + 1}")
+        out[key] = loader.construct_object(value_node, deep=deep)
+    return out
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping)
+
+
+def read_yaml(path: str | Path) -> dict[str, Any]:
+    """A YAML mapping from ``path``, loaded safely (no Python objects)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise StudyError(f"cannot read {path}: {exc.strerror}") from None
+    try:
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 -- a SafeLoader subclass
+    except StudyError as exc:
+        raise StudyError(f"{path}: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise StudyError(f"{path} is not valid YAML: {exc}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise StudyError(f"{path} must hold a mapping at the top level, not {type(data).__name__}")
+    return data
+
+
+def project_root(start: Path) -> Path:
+    """The nearest ancestor of ``start`` holding pyproject.toml or .git (else ``start`` itself)."""
+    start = start.resolve()
+    for folder in (start, *start.parents):
+        if (folder / "pyproject.toml").exists() or (folder / ".git").exists():
+            return folder
+    return start
+
+
+def _resolve_include(include: str, folder: Path, root: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
+    """The partial RunConfig of an included file, its own ``include:`` resolved first."""
+    if Path(include).is_absolute():
+        raise StudyError(f"include {include!r} must be a path relative to the study file")
+    target = (folder / include).resolve()
+    if not target.is_relative_to(root):
+        raise StudyError(f"include {include!r} resolves to {target}, outside the project directory {root}")
+    if target in seen:
+        raise StudyError(f"include cycle: {' -> '.join(str(p) for p in (*seen, target))}")
+    data = read_yaml(target)
+    inner = data.pop("include", None)
+    base = _resolve_include(str(inner), target.parent, root, (*seen, target)) if inner is not None else {}
+    try:
+        return merge(base, expand_dotted(data), _DEFAULTS)
+    except StudyError as exc:
+        raise StudyError(f"{target}: {exc}") from None
+
+
+# --- the Study schema ------------------------------------------------------------------------
+
+_NAME = r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$"
+
+
+class Study(BaseModel):
+    """A named family of runs: base configuration, grid, zip groups, cases and replicates."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    schema_version: Literal[1] = STUDY_SCHEMA_VERSION
+    name: str = Field(pattern=_NAME, description="study name (letters, digits, _ . + -)")
+    description: str = Field("", description="what the study shows, for readers and reports")
+    include: str | None = Field(None, description="shared base file (partial RunConfig), relative to this file")
+    base: dict[str, Any] = Field(default_factory=dict, description="partial RunConfig merged over the include")
+    grid: dict[str, list[Any]] = Field(default_factory=dict, description="dotted path -> values (cartesian)")
+    zip: list[dict[str, list[Any]]] = Field(
+        default_factory=list, description="groups of dotted paths varied together (equal lengths)"
+    )
+    cases: dict[str, dict[str, Any]] = Field(default_factory=dict, description="case name -> partial RunConfig")
+    replicates: int = Field(1, ge=1, description="runs per point; more than one writes derived seeds")
+    seed: int = Field(0, ge=0, description="study seed from which replicate seeds are derived")
+
+    _source: Path | None = PrivateAttr(None)
+
+    @field_validator("cases")
+    @classmethod
+    def _case_names(cls, cases: dict[str, dict[str, Any]]) -> dict[str, dict[str, Any]]:
+        for name in cases:
+            if not re.match(_NAME, str(name)):
+                raise ValueError(f"case name {name!r} must use letters, digits and _ . + - only")
+        return cases
+
+    @model_validator(mode="after")
+    def _axes(self) -> Study:
+        seen: dict[str, str] = {}
+        for path, values in self.grid.items():
+            if not values:
+                raise ValueError(f"grid.{path} has no values")
+            seen[path] = "grid"
+        for i, group in enumerate(self.zip):
+            if not group:
+                raise ValueError(f"zip[{i}] is empty")
+            lengths = {path: len(values) for path, values in group.items()}
+            if len(set(lengths.values())) != 1:
+                raise ValueError(f"zip[{i}] paths need equal lengths, got {lengths}")
+            if 0 in lengths.values():
+                raise ValueError(f"zip[{i}] has no values")
+            for path in group:
+                if path in seen:
+                    raise ValueError(f"{path!r} is varied twice (in {seen[path]} and zip[{i}])")
+                seen[path] = f"zip[{i}]"
+        if self.replicates > 1 and "simulation.seed" in seen:
+            raise ValueError("simulation.seed is varied by replicates; do not also put it in grid or zip")
+        for path in seen:
+            check_path(path)
+        return self
+
+    @property
+    def source(self) -> Path | None:
+        """The YAML file this study came from, if any."""
+        return self._source
+
+    @property
+    def varied_paths(self) -> list[str]:
+        """Dotted paths of the grid and zip axes, in order."""
+        return [*self.grid, *(p for group in self.zip for p in group)]
+
+    @property
+    def size(self) -> int:
+        """Number of runs the study expands into."""
+        n = max(len(self.cases), 1) * self.replicates
+        for values in self.grid.values():
+            n *= len(values)
+        for group in self.zip:
+            n *= len(next(iter(group.values())))
+        return n
+
+    def label(self) -> str:
+        return f"study {self.name!r}" + (f" ({self._source})" if self._source else "")
+
+    def included_base(self) -> dict[str, Any]:
+        """The included file's partial RunConfig (empty without ``include``)."""
+        if self.include is None:
+            return {}
+        folder = self._source.parent if self._source else Path.cwd()
+        try:
+            return _resolve_include(self.include, folder, project_root(folder), ())
+        except StudyError as exc:
+            raise StudyError(f"{self.label()}: {exc}") from None
+
+    def points(self) -> list[dict[str, Any]]:
+        """The grid x zip points, each as {dotted path: value}."""
+        axes: list[list[dict[str, Any]]] = [[{path: v} for v in values] for path, values in self.grid.items()]
+        for group in self.zip:
+            n = len(next(iter(group.values())))
+            axes.append([{path: values[i] for path, values in group.items()} for i in range(n)])
+        return [dict(item for part in combo for item in part.items()) for combo in itertools.product(*axes)]
+
+    def expand(self) -> list[PlannedRun]:
+        """Every run of the study, validated; raise ``StudyError`` listing the invalid ones."""
+        try:
+            common = merge(self.included_base(), expand_dotted(self.base), _DEFAULTS)
+            cases = {name: expand_dotted(over) for name, over in (self.cases or {DEFAULT_CASE: {}}).items()}
+        except StudyError as exc:
+            raise StudyError(f"{self.label()}: {exc}") from None
+        runs, errors = [], []
+        for case, over in cases.items():
+            case_data = merge(common, over, _DEFAULTS)
+            for point in self.points():
+                for rep in range(self.replicates):
+                    params = dict(point)
+                    if self.replicates > 1:
+                        params["simulation.seed"] = replicate_seed(self.seed, rep)
+                    data = merge(case_data, expand_dotted(params), _DEFAULTS)
+                    where = f"case {case!r}" + "".join(f", {k}={v!r}" for k, v in params.items())
+                    try:
+                        for path in self.varied_paths:
+                            check_path(path, data)
+                        cfg = RunConfig.model_validate(data)
+                    except StudyError as exc:
+                        errors.append(f"{where}: {exc}")
+                        continue
+                    except ValidationError as exc:
+                        errors.extend(f"{where}: {line}" for line in format_validation_error(exc))
+                        continue
+                    runs.append(PlannedRun(run_id(cfg), self.name, case, rep, params, cfg))
+        if errors:
+            shown = "\n  - ".join(errors[:12])
+            more = f"\n  ... and {len(errors) - 12} more" if len(errors) > 12 else ""
+            raise StudyError(f"{self.label()} has {len(errors)} invalid run(s):\n  - {shown}{more}")
+        return runs
+
+
+def format_validation_error(exc: ValidationError) -> list[str]:
+    """One line per pydantic error: 'field.path: message (input ...)'."""
+    lines = []
+    for err in exc.errors():
+        loc = ""
+        for part in err["loc"]:
+            loc += f"[{part}]" if isinstance(part, int) else (f".{part}" if loc else str(part))
+        msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] not in ("value_error", "assertion_error") and "input" in err:
+            shown = repr(err["input"])
+            msg += f" (got {shown if len(shown) <= 60 else shown[:57] + '...'})"
+        lines.append(f"{loc}: {msg}" if loc and loc not in msg else msg)
+    return lines
+
+
+@dataclass(frozen=True)
+class PlannedRun:
+    """One expanded run of a study: its id, where it comes from, and its resolved configuration."""
+
+    run_id: str
+    study: str
+    case: str
+    replicate: int
+    params: dict[str, Any] = field(compare=False)
+    config: RunConfig = field(compare=False, repr=False)
+
+
+def load_study(path: str | Path) -> Study:
+    """Read a study YAML file; errors name the file and the field."""
+    path = Path(path)
+    data = read_yaml(path)
+    try:
+        study = Study.model_validate(data)
+    except ValidationError as exc:
+        lines = "\n  - ".join(format_validation_error(exc))
+        raise StudyError(f"{path} is not a valid study:\n  - {lines}") from None
+    except StudyError as exc:
+        raise StudyError(f"{path}: {exc}") from None
+    study._source = path
+    return study
+
+
+def is_base_file(data: dict[str, Any]) -> bool:
+    """True for a shared base file: no ``name`` and only RunConfig sections (and ``include``) at the top."""
+    return "name" not in data and bool(data) and set(data) <= set(RunConfig.model_fields) | {"include"}
+
+
+def expand_specs(paths: list[str | Path], on_skip=None) -> tuple[list[Study], list[PlannedRun]]:
+    """Load and expand several study files; study names must be unique.
+
+    Shared base files among ``paths`` (``experiments/*.yaml`` matches ``paper_base.yaml``) are
+    skipped, and ``on_skip(path)`` is told.
+    """
+    studies, runs, names = [], [], {}
+    for path in paths:
+        if is_base_file(read_yaml(path)):
+            if on_skip:
+                on_skip(path)
+            continue
+        study = load_study(path)
+        if study.name in names:
+            raise StudyError(f"study name {study.name!r} is used by both {names[study.name]} and {path}")
+        names[study.name] = path
+        studies.append(study)
+        runs += study.expand()
+    if not studies:
+        raise StudyError(f"no study among {', '.join(map(str, paths))} (only shared base files)")
+    return studies, runs
+
+
+# --- seeds and identity ----------------------------------------------------------------------
+
+
+def replicate_seed(study_seed: int, replicate: int) -> int:
+    """Seed of replicate ``replicate``: the first 4 bytes of sha256('tsm-replicate:<seed>:<r>')."""
+    digest = hashlib.sha256(f"tsm-replicate:{study_seed}:{replicate}".encode()).digest()
+    return int.from_bytes(digest[:4], "big")
+
+
+def _identity_tree(model: BaseModel, dump: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """The dumped fields that make up the id: every v1 field, later fields only off their default."""
+    out = {}
+    for name, info in type(model).model_fields.items():
+        value = getattr(model, name)
+        path = prefix + name
+        if name != "kind" and path not in _V1_FIELDS:
+            default = info.get_default(call_default_factory=True)
+            if type(value) is type(default) and value == default:
+                continue
+        if isinstance(value, BaseModel):
+            kind = getattr(value, "kind", None) if "kind" in type(value).model_fields else None
+            sub = f"{path}[{kind}]." if kind is not None else f"{path}."
+            out[name] = _identity_tree(value, dump[name], sub)
+        else:
+            out[name] = dump[name]
+    return out
+
+
+def canonical_json(config: RunConfig) -> str:
+    """Canonical JSON of a resolved configuration: the identity of a run.
+
+    Defaults are filled (``model_dump(mode="json")``), keys sorted, no whitespace, floats written
+    with ``repr`` (shortest exact round trip), and ``schema_version`` is part of the dump. Fields that
+    are not in the version-1 field list (added later) appear only when they differ from their
+    default, so an added defaulted field does not change old ids, while a changed default does.
+    """
+    tree = _identity_tree(config, config.model_dump(mode="json"), "")
+    return json.dumps(tree, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=True)
+
+
+def run_id(config: RunConfig | dict[str, Any]) -> str:
+    """16 hex digits of sha256(ID_SCHEME + canonical JSON)."""
+    cfg = config if isinstance(config, RunConfig) else RunConfig.model_validate(config)
+    return hashlib.sha256(f"{ID_SCHEME}\n{canonical_json(cfg)}".encode()).hexdigest()[:16]
