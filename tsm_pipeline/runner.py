@@ -10,6 +10,7 @@ bad run never stops a study. The parent buffers records and commits them to the 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import functools
 import importlib
 import json
@@ -235,22 +236,30 @@ class DaskExecutor:
             raise RunnerError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
         threads = sum(self.client.nthreads().values())
         self.slots = max(2 * threads, 2)
+        self.futures: list = []
 
     def submit(self, fn, *args):
-        return self.client.submit(fn, *args, pure=False, key=f"tsm-run-{args[0]}-{secrets.token_hex(4)}")
+        fut = self.client.submit(fn, *args, pure=False, key=f"tsm-run-{args[0]}-{secrets.token_hex(4)}")
+        self.futures = [f for f in self.futures if not f.done()] + [fut]
+        return fut
 
     def wait(self, futures, timeout: float):
-        from distributed import wait
-
-        try:
-            return wait(list(futures), timeout=timeout, return_when="FIRST_COMPLETED").done
-        except TimeoutError:
-            return set()
+        # distributed.wait needs a default client; polling keeps this client private
+        deadline = time.monotonic() + timeout
+        while True:
+            done = {fut for fut in futures if fut.done()}
+            if done or time.monotonic() >= deadline:
+                return done
+            time.sleep(0.02)
 
     def restart(self) -> None:
         pass
 
     def close(self, abandon: bool = False) -> None:
+        pending = [fut for fut in self.futures if not fut.done()]
+        if pending:  # abandoned (Ctrl-C twice, or an error): do not leave work on the cluster
+            with contextlib.suppress(Exception):
+                self.client.cancel(pending)
         self.client.close()
 
 
@@ -370,7 +379,8 @@ class _Loop:
         self.writer, self.summary, self.progress, self.say = writer, summary, progress, say
         self.floor, self.simulate_fn = floor, simulate_fn
         self.stop = 0
-        self.attempts: dict[str, int] = {}
+        self.suspects: deque[PlannedRun] = deque()  # in flight when a worker died: re-run alone
+        self.alone: str | None = None  # the run id now running alone, if any
         if executor == "local":
             self.executor = LocalExecutor(max(int(jobs), 1))
         elif executor == "dask":
@@ -394,12 +404,15 @@ class _Loop:
         inflight: dict[Any, PlannedRun] = {}
         abandon = False
         try:
-            while self.queue or inflight:
-                while self.queue and not self.stop and len(inflight) < self.executor.slots:
+            while self.queue or self.suspects or inflight:
+                if self.suspects and not inflight and not self.stop:
+                    run = self.suspects.popleft()
+                    self.alone = run.run_id
+                    inflight[self._submit(run)] = run
+                while (self.queue and not self.suspects and self.alone is None and not self.stop
+                       and len(inflight) < self.executor.slots):
                     run = self.queue.popleft()
-                    fut = self.executor.submit(execute_run, run.run_id, run.config.model_dump(mode="json"),
-                                               self.simulate_fn, self.floor)
-                    inflight[fut] = run
+                    inflight[self._submit(run)] = run
                 if self.stop >= 2:
                     abandon = True
                     break
@@ -417,6 +430,8 @@ class _Loop:
                         continue
                     except Exception as exc:  # the executor lost the run (e.g. dask KilledWorker)
                         record = failed_record(run, f"{type(exc).__name__}: {exc}", traceback.format_exc())
+                    if run.run_id == self.alone:
+                        self.alone = None
                     self._finish(run, record)
                 if broken:
                     for run in inflight.values():
@@ -432,16 +447,21 @@ class _Loop:
             if main:
                 signal.signal(signal.SIGINT, previous)
             self.executor.close(abandon=abandon)
-            self.summary.not_run = len(self.queue) + len(inflight)
+            self.summary.not_run = len(self.queue) + len(self.suspects) + len(inflight)
             self.summary.interrupted = bool(self.stop)
 
+    def _submit(self, run: PlannedRun):
+        return self.executor.submit(execute_run, run.run_id, run.config.model_dump(mode="json"), self.simulate_fn,
+                                    self.floor)
+
     def _lost(self, run: PlannedRun) -> None:
-        """A worker process died while this run was in flight: retry it once, then record it failed."""
-        self.attempts[run.run_id] = self.attempts.get(run.run_id, 0) + 1
-        if self.attempts[run.run_id] < 2:
-            self.queue.appendleft(run)
+        """A worker died with this run in flight. Which run killed it is unknown, so each run in flight
+        is re-run alone; a run that kills its worker while running alone is recorded as failed."""
+        if run.run_id != self.alone:
+            self.suspects.append(run)
             return
-        self._finish(run, failed_record(run, "the worker process died while running this run (twice): "
+        self.alone = None
+        self._finish(run, failed_record(run, "the worker process died while running this run alone: "
                                               "it crashed or was killed (out of memory?)"))
 
     def _finish(self, run: PlannedRun, record: dict[str, Any]) -> None:

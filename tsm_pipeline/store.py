@@ -399,11 +399,14 @@ class ResultStore:
     >>> ts = store.timeseries(ok.run_id.iloc[0])     # DataFrame indexed by t
     """
 
-    def __init__(self, path: str | Path = DEFAULT_STORE):
+    def __init__(self, path: str | os.PathLike = DEFAULT_STORE):
         self.path = Path(path)
 
     def __repr__(self) -> str:
         return f"ResultStore({str(self.path)!r})"
+
+    def __fspath__(self) -> str:  # a ResultStore can be passed wherever a path is expected
+        return str(self.path)
 
     @property
     def shard_dir(self) -> Path:

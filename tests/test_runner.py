@@ -1,0 +1,190 @@
+"""The runner: workers return records, failures are recorded, resumption, Dask equivalence, Ctrl-C."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tsm_pipeline import ResultStore, Study, simulate
+from tsm_pipeline.runner import RunnerError, execute_run, floor_function, run_planned
+from tsm_pipeline.schemas import RunConfig
+from tsm_pipeline.study import run_id
+
+SHORT = {"simulation": {"t_final": 0.05}}
+
+
+def exploding_simulate(cfg: RunConfig):
+    """simulate(), except that the baseline raises (a stand-in for bad numerics in a worker)."""
+    if cfg.controller.kind == "zergeroglu":
+        raise FloatingPointError("deliberate failure of the baseline")
+    return simulate(cfg)
+
+
+def dying_simulate(cfg: RunConfig):
+    """simulate(), except that the baseline kills its worker process."""
+    if cfg.controller.kind == "zergeroglu":
+        os.kill(os.getpid(), signal.SIGKILL)
+    return simulate(cfg)
+
+
+def small_study(**kw) -> Study:
+    return Study(name=kw.pop("name", "small"), base=SHORT, grid={"controller.epsilon": [0.05, 0.5]},
+                 cases={"eq3.13-3.23": {"controller": {"kind": "tsm", "switching": "boundary_layer"}},
+                        "eq4.5": {"controller": {"kind": "zergeroglu"}}}, **kw)
+
+
+def quiet(_text):
+    pass
+
+
+def test_execute_run_returns_arrays_metrics_and_provenance():
+    cfg = RunConfig.model_validate(SHORT)
+    rec = execute_run(run_id(cfg), cfg.model_dump(mode="json"))
+    assert rec["status"] == "ok" and rec["run_id"] == run_id(cfg)
+    assert rec["arrays"]["q"].shape == (51, 3) and rec["arrays"]["t"][-1] == pytest.approx(0.05)
+    assert "torque_norm_l2" in rec["metrics"] and "floor_peak_torque" in rec["metrics"]
+    assert rec["diagnostics"] and all(v.shape[0] == 51 for v in rec["diagnostics"].values())
+    assert rec["host"] and rec["package_version"] and rec["canonical"].startswith("{")
+
+
+def test_execute_run_records_an_exception_as_failed():
+    cfg = RunConfig.model_validate({**SHORT, "controller": {"kind": "zergeroglu"}})
+    rec = execute_run(run_id(cfg), cfg.model_dump(mode="json"), exploding_simulate)
+    assert rec["status"] == "failed" and rec["error"].startswith("FloatingPointError: deliberate")
+    assert "exploding_simulate" in rec["traceback"] and rec["arrays"] == {}
+
+
+def test_execute_run_rejects_an_id_it_does_not_compute():
+    cfg = RunConfig.model_validate(SHORT)
+    rec = execute_run("0" * 16, cfg.model_dump(mode="json"))
+    assert rec["status"] == "failed" and "run id mismatch" in rec["error"]
+
+
+def test_a_missing_torque_floor_is_a_clear_error(monkeypatch):
+    import importlib
+
+    real = importlib.import_module
+
+    def fake(name, *a):
+        if name == "tsm_pipeline.torque_floor":
+            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
+        return real(name, *a)
+
+    monkeypatch.setattr(importlib, "import_module", fake)
+    with pytest.raises(RunnerError, match="torque_floor is missing.*--no-floor"):
+        floor_function()
+
+
+def test_small_study_on_two_workers_end_to_end(tmp_path):
+    study = small_study()
+    runs = study.expand()
+    store = ResultStore(tmp_path / "results.h5")
+    summary = run_planned(runs, store, jobs=2, simulate_fn=exploding_simulate, log=quiet)
+    assert (summary.ok, summary.failed, summary.to_run) == (2, 2, 4)
+    idx = store.index()
+    assert list(idx.run_id) == [r.run_id for r in runs]  # the study's order
+    assert list(idx.case) == [r.case for r in runs]
+    assert idx.set_index("run_id")["controller.epsilon"].to_dict() == {
+        r.run_id: r.config.controller.epsilon for r in runs}
+    status = idx.set_index("case").status
+    assert set(status["eq3.13-3.23"]) == {"ok"} and set(status["eq4.5"]) == {"failed"}
+    failed = idx[idx.status == "failed"].run_id.iloc[0]
+    assert "deliberate failure" in store.record(failed)["traceback"]
+    # stored data equal a simulation in this process
+    ok = [r for r in runs if r.case == "eq3.13-3.23"][0]
+    np.testing.assert_array_equal(store.timeseries(ok.run_id)[["q1", "q2", "q3"]].to_numpy(),
+                                  simulate(ok.config).q)
+    # a second run computes nothing and leaves the file alone; failed runs still count as failed
+    stamp = os.stat(store.path).st_mtime_ns
+    again = run_planned(runs, store, jobs=2, simulate_fn=exploding_simulate, log=quiet)
+    assert again.to_run == 0 and again.skipped == 2 and again.skipped_failed == 2 and again.any_failed
+    assert os.stat(store.path).st_mtime_ns == stamp
+    # --retry-failed runs the failed ones only
+    retried = run_planned(runs, store, jobs=2, retry_failed=True, log=quiet)
+    assert retried.to_run == 2 and retried.ok == 2 and not retried.any_failed
+    assert set(store.index().status) == {"ok"}
+
+
+@pytest.mark.slow
+def test_runs_in_flight_when_a_worker_dies_are_rerun_alone_and_only_the_killer_fails(tmp_path):
+    runs = small_study().expand()
+    store = ResultStore(tmp_path / "results.h5")
+    summary = run_planned(runs, store, jobs=2, simulate_fn=dying_simulate, log=quiet)
+    assert summary.ok == 2 and summary.failed == 2
+    idx = store.index()
+    assert set(idx[idx.status == "failed"].case) == {"eq4.5"}
+    assert all("worker process died while running this run alone" in e for e in idx[idx.status == "failed"].error)
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_same_ids_and_results(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    runs = small_study().expand()
+    local, remote = ResultStore(tmp_path / "local.h5"), ResultStore(tmp_path / "dask.h5")
+    run_planned(runs, local, jobs=2, log=quiet)
+    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        summary = run_planned(runs, remote, executor="dask", scheduler=cluster.scheduler_address, log=quiet)
+    assert summary.ok == 4
+    a, b = local.index(), remote.index()
+    assert list(a.run_id) == list(b.run_id)
+    metrics = [c for c in a.columns if c.startswith("metrics.")]
+    assert np.array_equal(a[metrics].to_numpy(float), b[metrics].to_numpy(float), equal_nan=True)
+    for rid in a.run_id:
+        assert local.timeseries(rid).equals(remote.timeseries(rid))
+        assert local.config(rid) == remote.config(rid)
+
+
+def test_dask_without_scheduler_is_an_error(tmp_path):
+    with pytest.raises(RunnerError, match="needs --scheduler"):
+        run_planned(small_study().expand(), tmp_path / "r.h5", executor="dask", log=quiet)
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_dispatch_keeps_completed_runs_and_says_how_to_resume(tmp_path):
+    spec = tmp_path / "slow.yaml"
+    spec.write_text("name: slow\nbase: {simulation: {t_final: 0.6}}\n"
+                    "grid: {controller.epsilon: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08]}\n")
+    store = tmp_path / "r.h5"
+    cmd = [str(Path(sys.executable).with_name("tsm")), "run", str(spec), "--store", str(store), "--jobs", "1",
+           "--no-floor"]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if " ok " in line:
+            break
+    os.killpg(proc.pid, signal.SIGINT)  # as a terminal does: the whole process group
+    rest = proc.stderr.read()
+    proc.wait(timeout=60)
+    assert proc.returncode == 130, "".join(lines) + rest
+    assert "to resume, run the same command again" in rest
+    done = len(ResultStore(store).index())
+    assert 1 <= done < 8
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert again.returncode == 0, again.stderr
+    assert f"{done} already complete" in again.stderr
+    assert len(ResultStore(store).index()) == 8
+
+
+def test_the_longest_runs_are_dispatched_first(tmp_path, monkeypatch):
+    import tsm_pipeline.runner as runner
+
+    order = []
+
+    class Recorder(runner.LocalExecutor):
+        def submit(self, fn, *args):
+            order.append(args[1]["simulation"]["dt"])
+            return super().submit(fn, *args)
+
+    monkeypatch.setattr(runner, "LocalExecutor", Recorder)
+    study = Study(name="dt", base=SHORT, zip=[{"simulation.dt": [1e-4, 1e-5, 5e-5],
+                                              "simulation.control_period": [1e-4, 1e-5, 5e-5]}])
+    run_planned(study.expand(), tmp_path / "r.h5", jobs=1, floor=False, log=quiet)
+    assert order == [1e-5, 5e-5, 1e-4]

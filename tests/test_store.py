@@ -1,0 +1,324 @@
+"""The HDF5 result store: typed index, time series, atomic commits that survive kill -9, the writer lock."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import h5py
+import numpy as np
+import pandas as pd
+import pytest
+
+from tsm_pipeline import ResultStore
+from tsm_pipeline.schemas import RunConfig
+from tsm_pipeline.store import StoreError, StoreLocked, Table
+from tsm_pipeline.study import run_id
+
+TESTS = os.path.dirname(os.path.abspath(__file__))
+
+
+def fake_record(i: int, n: int = 200, status: str = "ok", kind: str = "tsm") -> dict:
+    """A synthetic worker record whose arrays encode i (so data can be checked after a crash)."""
+    cfg = RunConfig.model_validate({"controller": {"kind": kind, "epsilon": 0.01 * (i + 1)},
+                                    "simulation": {"seed": i}})
+    t = np.arange(n) * 1e-3
+    arrays = {"t": t, "q": np.full((n, 3), float(i)), "qd": np.ones((n, 3)), "v": np.ones((n, 3)) * i,
+              "e": np.zeros((n, 3)), "e_hat": np.zeros((n, 3)), "s": np.zeros((n, 3)), "A": t * i,
+              "v_peak": np.ones(n), "cum": np.cumsum(np.ones((n, 3)), axis=0)}
+    ok = status != "failed"
+    rec = {"run_id": run_id(cfg), "config": cfg.model_dump(mode="json"), "status": status, "reason": None,
+           "t_stop": float(t[-1]), "steps": n, "sim_wall_time": 0.01, "run_time": 0.02, "host": "h",
+           "package_version": "0", "git_commit": None, "started": "s", "finished": "f",
+           "arrays": arrays if ok else {},
+           "metrics": {"torque_norm_l2": float(i), "max_abs_ee": 1e-3 * i} if ok else {},
+           "diagnostics": {"norm_J": t + i} if ok else {}}
+    if not ok:
+        rec.update(error="FloatingPointError: boom", traceback="Traceback ...\nFloatingPointError: boom")
+    return rec
+
+
+def commit(store: ResultStore, recs, study="st"):
+    with store.writer() as w:
+        for rec in recs:
+            w.add(rec)
+        w.set_study_members(study, [*w.members_of(study), *((r["run_id"], "c", 0) for r in recs)])
+
+
+def test_committed_runs_round_trip(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    recs = [fake_record(i) for i in range(3)]
+    commit(store, recs)
+    idx = store.index()
+    assert list(idx.run_id) == [r["run_id"] for r in recs]
+    assert list(idx.study) == ["st"] * 3 and list(idx.status) == ["ok"] * 3
+    assert idx["controller.epsilon"].tolist() == [0.01, 0.02, 0.03]
+    assert idx["metrics.torque_norm_l2"].tolist() == [0.0, 1.0, 2.0]
+    rid = recs[2]["run_id"]
+    ts = store.timeseries(rid)
+    assert ts.index.name == "t" and len(ts) == 200
+    assert list(ts.columns[:6]) == ["q1", "q2", "q3", "qd1", "qd2", "qd3"]
+    assert {"e_hat1", "s3", "A", "v_peak", "cum_v", "cum_v2", "cum_tv"} <= set(ts.columns)
+    np.testing.assert_array_equal(ts["q2"].to_numpy(), np.full(200, 2.0))
+    assert store.config(rid) == RunConfig.model_validate(recs[2]["config"])
+    assert store.metrics(rid) == {"torque_norm_l2": 2.0, "max_abs_ee": 2e-3}
+    np.testing.assert_array_equal(store.diagnostics(rid)["norm_J"].to_numpy(), recs[2]["diagnostics"]["norm_J"])
+    assert store.resolve(rid[:6]) == rid
+
+
+def test_index_columns_are_typed(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    commit(store, [fake_record(0), fake_record(1, kind="zergeroglu")])
+    idx = store.index()
+    assert idx["controller.epsilon"].dtype == np.float64
+    assert idx["simulation.seed"].dtype == np.int64
+    assert idx["steps"].dtype == np.int64
+    assert idx["controller.kind"].tolist() == ["tsm", "zergeroglu"]
+    assert pd.api.types.is_string_dtype(idx["controller.kind"])
+    # a bool that only the TSM branch has: nullable boolean, missing for the baseline
+    col = idx["controller.objective"]
+    assert pd.api.types.is_bool_dtype(col) and col.iloc[0] and col.isna().iloc[1]
+    # a float only the baseline has: NaN for TSM
+    assert np.isnan(idx["controller.K"].iloc[0]) and idx["controller.K"].iloc[1] == 245.0
+
+
+def test_table_round_trip_with_constants_missing_values_and_promotion(tmp_path):
+    t = Table().append([{"a": 1, "b": True, "c": "x", "d": 1.5}, {"a": 2, "b": False, "c": None}])
+    t = t.append([{"a": 3.5, "e": 7}])  # a: int -> float; e: new int column, missing before
+    with h5py.File(tmp_path / "t.h5", "w") as f:
+        t.to_h5(f.create_group("t"))
+    with h5py.File(tmp_path / "t.h5", "r") as f:
+        df = Table.from_h5(f["t"]).to_frame()
+    assert df["a"].tolist() == [1.0, 2.0, 3.5] and df["a"].dtype == np.float64
+    assert df["b"].tolist()[:2] == [True, False] and pd.isna(df["b"].iloc[2])
+    assert df["c"].tolist()[0] == "x" and pd.isna(df["c"].iloc[1])
+    assert df["e"].dtype == "Int64" and df["e"].isna().tolist() == [True, True, False]
+    one = Table().append([{"k": "same", "n": 4}] * 5)  # constant columns are stored once
+    with h5py.File(tmp_path / "c.h5", "w") as f:
+        one.to_h5(f.create_group("t"))
+        assert f["t/k"].shape == () and f["t/n"].shape == ()
+    with h5py.File(tmp_path / "c.h5", "r") as f:
+        df = Table.from_h5(f["t"]).to_frame()
+    assert df["k"].tolist() == ["same"] * 5 and df["n"].tolist() == [4] * 5 and df["n"].dtype == np.int64
+
+
+def test_a_run_is_invisible_until_its_commit(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    commit(store, [fake_record(0)])
+    with store.writer(max_age=1e9) as w:
+        w.add(fake_record(1))
+        assert len(store.index()) == 1  # buffered, not visible
+        w.commit()
+        assert len(store.runs()) == 2  # visible once committed
+    assert store.statuses()[fake_record(1)["run_id"]] == "ok"
+
+
+def test_failed_runs_keep_error_and_traceback(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    rec = fake_record(5, status="failed")
+    commit(store, [rec])
+    row = store.index().iloc[0]
+    assert row.status == "failed" and row.error == "FloatingPointError: boom"
+    assert "Traceback" in store.record(rec["run_id"])["traceback"]
+    with pytest.raises(StoreError, match="no time series"):
+        store.timeseries(rec["run_id"])
+
+
+def test_rewriting_a_run_replaces_its_row(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    failed = fake_record(1, status="failed")
+    commit(store, [fake_record(0), failed])
+    commit(store, [fake_record(1)], study="other")
+    runs = store.runs()
+    assert len(runs) == 2 and runs.set_index("run_id").loc[failed["run_id"], "status"] == "ok"
+    idx = store.index()  # the run is listed once per study it belongs to
+    assert sorted(idx[idx.run_id == failed["run_id"]].study) == ["other", "st"]
+
+
+def test_study_members_are_replaced_not_accumulated(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    a, b = fake_record(0), fake_record(1)
+    commit(store, [a, b])
+    with store.writer() as w:
+        w.set_study_members("st", [(b["run_id"], "only", 0)])
+    idx = store.index()
+    assert idx.run_id.tolist() == [b["run_id"]] and idx.case.tolist() == ["only"]
+    assert len(store.runs()) == 2  # the run stays in the store
+
+
+def test_a_commit_without_changes_does_not_touch_the_file(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    commit(store, [fake_record(0)])
+    before = os.stat(store.path).st_mtime_ns, os.stat(store.path).st_ino
+    with store.writer() as w:
+        w.set_study_members("st", w.members_of("st"))
+    assert (os.stat(store.path).st_mtime_ns, os.stat(store.path).st_ino) == before
+
+
+def test_missing_store_is_a_clear_error(tmp_path):
+    with pytest.raises(StoreError, match="no result store at"):
+        ResultStore(tmp_path / "nope.h5").index()
+
+
+def test_external_links_let_h5py_users_navigate_runs(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    rec = fake_record(3)
+    commit(store, [rec])
+    cwd = os.getcwd()
+    try:
+        os.chdir(tmp_path / "r.h5.shards")  # links are relative to the catalogue, not the cwd
+        with h5py.File(store.path, "r") as f:
+            assert f[f"runs/{rec['run_id']}/q"].shape == (200, 3)
+            assert f[f"runs/{rec['run_id']}"].attrs["status"] == "ok"
+    finally:
+        os.chdir(cwd)
+
+
+# --- crash safety ----------------------------------------------------------------------------
+
+WRITER = textwrap.dedent(
+    f"""
+    import sys
+    sys.path.insert(0, {TESTS!r})
+    from test_store import fake_record
+    from tsm_pipeline.store import ResultStore
+
+    store = ResultStore(sys.argv[1])
+    start, batches, per = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
+    with store.writer(max_age=1e9) as w:
+        for b in range(batches):
+            ids = []
+            for i in range(per):
+                rec = fake_record(start + b * per + i, n=int(sys.argv[5]))
+                ids.append(rec["run_id"])
+                w.add(rec)
+            w.set_study_members("st", [*w.members_of("st"), *((rid, "c", 0) for rid in ids)])
+            w.commit()
+            print("committed", " ".join(ids), flush=True)
+    """
+)
+
+
+def writer_process(path, start, batches, per, n, fault=None):
+    env = dict(os.environ)
+    env.pop("TSM_STORE_FAULT", None)
+    if fault:
+        env["TSM_STORE_FAULT"] = fault
+    return subprocess.Popen([sys.executable, "-c", WRITER, str(path), str(start), str(batches), str(per), str(n)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+
+
+def check_store(store: ResultStore, expected_ids: list[str]) -> None:
+    """The store opens, lists exactly ``expected_ids`` and every run's data is intact."""
+    idx = store.index()
+    assert sorted(idx.run_id) == sorted(expected_ids)
+    for rid in expected_ids:
+        i = int(store.config(rid).simulation.seed)
+        ts = store.timeseries(rid)
+        assert (ts["q1"] == float(i)).all() and (ts["v3"] == float(i)).all()
+
+
+@pytest.mark.parametrize("point", ["commit", "shard", "shard-written", "shard-renamed", "catalogue",
+                                   "catalogue-written", "catalogue-replaced"])
+def test_kill_9_during_a_commit_never_corrupts_committed_runs(tmp_path, point):
+    store = ResultStore(tmp_path / "r.h5")
+    proc = writer_process(store.path, 0, 3, 4, 300, fault=f"{point}:2")  # dies in the 2nd commit
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == -signal.SIGKILL, err
+    committed = [rid for line in out.splitlines() for rid in line.split()[1:]]
+    assert len(committed) == 4  # only the first batch was reported committed
+    second = [fake_record(i)["run_id"] for i in range(4, 8)]
+    # after os.replace the second batch is published even though the writer never said so
+    check_store(store, committed + (second if point == "catalogue-replaced" else []))
+    # the lock died with the writer; the next writer cleans up and carries on
+    proc = writer_process(store.path, 100, 1, 2, 50)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    later = out.split()[1:]
+    check_store(store, committed + (second if point == "catalogue-replaced" else []) + later)
+    leftovers = [p.name for p in tmp_path.rglob("*") if p.name.endswith((".partial", ".tmp.h5"))]
+    assert not leftovers
+    shards = {p.name for p in store.shard_dir.glob("*.h5")}
+    with h5py.File(store.path, "r") as f:
+        referenced = {name.split("/")[-1] for name in f["meta/shards"].asstr()[()]}
+    assert shards == referenced  # the orphan shard of the killed writer was removed
+
+
+@pytest.mark.slow
+def test_kill_9_at_random_times_keeps_every_reported_commit(tmp_path):
+    rng = random.Random(20261213)
+    store = ResultStore(tmp_path / "r.h5")
+    reported: list[str] = []
+    start = 0
+    for _ in range(6):
+        proc = writer_process(store.path, start, 50, 3, 2000)
+        time.sleep(rng.uniform(0.8, 2.0))  # imports take ~0.7 s; kills land mid-commit or between commits
+        proc.send_signal(signal.SIGKILL)
+        out, _ = proc.communicate(timeout=60)
+        reported += [rid for line in out.splitlines() if line.startswith("committed") for rid in line.split()[1:]]
+        start += 150
+        idx = store.index() if store.exists() else pd.DataFrame({"run_id": []})
+        stored = set(idx.run_id)
+        assert set(reported) <= stored  # nothing reported committed is lost
+        assert len(stored) % 3 == 0  # only whole batches are ever visible
+    check_store(store, sorted(set(store.index().run_id)))
+    assert reported
+
+
+# --- the lock --------------------------------------------------------------------------------
+
+
+def test_a_second_writer_stops_at_once_with_a_clear_message(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    with store.writer():
+        with pytest.raises(StoreLocked, match=r"being written by another tsm run \(pid \d+ .*--wait"):
+            store.writer().__enter__()
+        assert store.lock_path.read_text().startswith(f"pid {os.getpid()}")
+
+
+def test_a_waiting_writer_proceeds_when_the_lock_is_released(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    first = store.writer()
+    first.__enter__()
+    threading.Timer(0.5, first.__exit__, (None, None, None)).start()
+    waited = []
+    t0 = time.monotonic()
+    with store.writer(wait=True, on_wait=waited.append) as w:
+        w.add(fake_record(0))
+    assert time.monotonic() - t0 >= 0.4 and waited
+    with store.writer():
+        pass
+    first.__enter__()
+    try:
+        with pytest.raises(StoreLocked, match="gave up after 0.3 s"):
+            store.writer(wait=0.3).__enter__()
+    finally:
+        first.__exit__(None, None, None)
+
+
+def test_readers_do_not_need_the_lock(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    commit(store, [fake_record(0)])
+    with store.writer():
+        assert len(store.index()) == 1
+        assert run_id(store.config(store.index().run_id[0])) == store.index().run_id[0]
+
+
+def test_the_lock_of_a_killed_writer_is_released(tmp_path):
+    store = ResultStore(tmp_path / "r.h5")
+    script = "import sys, time\nfrom tsm_pipeline import ResultStore\nw = ResultStore(sys.argv[1]).writer()\n" \
+             "w.__enter__(); print('locked', flush=True); time.sleep(60)"
+    proc = subprocess.Popen([sys.executable, "-c", script, str(store.path)], stdout=subprocess.PIPE, text=True)
+    assert proc.stdout.readline().strip() == "locked"
+    with pytest.raises(StoreLocked):
+        store.writer().__enter__()
+    proc.kill()
+    proc.wait()
+    with store.writer():
+        pass
