@@ -1,0 +1,256 @@
+"""Continuous-time reference of the closed loop that ``simulator.simulate_loop`` discretises.
+
+The fixed-step simulator holds the control v over each control period (zero-order hold),
+integrates the plant (2.1) with RK4, the integral term of s (3.10) by forward Euler and the
+Levant differentiators (3.27)-(3.28) by explicit Euler. Here the SAME closed loop is one ODE
+
+    x = (q, qd, int_s, y0, y1, z0, z1),   dx/dt = F(t, x)
+
+with the controller evaluated continuously inside F (no hold), and is handed to an adaptive
+integrator (``scipy.integrate.solve_ivp``). F is assembled from the core's own compiled kernels
+(``desired_into``, ``extended_kinematics_into``, ``tsm_control_into``, ``zergeroglu_control_into``,
+``accel``, ``levant_step``, ``bound_E``) and the parameter records of ``api.compile_config``, so it is
+the same model, controller and bounds, step by step; only the time discretisation differs:
+
+    q'     = qd
+    qd'    = M^-1 (v - C qd - G - D)                              (2.1), (2.3)
+    int_s' = w = lambda0 sig(e)^alpha1 + lambda1 sig(e')^alpha2   (3.10)      [TSM only]
+    y0', y1', z0', z1' of (3.27)-(3.28), L = Lambda_max (||v|| + E)            [velocities: differentiator]
+
+It is used by ``tests/test_solve_ivp_crosscheck.py`` (the fixed-step simulator converges to it as
+the step shrinks) and by ``benchmarks/bench_sim.py`` (the cost of a naive adaptive integration).
+Noise-free runs only: a measurement-noise path is defined on the control grid, not in continuous time.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .api import as_config, compile_config
+from .bounds import bound_E
+from .differentiator import levant_step
+from .dynamics import accel
+from .kinematics import extended_jacobian_dq_into, extended_kinematics_into, link_angles_into, tail_sums_into
+from .params import TSM
+from .schemas import RunConfig
+from .trajectories import desired_into
+from .tsm import tsm_control_into
+from .zergeroglu import zergeroglu_control_into
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """Slices of the ODE state x: q, qd (3 each), the integral of s (nt), y0, y1 (3), z0, z1 (nt)."""
+
+    q: slice
+    qd: slice
+    integral: slice
+    y0: slice
+    y1: slice
+    z0: slice
+    z1: slice
+    size: int
+
+
+def state_layout(kind: int, with_objective: bool, differentiator: bool) -> StateLayout:
+    """Layout of x for a controller kind (params.TSM / ZERGEROGLU) and its options."""
+    is_tsm = kind == TSM
+    nt = (3 if with_objective else 2) if is_tsm else 0
+    ny = 3 if differentiator else 0
+    nz = nt if differentiator else 0
+    edges = np.cumsum([0, 3, 3, nt, ny, ny, nz, nz])
+    s = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+    return StateLayout(*s, size=int(edges[-1]))
+
+
+def _frobenius(A: np.ndarray) -> float:
+    return float(math.sqrt(np.sum(A * A)))
+
+
+def make_closed_loop(records: tuple) -> tuple[Any, np.ndarray, StateLayout]:
+    """The closed-loop vector field F(t, x), its initial state x(0) and the state layout.
+
+    Parameters
+    ----------
+    records : tuple
+        ``(kind, Model, Bounds, Diff, Tsm, Zerg, Sim)`` as returned by ``api.compile_config``.
+        ``Sim`` is only checked for noise (the horizon is the caller's).
+
+    Returns
+    -------
+    rhs : callable ``rhs(t, x) -> dx/dt``, x of shape (size,)
+    x0 : (size,) initial state, as the simulator's k = 0 step initialises it
+    layout : StateLayout
+    """
+    kind, m, bnd, dif, tsm, zp, sim = records
+    if sim.noise:
+        raise ValueError("the continuous-time reference is defined for noise-free runs only")
+    n = 3
+    is_tsm = kind == TSM
+    with_obj = bool(is_tsm and tsm.with_objective)
+    nt = 3 if with_obj else 2
+    lay = state_layout(kind, with_obj, dif.enabled)
+    use_est = bool(dif.enabled and dif.use_estimates)
+    # scratch, allocated once per closed loop (as in simulate_loop)
+    c, s_ = np.empty(n), np.empty(n)
+    Sx, Sy, N, dN = np.empty(n), np.empty(n), np.empty(n), np.empty((n, n))
+    f, J = np.empty(n), np.empty((n, n))
+    fh, J_hat, dJ_hat = np.empty(n), np.empty((n, n)), np.empty((n, n, n))
+    p, pd, pdd = np.empty(2), np.empty(2), np.empty(2)
+    pdd_task = np.zeros(nt)
+    w, s, v, r = np.empty(nt), np.empty(n), np.empty(n), np.empty(n)
+    Z, qr, ar = np.empty((4, n, n)), np.empty(n), np.empty(n)
+
+    def true_task(t, q, qd):
+        """True task error e = f(q, X) - (p_d, 0) and its rate (the task-space sensor of NOTES.md)."""
+        desired_into(m.traj_kind, m.traj_params, t, p, pd, pdd)
+        link_angles_into(q, c, s_)
+        extended_kinematics_into(c, s_, m.X, q, m.q_rest, m.cK, m.normalized, True, Sx, Sy, N, dN, f, J)
+        e = np.array([f[0] - p[0], f[1] - p[1], f[2]])
+        ed = J @ qd
+        ed[:2] -= pd
+        return e, ed
+
+    def rhs(t, x):
+        q, qd = x[lay.q], x[lay.qd]
+        e_true, ed_true = true_task(t, q, qd)
+        # what the controller sees (simulate_loop, step 2)
+        q_used = x[lay.y0] if use_est else q
+        qd_used = x[lay.y1] if dif.enabled else qd
+        e_used = x[lay.z0] if use_est else e_true[:nt]
+        ed_used = x[lay.z1] if dif.enabled else ed_true[:nt]
+        link_angles_into(q_used, c, s_)
+        dx = np.empty_like(x)
+        if is_tsm:
+            extended_kinematics_into(c, s_, m.X_hat, q_used, m.q_rest, m.cK, m.normalized, with_obj,
+                                     Sx, Sy, N, dN, fh, J_hat)
+            nJ = ndJ = 0.0
+            if tsm.true_norms:
+                extended_jacobian_dq_into(Sx, Sy, q_used, m.q_rest, m.cK, m.normalized, with_obj, dJ_hat)
+                nJ, ndJ = _frobenius(J_hat[:nt]), _frobenius(dJ_hat[:nt])
+            pdd_task[0], pdd_task[1] = pdd[0], pdd[1]
+            integral = np.ascontiguousarray(x[lay.integral])
+            tsm_control_into(q_used, qd_used, e_used, ed_used, pdd_task, integral, J_hat[:nt], nJ, ndJ,
+                             tsm, bnd, m.q_init, m.q_rest, w, s, v)
+            dx[lay.integral] = w  # d/dt of the integral term of (3.10)
+        else:
+            tail_sums_into(c, s_, zp.X_model, Sx, Sy)
+            zergeroglu_control_into(q_used, qd_used, Sx, Sy, p, pd, pdd, zp, m.q_init, m.q_rest, m.cK,
+                                    Z, qr, ar, r, v)
+        # plant (2.1) under the continuously evaluated torque
+        dx[lay.q] = qd
+        dx[lay.qd] = accel(q[0], q[1], q[2], qd[0], qd[1], qd[2], v, m.Y, m.d, m.q_init)
+        if dif.enabled:
+            # (3.27)-(3.28): one Euler step of unit length from x is exactly the vector field at x
+            E = bound_E(q_used, qd_used, m.q_init, bnd.dbar, bnd.c1, bnd.c2)
+            L = bnd.Lambda_max * (math.sqrt(float(v @ v)) + E)
+            _levant_rate(x[lay.y0], x[lay.y1], q, L, dif.l0q, dif.l1q, dx[lay.y0], dx[lay.y1])
+            if is_tsm:
+                _levant_rate(x[lay.z0], x[lay.z1], e_true[:nt], L, dif.l0e, dif.l1e, dx[lay.z0], dx[lay.z1])
+        return dx
+
+    x0 = np.zeros(lay.size)
+    x0[lay.q], x0[lay.qd] = m.q_init, m.qd_init
+    if dif.enabled:
+        e0, ed0 = true_task(0.0, x0[lay.q], x0[lay.qd])
+        x0[lay.y0] = m.q_init
+        x0[lay.y1] = 0.0 if dif.zero_init else m.qd_init
+        x0[lay.z0] = e0[: lay.z0.stop - lay.z0.start]
+        x0[lay.z1] = 0.0 if dif.zero_init else ed0[: lay.z1.stop - lay.z1.start]
+    return rhs, x0, lay
+
+
+def _levant_rate(y0, y1, f, L, lam0, lam1, out0, out1):
+    """(y0', y1') of (3.27) from the core's Euler step: levant_step with h = 1 advances by the rate."""
+    a, b = np.array(y0, float), np.array(y1, float)
+    levant_step(a, b, np.ascontiguousarray(f, dtype=float), L, lam0, lam1, 1.0)
+    out0[:] = a - y0
+    out1[:] = b - y1
+
+
+@dataclass(frozen=True)
+class ReferenceSolution:
+    """Result of ``solve_reference``.
+
+    t : (K,) output times [s]; q, qd : (K, 3) joint positions [rad] and velocities [rad/s];
+    x : (K, size) full ODE state (layout in ``layout``); nfev : RHS evaluations;
+    wall_time : seconds in ``solve_ivp``; success, message : of the solver;
+    t_reached : the horizon, or, when ``max_nfev`` stopped the solver, the furthest time it
+    evaluated (the end of its latest step, accepted or not) [s]; t, q, qd, x then hold only the
+    stage state there.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    x: np.ndarray
+    layout: StateLayout
+    nfev: int
+    wall_time: float
+    success: bool
+    message: str
+    t_reached: float
+
+
+def solve_reference(config: RunConfig | dict, t_final: float | None = None, t_eval=None, method: str = "RK45",
+                    rtol: float = 1e-6, atol: float = 1e-9, max_nfev: int | None = None,
+                    **solver_options) -> ReferenceSolution:
+    """Integrate the continuous-time closed loop of ``config`` over [0, t_final] with ``solve_ivp``.
+
+    Parameters
+    ----------
+    config : RunConfig or dict
+        The run (noise-free). Its ``simulation`` section is ignored except for the noise check.
+    t_final : float, optional
+        Horizon [s]; default ``config.simulation.t_final``.
+    t_eval : array_like, optional
+        Output times [s]; default the integrator's own steps.
+    method, rtol, atol, solver_options
+        Passed to ``scipy.integrate.solve_ivp``.
+    max_nfev : int, optional
+        Stop after this many RHS evaluations. An adaptive explicit method crawls on a sliding mode
+        (the unit-vector switching of (3.12), the differentiators' sign(y0 - q)), so a budget keeps
+        a naive integration from running for hours; the result then says how far it got.
+    """
+    cfg = as_config(config)
+    rhs, x0, lay = make_closed_loop(compile_config(cfg))
+    T = float(cfg.simulation.t_final if t_final is None else t_final)
+    count = [0]
+    last = [0.0, x0]
+
+    def counted(t, x):
+        count[0] += 1
+        if max_nfev is not None and count[0] > max_nfev:
+            raise _BudgetExhausted
+        if t >= last[0]:  # the furthest point evaluated: for RK45 the FSAL stage of the latest step
+            last[0], last[1] = t, x
+        return rhs(t, x)
+
+    start = time.perf_counter()
+    try:
+        sol = solve_ivp(counted, (0.0, T), x0, method=method, t_eval=t_eval, rtol=rtol, atol=atol,
+                        **solver_options)
+    except _BudgetExhausted:
+        wall = time.perf_counter() - start
+        x = np.asarray(last[1])[None, :]
+        return ReferenceSolution(
+            t=np.array([last[0]]), q=x[:, lay.q], qd=x[:, lay.qd], x=x, layout=lay, nfev=count[0] - 1,
+            wall_time=wall, success=False, message=f"stopped after max_nfev = {max_nfev} RHS evaluations",
+            t_reached=float(last[0]),
+        )
+    wall = time.perf_counter() - start
+    return ReferenceSolution(
+        t=sol.t, q=sol.y[lay.q].T, qd=sol.y[lay.qd].T, x=sol.y.T, layout=lay, nfev=int(sol.nfev),
+        wall_time=wall, success=bool(sol.success), message=str(sol.message),
+        t_reached=float(sol.t[-1]) if sol.t.size else 0.0,
+    )
+
+
+class _BudgetExhausted(Exception):
+    """Raised inside the RHS when ``max_nfev`` is reached."""
