@@ -1,0 +1,214 @@
+"""Ablations: with and without A, the boundary-layer epsilon, the measurement-noise level."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from .catalog import C45, C329, FLOOR_COLOR, controller_color, label_order
+from .data import group
+from .doc import Block, Figure, Table
+from .runs import Context
+from .style import GRID, WIDE, note, report_style, save
+from .tables import metrics_table
+
+METRIC_LABELS = {
+    "torque_norm_l2": "torque norm, L2 reading [N m s$^{1/2}$]",
+    "torque_norm_integral": "torque norm, integral reading [N m s]",
+    "max_abs_ee": "max $|e^e|$ over [5, 9] [m]",
+    "max_abs_ea": "max $|e^a|$ over [5, 9] [1/rad]",
+    "mean_A": "mean of $A$ over [5, 9]",
+    "chattering_index": "chattering index [N m/s]",
+}
+
+
+def loglog_slope(x: np.ndarray, y: np.ndarray) -> float:
+    """Least-squares slope of log y against log x over the positive, finite points (nan if < 2)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    ok = (x > 0) & (y > 0) & np.isfinite(x) & np.isfinite(y)
+    if ok.sum() < 2 or np.unique(x[ok]).size < 2:
+        return math.nan
+    return float(np.polyfit(np.log10(x[ok]), np.log10(y[ok]), 1)[0])
+
+
+def _labels(df: pd.DataFrame) -> list[str]:
+    return sorted(set(df["label"]), key=lambda s: (label_order(s), s))
+
+
+def _floor_lines(ax, df: pd.DataFrame, metric: str) -> None:
+    col = {"torque_norm_l2": "floor_torque_norm_l2", "torque_norm_integral": "floor_torque_norm_integral"}.get(metric)
+    if col and col in df and df[col].notna().any():
+        ax.axhline(float(df[col].dropna().iloc[0]), color=FLOOR_COLOR, ls="--", lw=1.0, label="perfect-tracker floor")
+
+
+def _failed_note(df: pd.DataFrame) -> str:
+    bad = df[df["status"] != "ok"]
+    return "" if not len(bad) else f" {len(bad)} run(s) did not complete and are not plotted (see the table)."
+
+
+# --- with and without A ----------------------------------------------------------------------
+
+
+def objective_section(ctx: Context) -> list[Block]:
+    df = ctx.study("ablation_objective")
+    ok = df[df["status"] == "ok"]
+    metrics = ["torque_norm_l2", "max_abs_ea", "max_abs_ee", "mean_A"]
+    with report_style():
+        fig, axes = plt.subplots(2, 2, figsize=(8.0, 5.6))
+        for ax, m in zip(axes.ravel(), metrics, strict=True):
+            for lab in _labels(ok):
+                g = ok[ok["label"] == lab].groupby("x_hat_error")[m].median()
+                with_a = bool(ok[ok["label"] == lab]["with_objective"].iloc[0])
+                ax.plot(g.index, g.to_numpy(), "o-", color=controller_color(lab),
+                        label=f"{lab} ({'with' if with_a else 'without'} A)")
+            if m != "mean_A":
+                ax.set_yscale("log")
+            if m == "torque_norm_l2":
+                _floor_lines(ax, ok, m)
+            ax.set_xlabel("$\\|\\hat X - X\\|_2$ [m]")
+            ax.set_ylabel(METRIC_LABELS[m])
+        axes[0, 0].legend()
+        fig.suptitle("With and without the objective A, across errors of the estimated link lengths")
+        png = save(fig, ctx.fig_dir, "ablation_objective")
+        ctx.figures.append("ablation_objective")
+    rows = []
+    for (xe, with_a), g in ok.groupby(["x_hat_error", "with_objective"]):
+        rows.append({"||X_hat - X|| [m]": float(xe), "A": "with" if with_a else "without",
+                     "controller": ", ".join(sorted(set(g["label"]))),
+                     **{METRIC_LABELS[m].replace("$", ""): float(g[m].median()) for m in
+                        ["torque_norm_integral", *metrics]}})
+    table = Table(list(rows[0]) if rows else ["||X_hat - X|| [m]"], rows,
+                  "With and without A (median over the runs of each point)", key="ablation_objective")
+    return [Figure([png], "Torque norm, max |e^a|, max |e^e| and the mean of A over [5, 9] against the error of the "
+                          "estimated link lengths X_hat, with A ((3.12)-(3.13)) and without ((3.25)-(3.26))."
+                   + _failed_note(df), key="ablation_objective"), table,
+            metrics_table(df, "Every run of `ablation_objective`", key="runs_ablation_objective")]
+
+
+# --- epsilon ---------------------------------------------------------------------------------
+
+
+def epsilon_section(ctx: Context) -> list[Block]:
+    df = ctx.study("ablation_epsilon")
+    ok = df[(df["status"] == "ok") & df["epsilon"].notna()]
+    slopes = []
+    with report_style():
+        fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.8))
+        for lab in _labels(ok):
+            g = ok[ok["label"] == lab].groupby("epsilon").median(numeric_only=True)
+            eps = g.index.to_numpy(float)
+            c = controller_color(lab)
+            ee = g["max_abs_ee"].to_numpy()
+            k = loglog_slope(eps, ee)
+            slopes.append((lab, k, eps, ee))
+            axes[0].loglog(eps, ee, "o-", color=c, label=f"{lab}: max $|e^e|$, fitted slope {k:.2f}")
+            axes[0].loglog(eps, g["max_abs_ea"].to_numpy(), "s--", color=c, ms=4, lw=1, label=f"{lab}: max $|e^a|$")
+            if np.isfinite(k):
+                p = np.polyfit(np.log10(eps), np.log10(ee), 1)
+                axes[0].loglog(eps, 10 ** np.polyval(p, np.log10(eps)), ":", color=FLOOR_COLOR, lw=1)
+            axes[1].loglog(eps, g["chattering_index"].to_numpy(), "o-", color=c, label=lab)
+            axes[2].loglog(eps, g["torque_norm_l2"].to_numpy(), "o-", color=c, label=f"{lab}, L2 reading")
+            axes[2].loglog(eps, g["torque_norm_integral"].to_numpy(), "s--", color=c, ms=4, lw=1,
+                           label=f"{lab}, integral reading")
+        for m in ("torque_norm_l2", "torque_norm_integral"):
+            _floor_lines(axes[2], ok, m)
+        axes[0].set_ylabel("steady-state error over [5, 9] [m, 1/rad]")
+        axes[1].set_ylabel(METRIC_LABELS["chattering_index"])
+        axes[2].set_ylabel("torque norm over [1, 9]")
+        for ax in axes:
+            ax.set_xlabel("boundary-layer width $\\epsilon$ [m/s]")
+            ax.legend(fontsize=7.5)
+        fig.suptitle("Boundary layer (3.23): error, chattering and torque against epsilon")
+        png = save(fig, ctx.fig_dir, "ablation_epsilon")
+        ctx.figures.append("ablation_epsilon")
+    rows = []
+    for lab, k, eps, ee in slopes:
+        local = [loglog_slope(eps[i:i + 2], ee[i:i + 2]) for i in range(len(eps) - 1)]
+        rows.append({"controller": lab, "epsilon range": f"{eps.min():g} .. {eps.max():g}",
+                     "decades": float(np.log10(eps.max() / eps.min())) if eps.size else math.nan,
+                     "fitted slope of max |e^e|": k,
+                     "local slopes (between neighbours)": ", ".join(f"{s:.2f}" for s in local)})
+    table = Table(["controller", "epsilon range", "decades", "fitted slope of max |e^e|",
+                   "local slopes (between neighbours)"], rows,
+                  "Remark 5: the steady-state error against epsilon (log-log slopes)", key="epsilon_slopes")
+    return [Figure([png], "Left: max |e^e| (and max |e^a|) over [5, 9] against epsilon, with the fitted log-log line "
+                          "(dotted); Remark 5 predicts the error shrinks with epsilon. Middle: chattering index. "
+                          "Right: torque norms, with the perfect-tracker floor (dashed)." + _failed_note(df),
+                   key="ablation_epsilon"), table,
+            metrics_table(df, "Every run of `ablation_epsilon`", key="runs_ablation_epsilon")]
+
+
+# --- noise level -----------------------------------------------------------------------------
+
+
+def _estimation_error(ctx: Context, run_id: str) -> float:
+    """max over [5, 9] of ||e_hat^e - e^e||: how far the controller's task error is from the truth."""
+    ts = ctx.ts(run_id)
+    t = ts.index.to_numpy(float)
+    sel = (t >= 5.0) & (t <= 9.0)
+    e, eh = group(ts, "e")[sel, :2], group(ts, "e_hat")[sel, :2]
+    return float(np.linalg.norm(eh - e, axis=1).max()) if e.size else math.nan
+
+
+def noise_section(ctx: Context) -> list[Block]:
+    df = ctx.study("ablation_noise")
+    ok = df[df["status"] == "ok"].copy()
+    ok["estimation_error"] = [_estimation_error(ctx, rid) for rid in ok["run_id"]]
+    panels = [("max_abs_ee", "true max $|e^e|$ over [5, 9] [m]"),
+              ("estimation_error", "max $\\|\\hat e^e - e^e\\|$ over [5, 9] [m]"),
+              ("torque_norm_l2", METRIC_LABELS["torque_norm_l2"])]
+    rows = []
+    with report_style():
+        fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.9))
+        for ax, (m, ylabel) in zip(axes, panels, strict=True):
+            for lab in _labels(ok):
+                sub = ok[ok["label"] == lab]
+                noisy = sub[sub["noise_level"] > 0]
+                g = noisy.groupby("noise_level")[m]
+                lvl, med = g.median().index.to_numpy(float), g.median().to_numpy(float)
+                lo, hi = g.min().to_numpy(float), g.max().to_numpy(float)
+                c = controller_color(lab)
+                k = loglog_slope(lvl, med)
+                ax.fill_between(lvl, lo, hi, color=c, alpha=0.2, lw=0)
+                ax.loglog(lvl, med, "o-", color=c, label=f"{lab}: median, slope {k:.2f}")
+                clean = sub[sub["noise_level"] == 0][m]
+                if len(clean):
+                    ax.axhline(float(clean.median()), color=c, ls=":", lw=1, label=f"{lab}: noise-free")
+                if m != "torque_norm_l2":
+                    rows.append({"controller": lab, "error": ylabel.replace("$", "").replace("\\", ""),
+                                 "levels": len(lvl), "seeds per level": int(g.size().min()) if len(lvl) else 0,
+                                 "fitted slope": k,
+                                 "slope, upper half of the levels": loglog_slope(lvl[len(lvl) // 2:],
+                                                                                 med[len(lvl) // 2:])})
+            if m != "torque_norm_l2" and len(ok):
+                x = np.array(sorted(ok.loc[ok["noise_level"] > 0, "noise_level"].unique()))
+                if x.size >= 2:
+                    y0 = float(ok[ok["noise_level"] == x[-1]][m].median())
+                    for order, ls in ((0.5, (0, (1, 2))), (1.0, (0, (4, 2)))):
+                        ax.loglog(x, y0 * (x / x[-1]) ** order, color="0.45", ls=ls, lw=1,
+                                  label=f"O($\\rho^{{{order:g}}}$) reference")
+            ax.set_xlabel("white-noise standard deviation $\\rho$ [rad, m]")
+            ax.set_ylabel(ylabel)
+            ax.legend(fontsize=7)
+        if not len(ok):
+            note(axes[0], "no complete runs")
+        fig.suptitle("Measurement-noise level: median over seeds, band = min..max")
+        png = save(fig, ctx.fig_dir, "ablation_noise")
+        ctx.figures.append("ablation_noise")
+    cols = ["controller", "error", "levels", "seeds per level", "fitted slope", "slope, upper half of the levels"]
+    table = Table(cols,
+                  rows, "Noise level: fitted log-log slopes (the paper: ||e_hat|| <= L_e O(rho) + O(gamma), "
+                  "velocity estimates O(rho^(1/2)))", key="noise_slopes")
+    text = ("The true tracking error and the error of the controller's own task-error signal against the "
+            f"white-noise level, for {C329} and {C45}: median over seeds (line) and min..max (band), with "
+            "O(rho^(1/2)) and O(rho) references through the largest level. The paper's orders are for the "
+            "differentiators' estimates (Sec. 3, after (3.28)): positions O(rho), velocities O(rho^(1/2))."
+            + _failed_note(df))
+    return [Figure([png], text, key="ablation_noise"), table,
+            metrics_table(df, "Every run of `ablation_noise`", key="runs_ablation_noise")]
+
+
+__all__ = ["epsilon_section", "loglog_slope", "noise_section", "objective_section", "WIDE", "GRID"]

@@ -1,0 +1,109 @@
+"""The "as printed" variants of NOTES.md, each beside its default, with the consequence in one line."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from .catalog import FLOOR_COLOR, controller_color
+from .data import group
+from .doc import Block, Figure, Para, Table
+from .runs import Context
+from .style import report_style, save
+from .tables import metrics_table, status_text
+
+COMPARED = [("torque_norm_l2", "torque norm (L2)"), ("torque_norm_integral", "torque norm (integral)"),
+            ("max_abs_ee", "max |e^e|"), ("max_abs_ea", "max |e^a|"), ("peak_torque", "peak ||v||"),
+            ("mean_A", "mean A")]
+
+
+def _option_distance(a: str, b: str) -> int:
+    sa, sb = set(filter(None, a.split("; "))), set(filter(None, b.split("; ")))
+    return len(sa ^ sb)
+
+
+def default_of(ctx: Context, row: pd.Series) -> pd.Series | None:
+    """The closest run with every as-printed switch at its default: same study first, then the whole store."""
+    for pool in (ctx.study(row["study"]), ctx.runs):
+        cand = pool[(pool["variant"] == "") & (pool["label"] == row["label"]) & pool["status"].isin(["ok", "diverged"])]
+        if len(cand):
+            dist = cand["options"].map(lambda o: _option_distance(o, row["options"]))
+            return cand.loc[dist.idxmin()]
+    return None
+
+
+def _min_abs_det(ctx: Context, run_id: str) -> float:
+    try:
+        return float(np.abs(ctx.diag(run_id)["det_J"].to_numpy(float)).min())
+    except Exception:  # no diagnostics stored or recomputable
+        return math.nan
+
+
+def consequence(ctx: Context, var: pd.Series, base: pd.Series | None) -> str:
+    """One line: what the switch does to the run."""
+    if var["status"] != "ok":
+        return status_text(var)
+    if base is None:
+        return "completes; no default run to compare with"
+    parts = []
+    for col, name in COMPARED:
+        a, b = float(var[col]), float(base[col])
+        if math.isfinite(a) and math.isfinite(b) and b and (a / b > 1.25 or a / b < 0.8):
+            parts.append(f"{name} {a:.3g} vs {b:.3g} (x{a / b:.3g})")
+    da, db = _min_abs_det(ctx, var["run_id"]), _min_abs_det(ctx, base["run_id"])
+    if math.isfinite(da) and math.isfinite(db) and da < 0.2 * db:
+        parts.append(f"min |det J| {da:.2g} vs {db:.2g} (near-singular extended Jacobian)")
+    return "completes; " + ("; ".join(parts) if parts else "within 25% of the default on every metric")
+
+
+def variants_figure(ctx: Context, pairs: list[tuple[pd.Series, pd.Series | None]]) -> str:
+    n = len(pairs)
+    with report_style():
+        fig, axes = plt.subplots(n, 2, figsize=(9.0, 2.3 * n + 0.6), squeeze=False, sharex=True)
+        for (var, base), (ax_e, ax_v) in zip(pairs, axes, strict=True):
+            for row, style in ((base, "-"), (var, "--")):
+                if row is None or row["status"] not in ("ok", "diverged"):
+                    continue
+                ts = ctx.ts(row["run_id"])
+                t = ts.index.to_numpy(float)
+                is_var = row is var
+                c = FLOOR_COLOR if is_var else controller_color(row["label"])
+                name = f"as printed: {var['variant']}" if is_var else "default"
+                ax_e.semilogy(t, np.linalg.norm(group(ts, "e")[:, :2], axis=1), style, color=c, lw=1, label=name)
+                ax_v.semilogy(t, np.maximum(ts["v_peak"].to_numpy(float), 1e-3), style, color=c, lw=1, label=name)
+            ax_e.set_ylabel("$\\|e^e\\|$ [m]")
+            ax_v.set_ylabel("max $\\|v\\|$ per 1 ms [N m]")
+            ax_e.set_title(f"{var['label']}: {var['variant']}", fontsize=9)
+            ax_e.legend(fontsize=7)
+        for ax in axes[-1]:
+            ax.set_xlabel("t [s]")
+            ax.set_xlim(0, 9)
+        fig.suptitle("'As printed' variants (dashed black) against the default (colour), t in [0, 9] s")
+        ctx.figures.append("as_printed")
+        return save(fig, ctx.fig_dir, "as_printed")
+
+
+def asprinted_section(ctx: Context) -> list[Block]:
+    df = ctx.study("as_printed")
+    variants = df[df["variant"] != ""]
+    if not len(variants):
+        return [Para("The study holds no run with an as-printed switch set."), metrics_table(df, "Runs")]
+    pairs, rows = [], []
+    for _, var in variants.iterrows():
+        base = default_of(ctx, var)
+        pairs.append((var, base))
+        row = {"controller": var["label"], "as-printed switch": var["variant"], "case": var["case"],
+               "default case": "-" if base is None else f"{base['case']} ({base['study']})",
+               "consequence": consequence(ctx, var, base)}
+        for col, name in COMPARED[:4]:
+            row[f"{name}: printed"] = float(var[col])
+            row[f"{name}: default"] = math.nan if base is None else float(base[col])
+        rows.append(row)
+    table = Table(list(rows[0]), rows, "Each 'as printed' variant against our default", key="as_printed")
+    png = variants_figure(ctx, pairs)
+    return [table, Figure([png], "||e^e|| and the largest ||v|| per 1 ms sample of each variant (dashed black) and "
+                                 "its default (colour); a diverged run ends where its line ends.", key="as_printed"),
+            metrics_table(df, "Every run of `as_printed`", key="runs_as_printed")]

@@ -1,0 +1,183 @@
+"""``build_report``: read the result store, write reports/index.html, index.md and figures/ (PNG + PDF)."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import logging
+import subprocess
+import traceback
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import __version__
+from .ablations import epsilon_section, noise_section, objective_section
+from .asprinted import asprinted_section
+from .assumptions import assumptions_section
+from .catalog import STUDIES, STUDY_NAMES, study_info
+from .data import RunSource, open_source
+from .doc import Block, Bullets, Heading, Para, Table, render_html, render_markdown, slug
+from .findings import summary_section
+from .paper import experiment_section
+from .runs import Context
+from .stepsize import stepsize_section
+from .tables import metrics_table, options_table
+
+log = logging.getLogger(__name__)
+
+TITLE = "tsm-pipeline report: Galicki, Kinematically optimal robust control of redundant manipulators"
+
+SECTIONS: dict[str, Callable[[Context], list[Block]]] = {
+    "exp1": lambda ctx: experiment_section(ctx, "exp1"),
+    "exp2": lambda ctx: experiment_section(ctx, "exp2"),
+    "exp3": lambda ctx: experiment_section(ctx, "exp3"),
+    "ablation_objective": objective_section,
+    "ablation_epsilon": epsilon_section,
+    "ablation_noise": noise_section,
+    "step_size": stepsize_section,
+    "as_printed": asprinted_section,
+}
+
+
+@dataclass
+class Report:
+    """The built report: its blocks (tables keep raw values), where it was written, what it holds."""
+
+    blocks: list[Block]
+    out_dir: Path
+    present: list[str]
+    missing: list[str]
+    figures: list[str]
+
+    def table(self, key: str) -> Table:
+        """The table of that key (e.g. "table1", "claims")."""
+        for b in self.blocks:
+            if isinstance(b, Table) and b.key == key:
+                return b
+        raise KeyError(key)
+
+    @property
+    def html_path(self) -> Path:
+        return self.out_dir / "index.html"
+
+
+def git_commit() -> str:
+    """HEAD of the checkout the package is imported from ('+dirty' if modified), or 'unknown'."""
+    here = Path(__file__).resolve().parent
+    try:
+        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=5, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=5).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return head + ("+dirty" if dirty else "") if head else "unknown"
+
+
+def _header(ctx: Context, store_path: str, present: list[str], missing: list[str]) -> list[Block]:
+    runs = ctx.runs
+    counts = runs.drop_duplicates("run_id")["status"].value_counts().to_dict() if len(runs) else {}
+    rows = [
+        {"": "store", "value": f"`{store_path}`"},
+        {"": "runs", "value": f"{runs['run_id'].nunique() if len(runs) else 0} distinct runs "
+                              f"({', '.join(f'{v} {k}' for k, v in sorted(counts.items())) or 'none'}), "
+                              f"{len(runs)} study memberships"},
+        {"": "studies in this report", "value": ", ".join(present) or "none"},
+        {"": "studies not run", "value": ", ".join(missing) or "none"},
+        {"": "git commit", "value": f"`{git_commit()}`"},
+        {"": "package version", "value": f"tsm_pipeline {__version__}"},
+        {"": "built", "value": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")},
+    ]
+    return [
+        Heading(1, TITLE),
+        Table(["", "value"], rows, key="header"),
+        Para("Every number below is read from the result store; nothing is re-simulated. Runs use the defaults of "
+             "[NOTES.md](../../shared/paper/NOTES.md) unless the options table of a study says otherwise. "
+             "Torque norms are over [1, 9] s in both readings of NOTES.md: the *integral* reading "
+             "(1/2) int ||v|| dt printed in Section 4, and the *L2* reading (1/2) sqrt(int ||v||^2 dt) of its name. "
+             "Errors are over the paper's window [5, 9] s. The floor is the torque of a perfect tracker "
+             "(inverse dynamics along the A-optimal desired motion)."),
+    ]
+
+
+def _section(name: str, ctx: Context) -> list[Block]:
+    info = study_info(name)
+    df = ctx.study(name)
+    blocks: list[Block] = [Heading(2, info.title, anchor=slug(name)),
+                           Para(f"Study `{name}` ({len(df)} runs): {info.purpose}.")]
+    blocks.append(options_table(df, key=f"options_{name}"))
+    maker = SECTIONS.get(name)
+    try:
+        blocks += maker(ctx) if maker else [metrics_table(df, f"Runs of `{name}`", key=f"runs_{name}")]
+    except Exception as exc:  # one broken section must not hide the others; say so in the page
+        log.exception("report section %s failed", name)
+        blocks.append(Para(f"**This section failed to build:** `{type(exc).__name__}: {exc}`"))
+        blocks.append(Para("`" + traceback.format_exc().strip().splitlines()[-1] + "`"))
+    return blocks
+
+
+def assemble(source: RunSource, out_dir: str | Path, studies: Sequence[str] | None = None) -> Report:
+    """Build the report's blocks and figures from ``source`` (figures are written under out_dir/figures)."""
+    out = Path(out_dir)
+    ctx = Context.from_source(source, out / "figures", list(studies) if studies else None)
+    in_store = ctx.studies()
+    wanted = list(studies) if studies else [*STUDY_NAMES, *(s for s in in_store if s not in STUDY_NAMES)]
+    present = [s for s in wanted if s in in_store]
+    missing = [s for s in wanted if s not in in_store]
+    blocks = _header(ctx, source.path, present, missing)
+    toc = [f"[{study_info(s).title}](#{slug(s)})" for s in present]
+    if any(s in present for s in ("exp1", "exp2")):
+        toc.insert(0, "[Summary: Table 1 and the paper's claims](#summary)")
+    if any(s in present for s in ("exp1", "exp2", "exp3")):
+        toc.append("[Theorem 1's hypotheses, tested](#assumptions)")
+    if missing:
+        toc.append("[Studies not in the store](#missing)")
+    blocks += [Heading(2, "Contents", anchor="contents"), Bullets(toc)]
+    if any(s in present for s in ("exp1", "exp2")):
+        blocks.append(Heading(2, "Summary: Table 1 and the paper's claims", anchor="summary"))
+        try:
+            blocks += summary_section(ctx)
+        except Exception as exc:
+            log.exception("report summary failed")
+            blocks.append(Para(f"**The summary failed to build:** `{type(exc).__name__}: {exc}`"))
+    for name in present:
+        blocks += _section(name, ctx)
+    if any(s in present for s in ("exp1", "exp2", "exp3")):
+        blocks.append(Heading(2, "Theorem 1's hypotheses, tested", anchor="assumptions"))
+        try:
+            blocks += assumptions_section(ctx)
+        except Exception as exc:
+            log.exception("report assumptions failed")
+            blocks.append(Para(f"**This section failed to build:** `{type(exc).__name__}: {exc}`"))
+    if missing:
+        known = {s.name for s in STUDIES}
+        blocks += [Heading(2, "Studies not in the store", anchor="missing"),
+                   Para("These studies have no run in the store. Run them, then rebuild the report with `tsm report`:"),
+                   Bullets([f"`{s}`: {study_info(s).purpose} — `{study_info(s).command}`" if s in known
+                            else f"`{s}`: not a known study and not in the store" for s in missing])]
+    return Report(blocks, out, present, missing, list(ctx.figures))
+
+
+def build_report(store_path: str | Path, out_dir: str | Path = "reports", studies: Sequence[str] | None = None,
+                 source: RunSource | None = None) -> Path:
+    """Build the report of a result store.
+
+    Parameters
+    ----------
+    store_path : path of the HDF5 result store (``store/results.h5`` by default in the CLI).
+    out_dir : output folder; gets ``index.html``, ``index.md`` and ``figures/*.png|pdf``.
+    studies : study names to report (None: every expected study, and any other study in the store).
+        A requested study that is not in the store is listed with the command that runs it.
+    source : read runs from this source instead of opening ``store_path`` (tests, development).
+
+    Returns
+    -------
+    Path of ``index.html``.
+    """
+    src = source if source is not None else open_source(store_path)
+    report = assemble(src, out_dir, studies)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "index.html").write_text(render_html(TITLE, report.blocks), encoding="utf-8")
+    (out / "index.md").write_text(render_markdown(report.blocks), encoding="utf-8")
+    return out / "index.html"

@@ -1,0 +1,106 @@
+"""What the report expects: the studies, the controllers by the paper's equation numbers, their colours."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..schemas import RunConfig, TSMController
+
+# Okabe & Ito (2008), "Color Universal Design": distinguishable under the common colour-vision deficiencies.
+OKABE_ITO = {
+    "black": "#000000", "orange": "#E69F00", "sky_blue": "#56B4E9", "bluish_green": "#009E73",
+    "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00", "reddish_purple": "#CC79A7",
+}
+
+# The paper's controllers, in the order of Section 4.
+C312 = "(3.12)-(3.13)"
+C325 = "(3.25)-(3.26)"
+C323 = "(3.13),(3.23)"
+C329 = "(3.29)-(3.30)"
+C45 = "(4.5)"
+CONTROLLERS = (C312, C325, C323, C329, C45)
+
+CONTROLLER_COLORS = {
+    C312: OKABE_ITO["blue"],
+    C325: OKABE_ITO["vermillion"],
+    C323: OKABE_ITO["bluish_green"],
+    C329: OKABE_ITO["orange"],
+    C45: OKABE_ITO["reddish_purple"],
+}
+OTHER_COLORS = (OKABE_ITO["sky_blue"], OKABE_ITO["black"], OKABE_ITO["yellow"])
+FLOOR_COLOR = OKABE_ITO["black"]
+JOINT_COLORS = (OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["bluish_green"])
+
+
+def controller_label(cfg: RunConfig) -> str:
+    """The paper's equation numbers of the controller a configuration runs (README's table, inverted)."""
+    ctl = cfg.controller
+    if not isinstance(ctl, TSMController):
+        return C45 if ctl.velocities == "exact" else f"{C45} + (3.27)"
+    if not ctl.objective:
+        return C325 if ctl.switching == "unit_vector" else f"{C325} + (3.23)"
+    if ctl.switching == "unit_vector":
+        return C312 if ctl.velocities == "exact" else f"{C312} + (3.27)-(3.28)"
+    return C323 if ctl.velocities == "exact" else C329
+
+
+def controller_color(label: str) -> str:
+    """A fixed colour per controller label, so a controller looks the same in every figure."""
+    if label in CONTROLLER_COLORS:
+        return CONTROLLER_COLORS[label]
+    return OTHER_COLORS[sum(map(ord, label)) % len(OTHER_COLORS)]
+
+
+def label_order(label: str) -> int:
+    """Sort key: the paper's order of Section 4, others last."""
+    return CONTROLLERS.index(label) if label in CONTROLLERS else len(CONTROLLERS)
+
+
+@dataclass(frozen=True)
+class StudyInfo:
+    """A study the report knows: its name (file stem in experiments/), title and what it shows."""
+
+    name: str
+    title: str
+    purpose: str
+
+    @property
+    def command(self) -> str:
+        return f"tsm run experiments/{self.name}.yaml"
+
+
+STUDIES = (
+    StudyInfo("exp1", "Experiment 1: (3.12)-(3.13) against (3.25)-(3.26), Figs 2-6",
+              "the role of the objective A: optimal (e^a = 0) against non-optimal tracking, and the torque norm"),
+    StudyInfo("exp2", "Experiment 2: (3.29)-(3.30) against the baseline (4.5), Figs 7-9",
+              "the chattering-free controller with differentiators against Zergeroglu et al.'s robust law"),
+    StudyInfo("exp3", "Experiment 3: (3.29)-(3.30) under measurement noise, Figs 10-11",
+              "tracking with the Wiener-type sensor noise of Section 4 (NOTES.md reading)"),
+    StudyInfo("ablation_objective", "Ablation: with and without the objective A",
+              "torque norm, e^a, e^e and the mean of A across errors of the estimated link lengths X_hat"),
+    StudyInfo("ablation_epsilon", "Ablation: boundary-layer width epsilon",
+              "Remark 5: the error bound shrinks with epsilon; the price in chattering and torque"),
+    StudyInfo("ablation_noise", "Ablation: white measurement-noise level",
+              "the error against the noise level for (3.29)-(3.30) and (4.5), against O(rho^(1/2)) and O(rho)"),
+    StudyInfo("step_size", "Ablation: integration step and control period",
+              "which numbers have converged in dt, where each controller starts to chatter or diverge"),
+    StudyInfo("as_printed", "The 'as printed' variants of NOTES.md",
+              "the baseline's printed signs, the unnormalised N, and W from true norms, each against the default"),
+)
+STUDY_NAMES = tuple(s.name for s in STUDIES)
+
+
+def study_info(name: str) -> StudyInfo:
+    """The known study of that name, or a generic entry for a study the report does not know."""
+    for s in STUDIES:
+        if s.name == name:
+            return s
+    return StudyInfo(name, f"Study {name}", "(not one of the report's expected studies; its index is listed)")
+
+# The paper's printed torque norms, Section 4 (experiment, controller) -> value.
+PAPER_TORQUE = {("exp1", C312): 389.0, ("exp1", C325): 611.0, ("exp2", C329): 184.7, ("exp2", C45): 202.8}
+
+# Windows of Section 4.
+WINDOW = (5.0, 9.0)
+HORIZON = (0.0, 9.0)
+TRACK_TOL = 1e-3  # "convergence of task errors e^e less or equal to 10^-3"

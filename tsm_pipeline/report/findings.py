@@ -1,0 +1,288 @@
+"""Table 1 (torque norms beside the paper's) and the paper's qualitative claims, held or not held."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .catalog import C45, C312, C325, C329, PAPER_TORQUE, TRACK_TOL
+from .doc import Block, Bullets, Para, Table, fmt_num
+from .runs import Context
+from .stepsize import CHATTER_FACTOR, floor_tv_rate
+
+READINGS = {"integral": "torque_norm_integral", "L2": "torque_norm_l2"}
+FLOORS = {"integral": "floor_torque_norm_integral", "L2": "floor_torque_norm_l2"}
+NOTES = "[NOTES.md](../../shared/paper/NOTES.md)"
+
+
+def _f(x) -> float:
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def step_series(ctx: Context, label: str, metric: str) -> dict[float, float]:
+    """dt -> metric of ``label`` in the step_size study (complete runs only; NaN for diverged ones)."""
+    df = ctx.study("step_size")
+    df = df[df["label"] == label]
+    out = {}
+    for _, r in df.sort_values("dt").iterrows():
+        out[float(r["dt"])] = _f(r[metric]) if r["status"] == "ok" else math.nan
+    return out
+
+
+def _finest(series: dict[float, float]) -> tuple[float, float] | None:
+    ok = [(dt, v) for dt, v in sorted(series.items()) if not math.isnan(v)]
+    return ok[0] if ok else None
+
+
+# --- Table 1 ---------------------------------------------------------------------------------
+
+
+def table1_rows(ctx: Context) -> list[dict]:
+    """One row per (experiment, controller) of the paper's printed torque norms, from the index."""
+    rows = []
+    for (study, label), paper in PAPER_TORQUE.items():
+        r = ctx.representative(study, label)
+        row = {"experiment": study, "controller": label, "paper": paper}
+        if r is None:
+            row.update(case="(not run)", status="missing")
+            rows.append(row)
+            continue
+        row.update(case=r["case"], status=r["status"], run_id=r["run_id"], dt=_f(r["dt"]))
+        for name, col in READINGS.items():
+            ours, floor = _f(r[col]), _f(r[FLOORS[name]])
+            row[f"ours_{name}"] = ours
+            row[f"ratio_{name}"] = ours / paper
+            row[f"floor_{name}"] = floor
+            row[f"paper_over_floor_{name}"] = paper / floor
+        row["max_abs_ee"], row["max_abs_ea"] = _f(r["max_abs_ee"]), _f(r["max_abs_ea"])
+        rows.append(row)
+    return rows
+
+
+TABLE1_COLUMNS = {
+    "experiment": "experiment", "controller": "controller", "paper": "paper ||v||",
+    "ours_integral": "ours, integral reading", "ratio_integral": "ours/paper (integral)",
+    "ours_L2": "ours, L2 reading", "ratio_L2": "ours/paper (L2)",
+    "max_abs_ee": "max |e^e| [5, 9] [m]", "max_abs_ea": "max |e^a| [5, 9] [1/rad]",
+    "floor_integral": "floor, integral reading", "floor_L2": "floor, L2 reading",
+    "paper_over_floor_integral": "paper/floor (integral)", "paper_over_floor_L2": "paper/floor (L2)",
+    "dt": "dt [s]", "status": "status",
+}
+
+
+def table1(ctx: Context) -> Table:
+    rows = [{TABLE1_COLUMNS[k]: v for k, v in r.items() if k in TABLE1_COLUMNS} for r in table1_rows(ctx)]
+    return Table(list(TABLE1_COLUMNS.values()), rows,
+                 "Table 1. Torque norms over [1, 9] s: ours in both readings of NOTES.md beside the paper's, "
+                 "and the floor of a perfect tracker", key="table1")
+
+
+def differences(ctx: Context) -> list[str]:
+    """Plain statements of where Table 1 differs from the paper, each pointing to its evidence."""
+    out = []
+    rows = [r for r in table1_rows(ctx) if "ours_integral" in r]
+    below = [r for r in rows if r["paper"] < r["floor_integral"]]
+    if below:
+        names = ", ".join(f"{r['controller']} {r['paper']:g}" for r in below)
+        fl = below[0]["floor_integral"]
+        ratios_l2 = [r["paper_over_floor_L2"] for r in rows]
+        lo, hi = min(ratios_l2), max(ratios_l2)
+        out.append(
+            f"**Integral reading.** The paper's numbers ({names}) lie below the torque a perfect tracker needs in that "
+            f"reading, (1/2) int_1^9 ||tau*|| dt = {fl:.4g} (paper/floor = "
+            f"{', '.join(format(r['paper_over_floor_integral'], '.2f') for r in below)}). "
+            "Gravity alone (vertical plane) "
+            "sets that floor, so the printed formula cannot have produced them. In the L2 reading the floor is "
+            f"{below[0]['floor_L2']:.4g} and the paper's numbers are {lo:.2f}-{hi:.2f} times it: they are consistent "
+            f"with the L2 reading, not with the formula printed beside them ({NOTES}, torque-norm row)."
+        )
+    for r in rows:
+        label, paper = r["controller"], r["paper"]
+        over = r["ours_integral"] / r["floor_integral"]
+        text = (f"**{label}** ({r['experiment']}): ours {r['ours_integral']:.4g} (integral) / {r['ours_L2']:.4g} (L2) "
+                f"against the paper's {paper:g}; ours is {over:.2f} x the floor.")
+        series = step_series(ctx, label, "torque_norm_l2")
+        finest = _finest(series)
+        if finest is not None and not math.isnan(r["dt"]):
+            dt_f, v_f = finest
+            change = (v_f - r["ours_L2"]) / r["ours_L2"]
+            if dt_f < r["dt"] and abs(change) > 0.02:
+                text += (f" It depends on the step: at dt = {dt_f:g} s the L2 reading is {v_f:.4g} "
+                         f"(ours/paper {v_f / paper:.2f}), {abs(change):.0%} {'lower' if change < 0 else 'higher'} "
+                         f"than at dt = {r['dt']:g} s (step-size sweep below).")
+            elif dt_f < r["dt"]:
+                text += f" It has converged in the step (L2 reading {v_f:.4g} at dt = {dt_f:g} s)."
+        chat = _f(ctx.representative(r["experiment"], label)["chattering_index"])
+        tv = floor_tv_rate(ctx, r["run_id"])
+        if over > 1.3 and chat > CHATTER_FACTOR * tv:
+            text += (f" The excess over the floor is chattering: the total variation of v is {chat:.3g} N m/s "
+                     f"over [5, 9], {chat / tv:.2g} x the perfect tracker's {tv:.3g} N m/s.")
+        out.append(text)
+    return out
+
+
+# --- claims ----------------------------------------------------------------------------------
+
+
+@dataclass
+class Claim:
+    claim: str
+    source: str
+    verdict: str  # "held" / "not held" / "no data"
+    evidence: str
+
+
+def _val(ctx: Context, study: str, label: str, col: str) -> float:
+    r = ctx.representative(study, label)
+    return math.nan if r is None or r["status"] != "ok" else _f(r[col])
+
+
+def _both(a: float, b: float) -> bool:
+    return not (math.isnan(a) or math.isnan(b))
+
+
+def _step_compare(ctx: Context, la: str, lb: str, col: str) -> str:
+    """'at dt = ...: a < b' for every step of the sweep where both ran."""
+    sa, sb = step_series(ctx, la, col), step_series(ctx, lb, col)
+    parts = []
+    for dt in sorted(set(sa) & set(sb), reverse=True):
+        a, b = sa[dt], sb[dt]
+        if _both(a, b):
+            parts.append(f"dt = {dt:g}: {a:.4g} {'<' if a < b else '>='} {b:.4g}")
+        else:
+            parts.append(f"dt = {dt:g}: {'diverged' if math.isnan(a) else fmt_num(a)} vs "
+                         f"{'diverged' if math.isnan(b) else fmt_num(b)}")
+    return "; ".join(parts)
+
+
+def claims(ctx: Context) -> list[Claim]:
+    """The paper's qualitative claims checked against the store."""
+    out = []
+    # 1. A lowers the torque norm (exp1: (3.12)-(3.13) against (3.25)-(3.26)).
+    a = {k: _val(ctx, "exp1", C312, c) for k, c in READINGS.items()}
+    b = {k: _val(ctx, "exp1", C325, c) for k, c in READINGS.items()}
+    if _both(a["L2"], b["L2"]):
+        held = a["integral"] < b["integral"] and a["L2"] < b["L2"]
+        ev = (f"exp1: {C312} {a['integral']:.4g} / {a['L2']:.4g} against {C325} {b['integral']:.4g} / {b['L2']:.4g} "
+              f"(integral / L2), {1 - a['L2'] / b['L2']:.1%} lower in L2 (paper: 389 vs 611, {1 - 389 / 611:.0%}).")
+        abl = ctx.study("ablation_objective")
+        if len(abl):
+            pairs = _objective_pairs(abl)
+            if pairs:
+                wins = sum(1 for w, wo in pairs if w < wo)
+                ev += f" ablation_objective: lower with A at {wins} of {len(pairs)} X_hat errors (L2 reading)."
+        step = _step_compare(ctx, C312, C325, "torque_norm_l2")
+        if step:
+            ev += f" Step-size sweep (L2): {step}."
+        out.append(Claim("The objective A lowers the torque norm", "Sec. 4, exp. 1, Figs 3, 6",
+                         "held" if held else "not held", ev))
+    else:
+        out.append(Claim("The objective A lowers the torque norm", "Sec. 4, exp. 1", "no data",
+                         "exp1 not in the store"))
+    # 2. e^a ~ 0 with A and not without.
+    ea_w, ea_wo = _val(ctx, "exp1", C312, "max_abs_ea"), _val(ctx, "exp1", C325, "max_abs_ea")
+    if _both(ea_w, ea_wo):
+        held = ea_w < TRACK_TOL and ea_wo >= TRACK_TOL and ea_wo > 10 * ea_w
+        out.append(Claim("e^a is about 0 with A and not without it", "Sec. 4, exp. 1, Fig. 5",
+                         "held" if held else "not held",
+                         f"max |e^a| over [5, 9]: {ea_w:.3g} with A ({C312}), {ea_wo:.3g} without ({C325})."))
+    # 3. (3.29)-(3.30) beats (4.5) on torque.
+    a = {k: _val(ctx, "exp2", C329, c) for k, c in READINGS.items()}
+    b = {k: _val(ctx, "exp2", C45, c) for k, c in READINGS.items()}
+    if _both(a["L2"], b["L2"]):
+        held = a["integral"] < b["integral"] and a["L2"] < b["L2"]
+        ev = (f"exp2 (dt = {_val(ctx, 'exp2', C329, 'dt'):g} s): {C329} {a['integral']:.4g} / {a['L2']:.4g} against "
+              f"{C45} {b['integral']:.4g} / {b['L2']:.4g} (integral / L2; paper: 184.7 vs 202.8).")
+        step = _step_compare(ctx, C329, C45, "torque_norm_l2")
+        if step:
+            ev += (f" It depends on the step (L2): {step}. The differentiators' gain L = Lambda_max(||v|| + E) "
+                   "grows with the torque, so at coarse steps the loop chatters.")
+        out.append(Claim("(3.29)-(3.30) beats (4.5) on torque", "Sec. 4, exp. 2, Fig. 9",
+                         "held" if held else "not held", ev))
+    # 4. Both track with |e^e| < 1e-3.
+    ee = {lab: _val(ctx, "exp2", lab, "max_abs_ee") for lab in (C329, C45)}
+    if all(not math.isnan(v) for v in ee.values()):
+        held = all(v < TRACK_TOL for v in ee.values())
+        ev = f"max |e^e| over [5, 9] in exp2: {C329} {ee[C329]:.3g} m, {C45} {ee[C45]:.3g} m (bound 1e-3 m)."
+        fin = _finest(step_series(ctx, C329, "max_abs_ee"))
+        if fin is not None:
+            ev += f" {C329} at dt = {fin[0]:g} s: {fin[1]:.3g} m."
+        out.append(Claim("Both (3.29)-(3.30) and (4.5) track with |e^e| below 1e-3", "Sec. 4, exp. 2, Fig. 7",
+                         "held" if held else "not held", ev))
+    # 5. Tracking stays good under noise.
+    r = ctx.representative("exp3", C329)
+    if r is not None and r["status"] == "ok":
+        ts = ctx.ts(r["run_id"])
+        t = ts.index.to_numpy(float)
+        sel = (t >= 5) & (t <= 9)
+        from .data import group
+
+        e_hat = float(np.linalg.norm(group(ts, "e_hat")[sel][:, :2], axis=1).max())
+        ee3 = _f(r["max_abs_ee"])
+        held = ee3 < TRACK_TOL
+        ev = (f"exp3 ({r['noise_kind']} noise, scale {r['noise_level']:g}): true max |e^e| over [5, 9] = {ee3:.3g} m; "
+              f"the controller's estimate max ||e_hat^e|| = {e_hat:.3g} m. The estimate is small, the true error "
+              "follows the sensor's random walk (Fig. 10).")
+        noise = ctx.study("ablation_noise")
+        if len(noise):
+            for lab in (C329, C45):
+                sub = noise[(noise["label"] == lab) & (noise["status"] == "ok")]
+                if len(sub):
+                    med = sub.groupby("noise_level")["max_abs_ee"].median()
+                    good = [lvl for lvl, v in med.items() if v < TRACK_TOL]
+                    ev += (f" ablation_noise, {lab}: median max |e^e| < 1e-3 up to white-noise std "
+                           f"{max(good):g}" if good else f" ablation_noise, {lab}: above 1e-3 at every level")
+                    ev += "."
+        out.append(Claim("Tracking stays good under noise (|e^e| below 1e-3)", "Sec. 4, exp. 3, Figs 10-11",
+                         "held" if held else "not held", ev))
+    # Claims of the text around Figs 8 and the conclusion.
+    ea = {lab: _val(ctx, "exp2", lab, "max_abs_ea") for lab in (C329, C45)}
+    if all(not math.isnan(v) for v in ea.values()):
+        held = ea[C329] < TRACK_TOL <= ea[C45]
+        out.append(Claim("(3.29)-(3.30) is practically optimal (e^a ~ 0), (4.5) is not", "Sec. 4, exp. 2, Fig. 8",
+                         "held" if held else "not held",
+                         f"max |e^a| over [5, 9]: {C329} {ea[C329]:.3g}, {C45} {ea[C45]:.3g} (1/rad)."))
+    if all(not math.isnan(v) for v in ee.values()):
+        held = ee[C329] < ee[C45]
+        out.append(Claim("(3.29)-(3.30) is more accurate than (4.5)", "Sec. 5 (conclusions)",
+                         "held" if held else "not held",
+                         f"max |e^e| over [5, 9]: {C329} {ee[C329]:.3g} m against {C45} {ee[C45]:.3g} m."
+                         + (f" Step-size sweep: {_step_compare(ctx, C329, C45, 'max_abs_ee')}."
+                            if step_series(ctx, C329, "max_abs_ee") else "")))
+    return out
+
+
+def _objective_pairs(df: pd.DataFrame) -> list[tuple[float, float]]:
+    """(torque with A, torque without A) at each X_hat error of the objective ablation (L2 reading)."""
+    out = []
+    for _, g in df[df["status"] == "ok"].groupby("x_hat_error"):
+        w = g[g["with_objective"]]["torque_norm_l2"]
+        wo = g[~g["with_objective"].astype(bool)]["torque_norm_l2"]
+        if len(w) and len(wo):
+            out.append((float(w.median()), float(wo.median())))
+    return out
+
+
+def claims_table(items: list[Claim]) -> Table:
+    rows = [{"claim": c.claim, "where": c.source, "verdict": c.verdict, "evidence (from the store)": c.evidence}
+            for c in items]
+    return Table(["claim", "where", "verdict", "evidence (from the store)"], rows,
+                 "The paper's qualitative claims against our data", formats={}, key="claims")
+
+
+def summary_section(ctx: Context) -> list[Block]:
+    """Table 1, the statement of differences, and the claims."""
+    blocks: list[Block] = [table1(ctx)]
+    diffs = differences(ctx)
+    if diffs:
+        blocks += [Para("**Where we differ from the paper, and why.**"), Bullets(diffs)]
+    else:
+        blocks.append(Para("Table 1 is empty: experiments 1 and 2 are not in the store."))
+    blocks.append(claims_table(claims(ctx)))
+    return blocks

@@ -1,0 +1,63 @@
+"""One figure style for the whole report: Agg backend, sizes readable in the page, PNG + PDF output."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")  # headless, deterministic; set before pyplot is imported
+
+import matplotlib.pyplot as plt  # noqa: E402
+from cycler import cycler  # noqa: E402
+
+from .catalog import CONTROLLER_COLORS, OTHER_COLORS  # noqa: E402
+
+RC = {
+    "figure.dpi": 100,
+    "savefig.dpi": 150,
+    "figure.figsize": (6.4, 3.6),
+    "figure.constrained_layout.use": True,
+    "font.size": 10,
+    "axes.titlesize": 10,
+    "axes.labelsize": 10,
+    "legend.fontsize": 8.5,
+    "xtick.labelsize": 9,
+    "ytick.labelsize": 9,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "grid.linewidth": 0.6,
+    "lines.linewidth": 1.3,
+    "axes.spines.top": False,
+    "axes.spines.right": False,
+    "axes.formatter.limits": (-3, 4),
+    "axes.prop_cycle": cycler(color=[*CONTROLLER_COLORS.values(), *OTHER_COLORS]),
+    "legend.frameon": False,
+    "svg.fonttype": "none",
+}
+
+WIDE = (7.2, 3.6)
+TALL = (6.4, 5.0)
+GRID = (9.6, 6.4)
+
+
+@contextmanager
+def report_style():
+    """Context in which every report figure is drawn."""
+    with plt.rc_context(RC):
+        yield
+
+
+def save(fig, figures_dir: Path, stem: str) -> str:
+    """Write ``stem.png`` and ``stem.pdf`` under ``figures_dir``; return the PNG's name."""
+    figures_dir.mkdir(parents=True, exist_ok=True)
+    fig.savefig(figures_dir / f"{stem}.png")
+    fig.savefig(figures_dir / f"{stem}.pdf")
+    plt.close(fig)
+    return f"{stem}.png"
+
+
+def note(ax, text: str) -> None:
+    """A small grey annotation in the upper left of an axes (e.g. 'no data')."""
+    ax.text(0.02, 0.96, text, transform=ax.transAxes, va="top", ha="left", fontsize=8, color="0.35")
