@@ -14,7 +14,9 @@ h = 1e-5 s. The test bounds kappa by 5 rad/s, checks that the observed order ove
 h = 2e-5, 1e-5, 5e-6 s is 1, and that Richardson extrapolation 2 q(h) - q(2h) removes the O(h) term
 (a modelling mismatch between the two would survive both). Only smooth switching is used: the
 unit-vector law and the differentiators put the continuous loop on a sliding mode, where an adaptive
-explicit integrator crawls (see benchmarks/bench_sim.py).
+explicit integrator crawls (see benchmarks/bench_sim.py). The horizon ends before joint 3's first
+velocity reversal (t = 0.0558 s for the boundary-layer TSM), where the Coulomb/Stribeck sign(qd) of
+(2.3) makes the joint stick: a sliding mode of the plant, with the same effect on the reference.
 """
 
 from __future__ import annotations

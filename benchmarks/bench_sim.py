@@ -1,0 +1,227 @@
+"""Speed of the closed-loop simulator for the paper's five controllers (issue 2's targets).
+
+    python benchmarks/bench_sim.py [--repeats 5] [--uncompiled-horizon 0.02] [--ivp-horizon 0.05]
+
+In one run it measures and prints, for each controller in the paper's Section 4 setting:
+
+- compiled: us per control step of the loop (``SimulationResult.wall_time / steps``) over the full
+  9 s scenario (900,000 steps of 1e-5 s) after a warm-up call, best and median of ``--repeats``, and
+  runs per second end to end (``simulate(config)`` including validation, allocation, result);
+- uncompiled: the same loop under NUMBA_DISABLE_JIT=1 in a subprocess (the variable must be set
+  before numba is imported) over a short horizon, and the speed-up compiled / uncompiled;
+- a naive ``scipy.integrate.solve_ivp`` (RK45) of the same closed loop with the controller evaluated
+  continuously (``tsm_pipeline.reference_ivp``), over a short horizon: us of wall time per simulated
+  1e-5 s, RHS evaluations, and max |q_ivp(T) - q_fixed_step(T)|;
+- the machine, and the time to first result of a fresh interpreter with a cold numba cache (an empty
+  NUMBA_CACHE_DIR: the one-off compile) and with the warm cache (what every later run pays).
+
+Targets (issue 2): <= ~1.5 us/step for the TSM controllers, <= 2 us/step for the baseline, >= 100x
+faster than uncompiled. The machine is shared: the load average is printed with the table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+import scipy
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from _controllers import CONTROLLERS  # noqa: E402
+from _kernels import plant_us_per_step  # noqa: E402
+
+from tsm_pipeline import simulate  # noqa: E402
+from tsm_pipeline.api import as_config, compile_config  # noqa: E402
+from tsm_pipeline.reference_ivp import solve_reference  # noqa: E402
+
+FULL = 9.0  # s, the paper's scenario
+STEP = 1e-5  # s, default control period = integration step
+TARGET_US = {"zergeroglu": 2.0}  # us per step; 1.5 for the TSM controllers
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def machine() -> str:
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return (
+        f"CPU {cpu_model()} ({cores} cores available), {platform.system()} {platform.release()}; "
+        f"Python {platform.python_version()}, numba {numba.__version__}, numpy {np.__version__}, "
+        f"scipy {scipy.__version__}; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}"
+    )
+
+
+def _config(controller: dict, t_final: float) -> dict:
+    return {"controller": controller, "simulation": {"t_final": t_final}}
+
+
+def _worker(args: list[str], env_extra: dict[str, str]) -> dict:
+    env = {**os.environ, **env_extra}
+    proc = subprocess.run([sys.executable, str(HERE / "_worker.py"), *args], env=env, capture_output=True,
+                          text=True, check=False)
+    if proc.returncode != 0:
+        raise RuntimeError(f"worker {args} failed:\n{proc.stderr}")
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def compiled(repeats: int) -> dict:
+    out = {}
+    for label, _, controller in CONTROLLERS:
+        simulate(_config(controller, 0.01))  # warm-up: load from the cache or compile
+        loop_us, e2e = [], []
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            result = simulate(_config(controller, FULL))
+            e2e.append(time.perf_counter() - t0)
+            assert result.status == "ok" and result.steps == round(FULL / STEP), (label, result.status)
+            loop_us.append(result.us_per_step)
+        out[label] = {"best": min(loop_us), "median": statistics.median(loop_us), "runs_per_s": 1.0 / min(e2e)}
+    return out
+
+
+def fixed_step_q(controller: dict, horizon: float) -> np.ndarray:
+    result = simulate({"controller": controller, "simulation": {"t_final": horizon, "record_period": horizon / 5}})
+    return result.q[-1]
+
+
+def ivp(horizon: float, rtol: float, atol: float, max_nfev: int) -> dict:
+    out = {}
+    for label, _, controller in CONTROLLERS:
+        cfg = _config(controller, horizon)
+        solve_reference(cfg, t_final=1e-4, rtol=rtol, atol=atol, max_nfev=max_nfev)  # compile the RHS kernels
+        sol = solve_reference(cfg, t_final=horizon, t_eval=[horizon], rtol=rtol, atol=atol, max_nfev=max_nfev)
+        row = {
+            "nfev": sol.nfev, "wall_s": sol.wall_time, "t_reached": sol.t_reached, "done": sol.success,
+            "us_per_sim_step": 1e6 * sol.wall_time / (sol.t_reached / STEP) if sol.t_reached > 0 else float("inf"),
+        }
+        row["dq"] = float(np.abs(sol.q[-1] - fixed_step_q(controller, horizon)).max()) if sol.success else None
+        out[label] = row
+    return out
+
+
+def stick_probe(horizon: float, rtol: float, atol: float, max_nfev: int) -> tuple[float, float, int]:
+    """Where solve_ivp stalls on the boundary-layer TSM, and when joint 3 first reverses in the fixed-step run.
+
+    Returns (first sign change of qd_3 [s], time solve_ivp reached [s], its RHS evaluations).
+    """
+    controller = CONTROLLERS[1][2]
+    fixed = simulate({"controller": controller, "simulation": {"t_final": horizon, "record_period": STEP}})
+    flips = np.nonzero(np.diff(np.sign(fixed.qd[1:, 2])))[0]
+    t_flip = float(fixed.t[1 + flips[0]]) if flips.size else float("nan")
+    sol = solve_reference(_config(controller, horizon), t_final=horizon, t_eval=[horizon], rtol=rtol, atol=atol,
+                          max_nfev=max_nfev)
+    return t_flip, sol.t_reached, sol.nfev
+
+
+def rhs_us() -> float:
+    """Cost of one closed-loop RHS evaluation of the reference, TSM (3.12)-(3.13), us."""
+    rhs, x0, _ = _make_rhs()
+    rhs(0.0, x0)
+    n = 2000
+    t0 = time.perf_counter()
+    for _ in range(n):
+        rhs(0.0, x0)
+    return 1e6 * (time.perf_counter() - t0) / n
+
+
+def _make_rhs():
+    from tsm_pipeline.reference_ivp import make_closed_loop
+
+    return make_closed_loop(compile_config(as_config(_config(CONTROLLERS[0][2], 0.01))))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeats", type=int, default=5, help="full 9 s runs per controller (compiled)")
+    ap.add_argument("--uncompiled-horizon", type=float, default=0.02, help="s simulated under NUMBA_DISABLE_JIT=1")
+    ap.add_argument("--uncompiled-repeats", type=int, default=2)
+    ap.add_argument("--ivp-horizon", type=float, default=0.05, help="s integrated by solve_ivp")
+    ap.add_argument("--ivp-max-nfev", type=int, default=200_000, help="RHS budget per solve_ivp run")
+    ap.add_argument("--no-cold-start", action="store_true", help="skip the cold-cache compile measurement")
+    args = ap.parse_args()
+
+    print("# bench_sim: the paper's Section 4 scenario, 9 s at control period = RK4 step = 1e-5 s")
+    print(f"# machine: {machine()}")
+
+    if not args.no_cold_start:
+        with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
+            cold = _worker(["start", "0.001"], {"NUMBA_CACHE_DIR": cache})
+        warm = _worker(["start", "0.001"], {})
+        first = CONTROLLERS[0][0]
+        print(f"# cold numba cache (empty NUMBA_CACHE_DIR), fresh interpreter: import {cold['import_s']:.2f} s, "
+              f"first result {cold['first_call_s'][first]:.1f} s (the one-off JIT compile), other controllers "
+              f"{max(v for k, v in cold['first_call_s'].items() if k != first):.3f} s at most; "
+              f"total {cold['total_s']:.1f} s")
+        print(f"# warm numba cache, fresh interpreter: import {warm['import_s']:.2f} s, first result "
+              f"{warm['first_call_s'][first]:.2f} s; total for all five {warm['total_s']:.2f} s")
+
+    comp = compiled(args.repeats)
+    unc = _worker(["loop", str(args.uncompiled_horizon), str(args.uncompiled_repeats)], {"NUMBA_DISABLE_JIT": "1"})
+    ivp_default = ivp(args.ivp_horizon, 1e-3, 1e-6, args.ivp_max_nfev)
+    ivp_tight = ivp(args.ivp_horizon, 1e-6, 1e-9, args.ivp_max_nfev)
+    plant = plant_us_per_step(compile_config(as_config({}))[1])
+    probe = stick_probe(2 * args.ivp_horizon, 1e-6, 1e-9, args.ivp_max_nfev)
+
+    n_unc = round(args.uncompiled_horizon / STEP)
+    print()
+    print(f"compiled: loop us/step over 900,000 steps, best / median of {args.repeats} after a warm-up; runs/s end "
+          f"to end. uncompiled: NUMBA_DISABLE_JIT=1, {n_unc} steps, best of {args.uncompiled_repeats}.")
+    head = (f"{'controller':<14}{'eqs':<15}{'us/step':>8}{'median':>8}{'target':>7}{'runs/s':>8}"
+            f"{'uncomp us/step':>16}{'speed-up':>10}")
+    print(head)
+    print("-" * len(head))
+    for label, eqs, _ in CONTROLLERS:
+        c, u = comp[label], min(unc[label]["us_per_step"])
+        target = TARGET_US.get(label, 1.5)
+        flag = "" if c["best"] <= target else " !"
+        ratio = u / c["best"]
+        print(f"{label:<14}{eqs:<15}{c['best']:>8.3f}{c['median']:>8.3f}{target:>7.1f}{c['runs_per_s']:>8.3f}"
+              f"{u:>16.1f}{ratio:>9.0f}x{flag}{'' if ratio >= 100 else ' (<100x)'}")
+    print(f"plant alone (one RK4 step = 4 evaluations of (2.1), compiled): {plant:.3f} us/step")
+
+    for name, table in (("default tolerances rtol=1e-3, atol=1e-6", ivp_default), ("rtol=1e-6, atol=1e-9", ivp_tight)):
+        print()
+        print(f"naive solve_ivp RK45 ({name}), controller inside the RHS, horizon {args.ivp_horizon} s, "
+              f"budget {args.ivp_max_nfev:,} RHS evaluations:")
+        head = (f"{'controller':<14}{'eqs':<15}{'RHS evals':>11}{'wall s':>8}{'reached s':>11}"
+                f"{'us/sim 1e-5 s':>15}{'x fixed-step':>14}{'max|dq| vs fixed-step':>23}")
+        print(head)
+        print("-" * len(head))
+        for label, eqs, _ in CONTROLLERS:
+            r = table[label]
+            dq = f"{r['dq']:.2e} rad" if r["dq"] is not None else "n/a (budget hit)"
+            slower = r["us_per_sim_step"] / comp[label]["best"]
+            print(f"{label:<14}{eqs:<15}{r['nfev']:>11,}{r['wall_s']:>8.2f}{r['t_reached']:>11.3g}"
+                  f"{r['us_per_sim_step']:>15.1f}{slower:>13.1f}x{dq:>23}")
+    print(f"(x fixed-step: solve_ivp's wall time per simulated 1e-5 s over the compiled loop's us/step. One "
+          f"closed-loop RHS evaluation from Python costs ~{rhs_us():.1f} us. max|dq| at T is the O(h) zero-order-hold "
+          "difference plus the solver's own error, see tests/test_solve_ivp_crosscheck.py.)")
+    t_flip, t_reached, nfev = probe
+    print(f"(where it stalls: tsm_bl over {2 * args.ivp_horizon} s at rtol=1e-6 reaches t = {t_reached:.5f} s in "
+          f"{nfev:,} evaluations; in the fixed-step run qd_3 first changes sign at t = {t_flip:.5f} s, where the "
+          "Coulomb/Stribeck sign(qd) of (2.3) makes the joint stick, a sliding mode of the plant itself. The "
+          "unit-vector switching (3.12) and the differentiators' sign(y0 - q) (3.27) stall it likewise.)")
+    print(f"# load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
