@@ -3,6 +3,6 @@
 Entry point: ``build_report(store_path, out_dir="reports", studies=None) -> Path``.
 """
 
-from .build import Report, assemble, build_report
+from .build import Report, assemble, build, build_report
 
-__all__ = ["Report", "assemble", "build_report"]
+__all__ = ["Report", "assemble", "build", "build_report"]

@@ -40,8 +40,10 @@ def _labels(df: pd.DataFrame) -> list[str]:
 
 def _floor_lines(ax, df: pd.DataFrame, metric: str) -> None:
     col = {"torque_norm_l2": "floor_torque_norm_l2", "torque_norm_integral": "floor_torque_norm_integral"}.get(metric)
+    reading = "L2" if metric == "torque_norm_l2" else "integral"
     if col and col in df and df[col].notna().any():
-        ax.axhline(float(df[col].dropna().iloc[0]), color=FLOOR_COLOR, ls="--", lw=1.0, label="perfect-tracker floor")
+        ax.axhline(float(df[col].dropna().iloc[0]), color=FLOOR_COLOR, ls="--", lw=1.0,
+                   label=f"perfect-tracker floor ({reading})")
 
 
 def _failed_note(df: pd.DataFrame) -> str:
@@ -173,7 +175,8 @@ def noise_section(ctx: Context) -> list[Block]:
                 c = controller_color(lab)
                 k = loglog_slope(lvl, med)
                 ax.fill_between(lvl, lo, hi, color=c, alpha=0.2, lw=0)
-                ax.loglog(lvl, med, "o-", color=c, label=f"{lab}: median, slope {k:.2f}")
+                ax.loglog(lvl, med, "o-", color=c,
+                          label=f"{lab}: median" + (f", slope {k:.2f}" if m != "torque_norm_l2" else ""))
                 clean = sub[sub["noise_level"] == 0][m]
                 if len(clean):
                     ax.axhline(float(clean.median()), color=c, ls=":", lw=1, label=f"{lab}: noise-free")
@@ -205,7 +208,10 @@ def noise_section(ctx: Context) -> list[Block]:
     text = ("The true tracking error and the error of the controller's own task-error signal against the "
             f"white-noise level, for {C329} and {C45}: median over seeds (line) and min..max (band), with "
             "O(rho^(1/2)) and O(rho) references through the largest level. The paper's orders are for the "
-            "differentiators' estimates (Sec. 3, after (3.28)): positions O(rho), velocities O(rho^(1/2))."
+            "differentiators' estimates (Sec. 3, after (3.28)): positions O(rho), velocities O(rho^(1/2)); the paper's "
+            "rho is normalised by L(t), which scales the x axis but not the slopes. At the smallest levels the error "
+            "saturates at the noise-free error, which flattens the fitted slope: the slope over the upper half of the "
+            "levels is also given."
             + _failed_note(df))
     return [Figure([png], text, key="ablation_noise"), table,
             metrics_table(df, "Every run of `ablation_noise`", key="runs_ablation_noise")]

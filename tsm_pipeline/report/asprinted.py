@@ -62,8 +62,8 @@ def consequence(ctx: Context, var: pd.Series, base: pd.Series | None) -> str:
 def variants_figure(ctx: Context, pairs: list[tuple[pd.Series, pd.Series | None]]) -> str:
     n = len(pairs)
     with report_style():
-        fig, axes = plt.subplots(n, 2, figsize=(9.0, 2.3 * n + 0.6), squeeze=False, sharex=True)
-        for (var, base), (ax_e, ax_v) in zip(pairs, axes, strict=True):
+        fig, axes = plt.subplots(n, 3, figsize=(12.0, 2.3 * n + 0.6), squeeze=False, sharex=True)
+        for (var, base), (ax_e, ax_a, ax_v) in zip(pairs, axes, strict=True):
             for row, style in ((base, "-"), (var, "--")):
                 if row is None or row["status"] not in ("ok", "diverged"):
                     continue
@@ -73,10 +73,18 @@ def variants_figure(ctx: Context, pairs: list[tuple[pd.Series, pd.Series | None]
                 c = FLOOR_COLOR if is_var else controller_color(row["label"])
                 name = f"as printed: {var['variant']}" if is_var else "default"
                 ax_e.semilogy(t, np.linalg.norm(group(ts, "e")[:, :2], axis=1), style, color=c, lw=1, label=name)
+                ax_a.semilogy(t, np.abs(group(ts, "e")[:, 2]), style, color=c, lw=1, label=name)
                 ax_v.semilogy(t, np.maximum(ts["v_peak"].to_numpy(float), 1e-3), style, color=c, lw=1, label=name)
+                if row["status"] == "diverged":
+                    for ax in (ax_e, ax_a, ax_v):
+                        ax.axvline(float(row["t_stop"]), color=c, ls=":", lw=1)
+                    ax_e.annotate(f"diverged at t = {float(row['t_stop']):.3g} s", (float(row["t_stop"]), 0.5),
+                                  xycoords=("data", "axes fraction"), xytext=(6, 0), textcoords="offset points",
+                                  fontsize=8)
             ax_e.set_ylabel("$\\|e^e\\|$ [m]")
+            ax_a.set_ylabel("$|e^a|$ [1/rad]")
             ax_v.set_ylabel("max $\\|v\\|$ per 1 ms [N m]")
-            ax_e.set_title(f"{var['label']}: {var['variant']}", fontsize=9)
+            ax_a.set_title(f"{var['label']}: {var['variant']}", fontsize=9)
             ax_e.legend(fontsize=7)
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")

@@ -92,7 +92,7 @@ def assumptions_section(ctx: Context) -> list[Block]:
             continue
         t, d = _diag_dict(df)
         for h in hypothesis_table(t, d):
-            rows.append({"run": f"{label} ({study})", "hypothesis": h["hypothesis"], "holds": h["holds"],
+            rows.append({"controller (study)": f"{label} ({study})", "hypothesis": h["hypothesis"], "holds": h["holds"],
                          "worst margin (bound - quantity)": h["worst_margin"],
                          "worst margin / bound": h["worst_relative"], "at t [s]": h["at_t"],
                          "time violated": h["fraction_violated"]})

@@ -158,6 +158,18 @@ def assemble(source: RunSource, out_dir: str | Path, studies: Sequence[str] | No
     return Report(blocks, out, present, missing, list(ctx.figures))
 
 
+def build(store_path: str | Path, out_dir: str | Path = "reports", studies: Sequence[str] | None = None,
+          source: RunSource | None = None) -> Report:
+    """Assemble the report and write index.html and index.md; return the Report (see ``build_report``)."""
+    src = source if source is not None else open_source(store_path)
+    report = assemble(src, out_dir, studies)
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "index.html").write_text(render_html(TITLE, report.blocks), encoding="utf-8")
+    (out / "index.md").write_text(render_markdown(report.blocks), encoding="utf-8")
+    return report
+
+
 def build_report(store_path: str | Path, out_dir: str | Path = "reports", studies: Sequence[str] | None = None,
                  source: RunSource | None = None) -> Path:
     """Build the report of a result store.
@@ -174,10 +186,4 @@ def build_report(store_path: str | Path, out_dir: str | Path = "reports", studie
     -------
     Path of ``index.html``.
     """
-    src = source if source is not None else open_source(store_path)
-    report = assemble(src, out_dir, studies)
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "index.html").write_text(render_html(TITLE, report.blocks), encoding="utf-8")
-    (out / "index.md").write_text(render_markdown(report.blocks), encoding="utf-8")
-    return out / "index.html"
+    return build(store_path, out_dir, studies, source).html_path

@@ -36,11 +36,11 @@ def controller_label(cfg: RunConfig) -> str:
     """The paper's equation numbers of the controller a configuration runs (README's table, inverted)."""
     ctl = cfg.controller
     if not isinstance(ctl, TSMController):
-        return C45 if ctl.velocities == "exact" else f"{C45} + (3.27)"
+        return C45 if ctl.velocities == "exact" else f"{C45} with (3.27)"
     if not ctl.objective:
-        return C325 if ctl.switching == "unit_vector" else f"{C325} + (3.23)"
+        return C325 if ctl.switching == "unit_vector" else f"{C325} with (3.23)"
     if ctl.switching == "unit_vector":
-        return C312 if ctl.velocities == "exact" else f"{C312} + (3.27)-(3.28)"
+        return C312 if ctl.velocities == "exact" else f"{C312} with (3.27)-(3.28)"
     return C323 if ctl.velocities == "exact" else C329
 
 
@@ -48,12 +48,23 @@ def controller_color(label: str) -> str:
     """A fixed colour per controller label, so a controller looks the same in every figure."""
     if label in CONTROLLER_COLORS:
         return CONTROLLER_COLORS[label]
-    return OTHER_COLORS[sum(map(ord, label)) % len(OTHER_COLORS)]
+    if label.startswith(f"{C325} with"):  # no objective, boundary layer: its own colour
+        return OTHER_COLORS[0]
+    for known, color in CONTROLLER_COLORS.items():
+        if label.startswith(known):  # a variant of a paper controller keeps its colour
+            return color
+    return OTHER_COLORS[1 + sum(map(ord, label)) % (len(OTHER_COLORS) - 1)]
 
 
-def label_order(label: str) -> int:
+def label_order(label: str) -> float:
     """Sort key: the paper's order of Section 4, others last."""
-    return CONTROLLERS.index(label) if label in CONTROLLERS else len(CONTROLLERS)
+    for i, known in enumerate(CONTROLLERS):
+        if label == known:
+            return i
+    for i, known in enumerate(CONTROLLERS):
+        if label.startswith(known):
+            return i + 0.5
+    return len(CONTROLLERS)
 
 
 @dataclass(frozen=True)

@@ -250,11 +250,11 @@ class EmptySource:
 class StoreSource:
     """The HDF5 result store of ``tsm run`` (``tsm_pipeline.store.ResultStore``), read only."""
 
-    def __init__(self, path: str | Path):
+    def __init__(self, store: str | Path | Any):
         from ..store import ResultStore
 
-        self.path = str(path)
-        self._store = ResultStore(path)
+        self._store = store if isinstance(store, ResultStore) else ResultStore(store)
+        self.path = str(self._store.path)
 
     def index(self) -> pd.DataFrame:
         return normalise_index(self._store.index())
@@ -299,9 +299,9 @@ class CachedSource:
         return self._index.copy()
 
 
-def open_source(store_path: str | Path) -> RunSource:
-    """The store at ``store_path`` for reading; an empty source if the file does not exist."""
-    path = Path(store_path)
+def open_source(store_path: str | Path | Any) -> RunSource:
+    """The store at ``store_path`` (a path or a ``ResultStore``) for reading; empty if the file does not exist."""
+    path = Path(getattr(store_path, "path", store_path))
     if not path.exists():
         return EmptySource(str(path))
-    return StoreSource(path)
+    return StoreSource(store_path)

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .catalog import C45, C312, C325, C329, PAPER_TORQUE, TRACK_TOL
+from .catalog import C45, C312, C325, C329, PAPER_TORQUE, TRACK_TOL, label_order
 from .doc import Block, Bullets, Para, Table, fmt_num
 from .runs import Context
 from .stepsize import CHATTER_FACTOR, floor_tv_rate
@@ -231,7 +231,7 @@ def claims(ctx: Context) -> list[Claim]:
               "follows the sensor's random walk (Fig. 10).")
         noise = ctx.study("ablation_noise")
         if len(noise):
-            for lab in (C329, C45):
+            for lab in sorted(set(noise["label"]), key=label_order):
                 sub = noise[(noise["label"] == lab) & (noise["status"] == "ok")]
                 if len(sub):
                     med = sub.groupby("noise_level")["max_abs_ee"].median()
@@ -261,7 +261,7 @@ def claims(ctx: Context) -> list[Claim]:
 def _objective_pairs(df: pd.DataFrame) -> list[tuple[float, float]]:
     """(torque with A, torque without A) at each X_hat error of the objective ablation (L2 reading)."""
     out = []
-    for _, g in df[df["status"] == "ok"].groupby("x_hat_error"):
+    for _, g in df[df["status"] == "ok"].groupby(["x_hat_error", "switching"]):
         w = g[g["with_objective"]]["torque_norm_l2"]
         wo = g[~g["with_objective"].astype(bool)]["torque_norm_l2"]
         if len(w) and len(wo):

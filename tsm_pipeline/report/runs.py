@@ -37,6 +37,7 @@ def config_facts(cfg: RunConfig) -> dict[str, object]:
     return {
         "label": controller_label(cfg),
         "with_objective": bool(ctl.objective) if isinstance(ctl, TSMController) else True,
+        "switching": ctl.switching if isinstance(ctl, TSMController) else "baseline",
         "x_hat_error": float(np.linalg.norm(np.subtract(unc.X_hat, cfg.robot.X))),
         "noise_kind": noise.kind,
         "noise_level": 0.0 if isinstance(noise, NoNoise) else float(noise.std if isinstance(noise, WhiteNoise)

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from .ablations import METRIC_LABELS, _floor_lines, _labels
-from .catalog import OKABE_ITO, controller_color
+from .catalog import controller_color
 from .data import group
 from .doc import Block, Figure, Para, Table
 from .runs import Context
@@ -17,6 +17,8 @@ from .style import report_style, save
 from .tables import metrics_table, status_text
 
 METRICS = ["torque_norm_l2", "torque_norm_integral", "max_abs_ee", "chattering_index"]
+SHORT_LABELS = {"torque_norm_l2": "torque norm, L2 [N m s$^{1/2}$]",
+                "torque_norm_integral": "torque norm, integral [N m s]"}
 CONVERGED = 0.01  # relative change between the two finest steps
 CHATTER_FACTOR = 100.0  # chattering: total variation rate above 100 x the perfect tracker's
 
@@ -41,14 +43,12 @@ def step_figure(ctx: Context, df: pd.DataFrame) -> str:
                 bad = sub[sub["status"] != "ok"]
                 if len(bad):
                     ax.plot(bad["dt"], np.full(len(bad), 0.02), "x", color=c, ms=9, mew=2,
-                            transform=ax.get_xaxis_transform())
+                            transform=ax.get_xaxis_transform(), label=f"{lab}: diverged")
             _floor_lines(ax, df, m)
             ax.set_xlabel("integration step = control period dt [s]")
-            ax.set_ylabel(METRIC_LABELS[m])
+            ax.set_ylabel(SHORT_LABELS.get(m, METRIC_LABELS[m]))
             ax.invert_xaxis()
         axes[0, 0].legend(fontsize=7.5)
-        axes[0, 1].text(0.02, 0.04, "x on the axis: diverged at that step", transform=axes[0, 1].transAxes,
-                        fontsize=7.5, color=OKABE_ITO["black"])
         fig.suptitle("Metrics against the step (finer to the right)")
         ctx.figures.append("step_size")
         return save(fig, ctx.fig_dir, "step_size")
