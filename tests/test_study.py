@@ -12,6 +12,7 @@ from pydantic import ValidationError
 
 from tsm_pipeline.schemas import RunConfig, Simulation, Spec, TSMController
 from tsm_pipeline.study import (
+    _ADDED_FIELDS,
     _V1_FIELDS,
     Study,
     StudyError,
@@ -340,6 +341,27 @@ def test_version_one_field_list_still_matches_the_schema():
     current = set(schema_paths())
     missing = _V1_FIELDS - current
     assert not missing, f"fields of schema version 1 removed or renamed: {sorted(missing)}"
+
+
+def test_every_field_added_after_version_one_is_registered_with_its_default():
+    """Adding a field to the schemas? Register its default in study._ADDED_FIELDS (old ids stay valid).
+    Changing the default of a registered field? Do not edit the registry: new runs get new ids."""
+    added = [p for p in schema_paths() if p not in _V1_FIELDS]
+    unregistered = [p for p in added if p not in _ADDED_FIELDS]
+    assert not unregistered, f"register these fields and their defaults in study._ADDED_FIELDS: {unregistered}"
+
+
+def test_a_registered_field_whose_default_changes_gives_new_ids(monkeypatch):
+    monkeypatch.setitem(_ADDED_FIELDS, "simulation.integrator", "rk4")
+
+    class _SimEuler(Simulation):
+        integrator: Literal["rk4", "euler"] = "euler"  # the default changed after registration
+
+    class _Cfg(RunConfig):
+        simulation: _SimEuler = _SimEuler()
+
+    assert run_id(_RunConfigV2()) == run_id(RunConfig())  # registered default: old ids kept
+    assert run_id(_Cfg()) != run_id(RunConfig())  # new default: a new run
 
 
 def test_another_union_branch_changes_the_id():

@@ -138,7 +138,7 @@ def _select_columns(df, patterns: list[str] | None):
                 cols += [c for c in matched if c not in cols]
         return cols
     varied = [c for c in df.columns if c not in _HIDDEN and c not in ("run_id", "study", "case", "status")
-              and not c.startswith("metrics.") and df[c].astype(str).nunique(dropna=False) > 1]
+              and not c.startswith("metrics.") and df[c].nunique(dropna=False) > 1]
     return ["run_id", "study", "case", "status", *varied[:8], *(c for c in _DEFAULT_METRICS if c in df.columns)]
 
 

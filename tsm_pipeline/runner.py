@@ -441,12 +441,14 @@ class _Loop:
                 self.writer.maybe_commit()
                 self.progress.draw()
         except BaseException:
-            abandon = True
+            self.executor.close(abandon=True)
             raise
+        else:
+            self.executor.close(abandon=abandon)
+            self.writer.commit()  # the last batch, while Ctrl-C still only sets a flag
         finally:
             if main:
                 signal.signal(signal.SIGINT, previous)
-            self.executor.close(abandon=abandon)
             self.summary.not_run = len(self.queue) + len(self.suspects) + len(inflight)
             self.summary.interrupted = bool(self.stop)
 

@@ -678,7 +678,8 @@ class StoreWriter:
     def add(self, record: dict[str, Any]) -> None:
         """Buffer a finished run (a worker record); commit when the batch is full."""
         self._pending.append(record)
-        self._pending_bytes += sum(np.asarray(a).nbytes for a in (record.get("arrays") or {}).values())
+        arrays = [*(record.get("arrays") or {}).values(), *(record.get("diagnostics") or {}).values()]
+        self._pending_bytes += sum(np.asarray(a).nbytes for a in arrays)
         self.maybe_commit()
 
     def maybe_commit(self) -> bool:

@@ -83,6 +83,13 @@ _V1_FIELDS = frozenset(
 )
 
 
+# Fields added after schema version 1: dotted path (as in _V1_FIELDS) -> its default when it was added,
+# as JSON (``model_dump(mode="json")``). A run is hashed without such a field while the field holds
+# this value, whatever the field's default is today, so old ids stay valid and a later change of the
+# default still gives new ids. tests/test_study.py fails until every new field is registered here.
+_ADDED_FIELDS: dict[str, Any] = {}
+
+
 class StudyError(ValueError):
     """A study that cannot be loaded, expanded or validated; the message names the study and field."""
 
@@ -508,8 +515,12 @@ def _identity_tree(model: BaseModel, dump: dict[str, Any], prefix: str) -> dict[
         value = getattr(model, name)
         path = prefix + name
         if name != "kind" and path not in _V1_FIELDS:
-            default = info.get_default(call_default_factory=True)
-            if type(value) is type(default) and value == default:
+            if path in _ADDED_FIELDS:
+                at_default = dump[name] == _ADDED_FIELDS[path]
+            else:  # not registered yet (a test says so): compare with today's default
+                default = info.get_default(call_default_factory=True)
+                at_default = type(value) is type(default) and value == default
+            if at_default:
                 continue
         if isinstance(value, BaseModel):
             kind = getattr(value, "kind", None) if "kind" in type(value).model_fields else None
@@ -526,7 +537,8 @@ def canonical_json(config: RunConfig) -> str:
     Defaults are filled (``model_dump(mode="json")``), keys sorted, no whitespace, floats written
     with ``repr`` (shortest exact round trip), and ``schema_version`` is part of the dump. Fields that
     are not in the version-1 field list (added later) appear only when they differ from their
-    default, so an added defaulted field does not change old ids, while a changed default does.
+    default when it was added (``_ADDED_FIELDS``), so an added defaulted field does not change old
+    ids, while a changed default (of any field) does.
     """
     tree = _identity_tree(config, config.model_dump(mode="json"), "")
     return json.dumps(tree, sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=True)
