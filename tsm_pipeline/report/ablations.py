@@ -10,14 +10,14 @@ import pandas as pd
 
 from .catalog import C45, C329, FLOOR_COLOR, controller_color, label_order
 from .data import group
-from .doc import Block, Figure, Table
+from .doc import Block, Bullets, Figure, Table
 from .runs import Context
 from .style import GRID, WIDE, note, report_style, save
 from .tables import metrics_table
 
 METRIC_LABELS = {
-    "torque_norm_l2": "torque norm, L2 reading [N m s$^{1/2}$]",
-    "torque_norm_integral": "torque norm, integral reading [N m s]",
+    "torque_norm_l2": "torque norm, L2 [N m s$^{1/2}$]",
+    "torque_norm_integral": "torque norm, integral [N m s]",
     "max_abs_ee": "max $|e^e|$ over [5, 9] [m]",
     "max_abs_ea": "max $|e^a|$ over [5, 9] [1/rad]",
     "mean_A": "mean of $A$ over [5, 9]",
@@ -64,7 +64,8 @@ def objective_section(ctx: Context) -> list[Block]:
             for lab in _labels(ok):
                 g = ok[ok["label"] == lab].groupby("x_hat_error")[m].median()
                 with_a = bool(ok[ok["label"] == lab]["with_objective"].iloc[0])
-                ax.plot(g.index, g.to_numpy(), "o-", color=controller_color(lab),
+                c = controller_color(lab)
+                ax.plot(g.index, g.to_numpy(), "o-" if with_a else "s--", color=c, mfc=c if with_a else "white",
                         label=f"{lab} ({'with' if with_a else 'without'} A)")
             if m != "mean_A":
                 ax.set_yscale("log")
@@ -73,21 +74,42 @@ def objective_section(ctx: Context) -> list[Block]:
             ax.set_xlabel("$\\|\\hat X - X\\|_2$ [m]")
             ax.set_ylabel(METRIC_LABELS[m])
         axes[0, 0].legend()
-        fig.suptitle("With and without the objective A, across errors of the estimated link lengths")
+        fig.suptitle("With (solid) and without (dashed) the objective A, against the error of X_hat")
         png = save(fig, ctx.fig_dir, "ablation_objective")
         ctx.figures.append("ablation_objective")
     rows = []
-    for (xe, with_a), g in ok.groupby(["x_hat_error", "with_objective"]):
-        rows.append({"||X_hat - X|| [m]": float(xe), "A": "with" if with_a else "without",
-                     "controller": ", ".join(sorted(set(g["label"]))),
+    for (_, xe, lab), g in ok.groupby(["switching", "x_hat_error", "label"], sort=True):
+        rows.append({"switching": str(g["switching"].iloc[0]).replace("_", " "), "||X_hat - X|| [m]": float(xe),
+                     "A": "with" if bool(g["with_objective"].iloc[0]) else "without", "controller": lab,
                      **{METRIC_LABELS[m].replace("$", ""): float(g[m].median()) for m in
                         ["torque_norm_integral", *metrics]}})
     table = Table(list(rows[0]) if rows else ["||X_hat - X|| [m]"], rows,
                   "With and without A (median over the runs of each point)", key="ablation_objective")
     return [Figure([png], "Torque norm, max |e^a|, max |e^e| and the mean of A over [5, 9] against the error of the "
-                          "estimated link lengths X_hat, with A ((3.12)-(3.13)) and without ((3.25)-(3.26))."
-                   + _failed_note(df), key="ablation_objective"), table,
+                          "estimated link lengths X_hat, for each controller with A and without it (legend)."
+                   + _failed_note(df), key="ablation_objective"), Bullets(objective_findings(ok)), table,
             metrics_table(df, "Every run of `ablation_objective`", key="runs_ablation_objective")]
+
+
+def objective_findings(ok: pd.DataFrame) -> list[str]:
+    """With against without A, per switching law: torque, e^a, mean A, from the stored metrics."""
+    out = []
+    for switching, g in ok.groupby("switching"):
+        w, wo = g[g["with_objective"].astype(bool)], g[~g["with_objective"].astype(bool)]
+        if not len(w) or not len(wo):
+            continue
+        pw = w.groupby("x_hat_error")["torque_norm_l2"].median()
+        pwo = wo.groupby("x_hat_error")["torque_norm_l2"].median()
+        common = pw.index.intersection(pwo.index)
+        lower = int((pw[common] < pwo[common]).sum())
+        gain = ((pwo[common] - pw[common]) / pwo[common]).to_numpy()
+        names = f"{', '.join(sorted(set(w['label'])))} against {', '.join(sorted(set(wo['label'])))}"
+        out.append(
+            f"**{switching.replace('_', ' ')}** ({names}): the torque norm (L2) is lower with A at {lower} of "
+            f"{len(common)} X_hat errors, by {gain.min():.1%} to {gain.max():.1%}; max |e^a| is at most "
+            f"{w['max_abs_ea'].max():.3g} with A and at least {wo['max_abs_ea'].min():.3g} without; the mean of A is "
+            f"{w['mean_A'].mean():.4g} with A and {wo['mean_A'].min():.4g}..{wo['mean_A'].max():.4g} without.")
+    return out or ["No complete pair of runs with and without A."]
 
 
 # --- epsilon ---------------------------------------------------------------------------------
@@ -138,9 +160,36 @@ def epsilon_section(ctx: Context) -> list[Block]:
                   "Remark 5: the steady-state error against epsilon (log-log slopes)", key="epsilon_slopes")
     return [Figure([png], "Left: max |e^e| (and max |e^a|) over [5, 9] against epsilon, with the fitted log-log line "
                           "(dotted); Remark 5 predicts the error shrinks with epsilon. Middle: chattering index. "
-                          "Right: torque norms, with the perfect-tracker floor (dashed)." + _failed_note(df),
-                   key="ablation_epsilon"), table,
+                          "Right: torque norms, with the perfect-tracker floors (dashed)." + _failed_note(df),
+                   key="ablation_epsilon"), Bullets(epsilon_findings(ok)), table,
             metrics_table(df, "Every run of `ablation_epsilon`", key="runs_ablation_epsilon")]
+
+
+def epsilon_findings(ok: pd.DataFrame) -> list[str]:
+    """Where the error follows epsilon, where it saturates, and what chattering and torque do."""
+    out = []
+    for lab in _labels(ok):
+        g = ok[ok["label"] == lab].groupby("epsilon").median(numeric_only=True).sort_index()
+        if len(g) < 2:
+            continue
+        eps, ee = g.index.to_numpy(float), g["max_abs_ee"].to_numpy(float)
+        local = np.array([loglog_slope(eps[i:i + 2], ee[i:i + 2]) for i in range(len(eps) - 1)])
+        shrinking = [f"{eps[i]:g}..{eps[i + 1]:g}" for i in range(len(local)) if local[i] > 0.5]
+        flat = [f"{eps[i]:g}..{eps[i + 1]:g}" for i in range(len(local)) if local[i] <= 0.5]
+        ci = g["chattering_index"].to_numpy(float)
+        tl2 = g["torque_norm_l2"].to_numpy(float)
+        text = (f"**{lab}**: max |e^e| goes from {ee[0]:.3g} m at epsilon = {eps[0]:g} to {ee[-1]:.3g} m at "
+                f"{eps[-1]:g}; it shrinks with epsilon (local slope > 0.5) over {', '.join(shrinking) or 'no interval'}"
+                f" and is flat or rising over {', '.join(flat) or 'no interval'}")
+        text += (f". The chattering index spans {ci.min():.3g}..{ci.max():.3g} N m/s (largest at epsilon = "
+                 f"{eps[int(np.argmax(ci))]:g}); the torque norm (L2) spans {tl2.min():.4g}..{tl2.max():.4g}")
+        if "floor_torque_norm_l2" in g and np.isfinite(g["floor_torque_norm_l2"]).any():
+            fl = float(g["floor_torque_norm_l2"].dropna().iloc[0])
+            near = eps[tl2 < 1.05 * fl]
+            within = ", ".join(f"{x:g}" for x in near)
+            text += f" against the floor {fl:.4g}" + (f", within 5% of it at epsilon = {within}" if near.size else "")
+        out.append(text + ".")
+    return out or ["Fewer than two complete epsilon values."]
 
 
 # --- noise level -----------------------------------------------------------------------------
@@ -162,6 +211,8 @@ def noise_section(ctx: Context) -> list[Block]:
     panels = [("max_abs_ee", "true max $|e^e|$ over [5, 9] [m]"),
               ("estimation_error", "max $\\|\\hat e^e - e^e\\|$ over [5, 9] [m]"),
               ("torque_norm_l2", METRIC_LABELS["torque_norm_l2"])]
+    names = {"max_abs_ee": "true tracking error max |e^e|",
+             "estimation_error": "error of the controller's task error, max ||e_hat^e - e^e||"}
     rows = []
     with report_style():
         fig, axes = plt.subplots(1, 3, figsize=(11.0, 3.9))
@@ -181,7 +232,7 @@ def noise_section(ctx: Context) -> list[Block]:
                 if len(clean):
                     ax.axhline(float(clean.median()), color=c, ls=":", lw=1, label=f"{lab}: noise-free")
                 if m != "torque_norm_l2":
-                    rows.append({"controller": lab, "error": ylabel.replace("$", "").replace("\\", ""),
+                    rows.append({"controller": lab, "error": names[m],
                                  "levels": len(lvl), "seeds per level": int(g.size().min()) if len(lvl) else 0,
                                  "fitted slope": k,
                                  "slope, upper half of the levels": loglog_slope(lvl[len(lvl) // 2:],
@@ -213,7 +264,10 @@ def noise_section(ctx: Context) -> list[Block]:
             "saturates at the noise-free error, which flattens the fitted slope: the slope over the upper half of the "
             "levels is also given."
             + _failed_note(df))
-    return [Figure([png], text, key="ablation_noise"), table,
+    findings = [f"**{r['controller']}**, {r['error']}: fitted slope {r['fitted slope']:.2f} over {r['levels']} levels "
+                f"({r['slope, upper half of the levels']:.2f} over the upper half); the paper's orders are 1 for "
+                "position estimates and 0.5 for velocity estimates." for r in rows]
+    return [Figure([png], text, key="ablation_noise"), Bullets(findings or ["No complete runs."]), table,
             metrics_table(df, "Every run of `ablation_noise`", key="runs_ablation_noise")]
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import textwrap
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -71,7 +72,7 @@ def variants_figure(ctx: Context, pairs: list[tuple[pd.Series, pd.Series | None]
                 t = ts.index.to_numpy(float)
                 is_var = row is var
                 c = FLOOR_COLOR if is_var else controller_color(row["label"])
-                name = f"as printed: {var['variant']}" if is_var else "default"
+                name = "as printed" if is_var else "default"
                 ax_e.semilogy(t, np.linalg.norm(group(ts, "e")[:, :2], axis=1), style, color=c, lw=1, label=name)
                 ax_a.semilogy(t, np.abs(group(ts, "e")[:, 2]), style, color=c, lw=1, label=name)
                 ax_v.semilogy(t, np.maximum(ts["v_peak"].to_numpy(float), 1e-3), style, color=c, lw=1, label=name)
@@ -84,7 +85,7 @@ def variants_figure(ctx: Context, pairs: list[tuple[pd.Series, pd.Series | None]
             ax_e.set_ylabel("$\\|e^e\\|$ [m]")
             ax_a.set_ylabel("$|e^a|$ [1/rad]")
             ax_v.set_ylabel("max $\\|v\\|$ per 1 ms [N m]")
-            ax_a.set_title(f"{var['label']}: {var['variant']}", fontsize=9)
+            ax_a.set_title(textwrap.fill(f"{var['label']}: {var['variant']}", 70), fontsize=9)
             ax_e.legend(fontsize=7)
         for ax in axes[-1]:
             ax.set_xlabel("t [s]")

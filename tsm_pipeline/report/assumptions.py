@@ -96,8 +96,9 @@ def assumptions_section(ctx: Context) -> list[Block]:
                          "worst margin (bound - quantity)": h["worst_margin"],
                          "worst margin / bound": h["worst_relative"], "at t [s]": h["at_t"],
                          "time violated": h["fraction_violated"]})
-        tracked.append((f"{label} ({study}): max |e^e| over [5, 9] = {float(r['max_abs_ee']):.3g} m",
-                        float(r["max_abs_ee"])))
+        ee = float(r["max_abs_ee"])
+        tracked.append((f"{label} ({study}) max |e^e| over [5, 9] = {ee:.3g} m "
+                        f"({'within' if ee < TRACK_TOL else 'above'} 1e-3)", ee))
         if study != "exp3":
             png = assumption_figure(ctx, study, label, r["run_id"])
             blocks.append(Figure([png], f"Theorem 1's hypotheses along the motion of {label} in `{study}`: the true "
@@ -106,15 +107,21 @@ def assumptions_section(ctx: Context) -> list[Block]:
                                  key=f"assumptions_{study}_{label}"))
     if not rows:
         return [Para("No TSM run of experiments 1-3 is in the store: nothing to test.")]
-    n_fail = len({r["hypothesis"] for r in rows if not r["holds"]})
+    per_run = {}
+    for r in rows:
+        per_run[r["controller (study)"]] = per_run.get(r["controller (study)"], 0) + (not r["holds"])
+    lo, hi = min(per_run.values()), max(per_run.values())
+    n_fail = f"{lo}" if lo == hi else f"{lo} to {hi}"
     table = Table(list(rows[0]), rows, "Theorem 1's hypotheses: does each hold all along the motion?",
                   formats={"time violated": fmt_pct}, key="hypotheses")
-    all_track = all(v < TRACK_TOL for _, v in tracked)
+    n_track = sum(v < TRACK_TOL for _, v in tracked)
     lead = Para(
-        f"{n_fail} of {len(HYPOTHESES)} hypotheses fail somewhere on these runs"
-        + (", yet the controllers track: " if all_track and n_fail else ": ") + "; ".join(x for x, _ in tracked) + ". "
-        "Theorem 1 is sufficient, not necessary: tracking despite violated hypotheses means the paper's constants "
-        "do not describe this arm, not that the controller fails. Diagnostics of (3.4) use delta = 1 - 1/c and the "
-        "true ||J||_F (README, choice 8), which is lenient."
+        f"On each of these runs, {n_fail} of the {len(HYPOTHESES)} hypotheses fail somewhere along the motion "
+        "(table), yet "
+        f"{n_track} of {len(tracked)} runs track within 1e-3: " + "; ".join(x for x, _ in tracked) + ". "
+        "Theorem 1 is sufficient, not necessary: tracking despite violated hypotheses says the paper's constants "
+        "do not describe this arm, not that the controllers fail; where tracking is worse, the step-size sweep shows "
+        "the cause. Diagnostics of (3.4) use delta = 1 - 1/c and the true ||J||_F (README, choice 8), which is "
+        "lenient, so its violation is not an artefact of a strict reading."
     )
     return [lead, table, *blocks]

@@ -118,6 +118,8 @@ def differences(ctx: Context) -> list[str]:
                          f"than at dt = {r['dt']:g} s (step-size sweep below).")
             elif dt_f < r["dt"]:
                 text += f" It has converged in the step (L2 reading {v_f:.4g} at dt = {dt_f:g} s)."
+                if abs(v_f / paper - 1) > 0.25:
+                    text += " So the gap to the paper is not a step artefact; this report does not explain it."
         chat = _f(ctx.representative(r["experiment"], label)["chattering_index"])
         tv = floor_tv_rate(ctx, r["run_id"])
         if over > 1.3 and chat > CHATTER_FACTOR * tv:
@@ -161,6 +163,33 @@ def _step_compare(ctx: Context, la: str, lb: str, col: str) -> str:
     return "; ".join(parts)
 
 
+def _steps_where(ctx: Context, test, cols: tuple[str, ...], labels: tuple[str, ...]) -> list[float]:
+    """Steps of the sweep at which ``test(values)`` holds; values[label][col] for every label (all complete)."""
+    series = {(lab, c): step_series(ctx, lab, c) for lab in labels for c in cols}
+    dts = set.intersection(*(set(s) for s in series.values())) if series else set()
+    out = []
+    for dt in sorted(dts, reverse=True):
+        vals = {lab: {c: series[(lab, c)][dt] for c in cols} for lab in labels}
+        if all(not math.isnan(v) for d in vals.values() for v in d.values()) and test(vals):
+            out.append(dt)
+    return out
+
+
+def _verdict(held: bool, default_dt: float, steps_held: list[float], steps_all: list[float]) -> str:
+    """'held' / 'not held', qualified by the step-size sweep when it disagrees with the default step."""
+    if not steps_all:
+        return "held" if held else "not held"
+    others = [dt for dt in steps_held if not math.isclose(dt, default_dt)]
+    if held and len(steps_held) == len(steps_all):
+        return "held"
+    if held:
+        fails = [dt for dt in steps_all if dt not in steps_held]
+        return f"held at dt = {default_dt:g} s; not held at dt = {', '.join(f'{d:g}' for d in fails)} s"
+    if others:
+        return f"not held at dt = {default_dt:g} s; held at dt = {', '.join(f'{d:g}' for d in others)} s"
+    return "not held"
+
+
 def claims(ctx: Context) -> list[Claim]:
     """The paper's qualitative claims checked against the store."""
     out = []
@@ -180,8 +209,11 @@ def claims(ctx: Context) -> list[Claim]:
         step = _step_compare(ctx, C312, C325, "torque_norm_l2")
         if step:
             ev += f" Step-size sweep (L2): {step}."
+        test = lambda v: all(v[C312][c] < v[C325][c] for c in READINGS.values())  # noqa: E731
+        cols = tuple(READINGS.values())
         out.append(Claim("The objective A lowers the torque norm", "Sec. 4, exp. 1, Figs 3, 6",
-                         "held" if held else "not held", ev))
+                         _verdict(held, _val(ctx, "exp1", C312, "dt"), _steps_where(ctx, test, cols, (C312, C325)),
+                                  _steps_where(ctx, lambda v: True, cols, (C312, C325))), ev))
     else:
         out.append(Claim("The objective A lowers the torque norm", "Sec. 4, exp. 1", "no data",
                          "exp1 not in the store"))
@@ -203,8 +235,12 @@ def claims(ctx: Context) -> list[Claim]:
         if step:
             ev += (f" It depends on the step (L2): {step}. The differentiators' gain L = Lambda_max(||v|| + E) "
                    "grows with the torque, so at coarse steps the loop chatters.")
+        test = lambda v: all(v[C329][c] < v[C45][c] for c in READINGS.values())  # noqa: E731
+        cols = tuple(READINGS.values())
         out.append(Claim("(3.29)-(3.30) beats (4.5) on torque", "Sec. 4, exp. 2, Fig. 9",
-                         "held" if held else "not held", ev))
+                         _verdict(held, _val(ctx, "exp2", C329, "dt"), _steps_where(ctx, test, cols, (C329, C45)),
+                                  sorted(set(step_series(ctx, C329, "dt")) | set(step_series(ctx, C45, "dt")),
+                                         reverse=True)), ev))
     # 4. Both track with |e^e| < 1e-3.
     ee = {lab: _val(ctx, "exp2", lab, "max_abs_ee") for lab in (C329, C45)}
     if all(not math.isnan(v) for v in ee.values()):
@@ -213,8 +249,12 @@ def claims(ctx: Context) -> list[Claim]:
         fin = _finest(step_series(ctx, C329, "max_abs_ee"))
         if fin is not None:
             ev += f" {C329} at dt = {fin[0]:g} s: {fin[1]:.3g} m."
+        test = lambda v: all(v[lab]["max_abs_ee"] < TRACK_TOL for lab in (C329, C45))  # noqa: E731
         out.append(Claim("Both (3.29)-(3.30) and (4.5) track with |e^e| below 1e-3", "Sec. 4, exp. 2, Fig. 7",
-                         "held" if held else "not held", ev))
+                         _verdict(held, _val(ctx, "exp2", C329, "dt"),
+                                  _steps_where(ctx, test, ("max_abs_ee",), (C329, C45)),
+                                  sorted(set(step_series(ctx, C329, "dt")) | set(step_series(ctx, C45, "dt")),
+                                         reverse=True)), ev))
     # 5. Tracking stays good under noise.
     r = ctx.representative("exp3", C329)
     if r is not None and r["status"] == "ok":
@@ -250,8 +290,12 @@ def claims(ctx: Context) -> list[Claim]:
                          f"max |e^a| over [5, 9]: {C329} {ea[C329]:.3g}, {C45} {ea[C45]:.3g} (1/rad)."))
     if all(not math.isnan(v) for v in ee.values()):
         held = ee[C329] < ee[C45]
+        test = lambda v: v[C329]["max_abs_ee"] < v[C45]["max_abs_ee"]  # noqa: E731
         out.append(Claim("(3.29)-(3.30) is more accurate than (4.5)", "Sec. 5 (conclusions)",
-                         "held" if held else "not held",
+                         _verdict(held, _val(ctx, "exp2", C329, "dt"),
+                                  _steps_where(ctx, test, ("max_abs_ee",), (C329, C45)),
+                                  sorted(set(step_series(ctx, C329, "dt")) | set(step_series(ctx, C45, "dt")),
+                                         reverse=True)),
                          f"max |e^e| over [5, 9]: {C329} {ee[C329]:.3g} m against {C45} {ee[C45]:.3g} m."
                          + (f" Step-size sweep: {_step_compare(ctx, C329, C45, 'max_abs_ee')}."
                             if step_series(ctx, C329, "max_abs_ee") else "")))

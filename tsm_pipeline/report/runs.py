@@ -8,12 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from pydantic import BaseModel, ValidationError
 
 from ..schemas import NoNoise, RunConfig, TSMController, WhiteNoise
 from .catalog import controller_label, label_order
 from .data import CachedSource, RunSource
-
-_DEFAULT = RunConfig().model_dump(mode="json")
 
 # The "as printed" switches of NOTES.md: (dotted path, default value) -> short name.
 AS_PRINTED = {
@@ -52,25 +51,34 @@ def config_facts(cfg: RunConfig) -> dict[str, object]:
 
 
 def non_default_options(cfg: RunConfig) -> str:
-    """The settings in which a configuration differs from ``RunConfig()`` (the paper's defaults), dotted."""
+    """The settings in which a configuration differs from the paper's defaults, dotted, '; '-separated.
+
+    A section whose ``kind`` differs from the default (e.g. the Zergeroglu controller) is compared
+    with that kind's own defaults, so only the settings a user chose are listed.
+    """
     diffs: list[str] = []
 
-    def walk(a, b, prefix):
-        if isinstance(a, dict) and isinstance(b, dict):
-            if a.get("kind") != b.get("kind") and "kind" in a:
-                diffs.append(f"{prefix}kind={a['kind']}")
-            for k in a:
-                if k != "kind" or a.get("kind") == b.get("kind"):
-                    walk(a[k], b.get(k), f"{prefix}{k}.")
-        elif a != b:
-            diffs.append(f"{prefix[:-1]}={_short(a)}")
+    def walk(node, default, prefix: str) -> None:
+        if isinstance(node, BaseModel):
+            if type(default) is not type(node):
+                if "kind" in type(node).model_fields:
+                    diffs.append(f"{prefix}kind={node.kind}")
+                try:
+                    default = type(node)()
+                except ValidationError:  # a kind without defaults (e.g. white noise needs std)
+                    default = None
+            for name in type(node).model_fields:
+                if name != "kind":
+                    walk(getattr(node, name), getattr(default, name, None), f"{prefix}{name}.")
+        elif node != default:
+            diffs.append(f"{prefix[:-1]}={_short(node)}")
 
-    walk(cfg.model_dump(mode="json"), _DEFAULT, "")
-    return "; ".join(d for d in diffs if not d.startswith("controller.kind=tsm"))
+    walk(cfg, RunConfig(), "")
+    return "; ".join(diffs)
 
 
 def _short(v) -> str:
-    if isinstance(v, list):
+    if isinstance(v, list | tuple):
         return "(" + ", ".join(_short(x) for x in v) + ")"
     if isinstance(v, float):
         return f"{v:g}"

@@ -11,14 +11,14 @@ import pandas as pd
 from .ablations import METRIC_LABELS, _floor_lines, _labels
 from .catalog import controller_color
 from .data import group
-from .doc import Block, Figure, Para, Table
+from .doc import Block, Figure, Para, Table, fmt_pct
 from .runs import Context
 from .style import report_style, save
 from .tables import metrics_table, status_text
 
 METRICS = ["torque_norm_l2", "torque_norm_integral", "max_abs_ee", "chattering_index"]
-SHORT_LABELS = {"torque_norm_l2": "torque norm, L2 [N m s$^{1/2}$]",
-                "torque_norm_integral": "torque norm, integral [N m s]"}
+CONV_METRICS = {"torque_norm_l2": "torque (L2)", "torque_norm_integral": "torque (integral)",
+                "max_abs_ee": "max |e^e|"}
 CONVERGED = 0.01  # relative change between the two finest steps
 CHATTER_FACTOR = 100.0  # chattering: total variation rate above 100 x the perfect tracker's
 
@@ -46,7 +46,7 @@ def step_figure(ctx: Context, df: pd.DataFrame) -> str:
                             transform=ax.get_xaxis_transform(), label=f"{lab}: diverged")
             _floor_lines(ax, df, m)
             ax.set_xlabel("integration step = control period dt [s]")
-            ax.set_ylabel(SHORT_LABELS.get(m, METRIC_LABELS[m]))
+            ax.set_ylabel(METRIC_LABELS[m])
             ax.invert_xaxis()
         axes[0, 0].legend(fontsize=7.5)
         fig.suptitle("Metrics against the step (finer to the right)")
@@ -60,18 +60,17 @@ def convergence_rows(df: pd.DataFrame, tv_floor: float) -> list[dict]:
     for lab in _labels(df):
         sub = df[df["label"] == lab].sort_values("dt")
         ok = sub[sub["status"] == "ok"]
-        row: dict = {"controller": lab}
-        for m in ("torque_norm_l2", "torque_norm_integral", "max_abs_ee"):
+        row: dict = {"controller": lab, "finest dt [s]": float(ok["dt"].iloc[0]) if len(ok) else math.nan}
+        for m, name in CONV_METRICS.items():
             if len(ok) >= 2:
                 a, b = float(ok[m].iloc[0]), float(ok[m].iloc[1])
                 rel = abs(b - a) / abs(a) if a else math.nan
-                row[f"{m} at finest dt"] = a
-                row[f"{m}: change from next dt"] = rel
+                row[f"{name} at finest dt"] = a
+                row[f"{name}: change from next dt"] = rel
             else:
-                row[f"{m} at finest dt"] = float(ok[m].iloc[0]) if len(ok) else math.nan
-                row[f"{m}: change from next dt"] = math.nan
-        conv = [m for m in ("torque_norm_l2", "torque_norm_integral", "max_abs_ee")
-                if row[f"{m}: change from next dt"] < CONVERGED]
+                row[f"{name} at finest dt"] = float(ok[m].iloc[0]) if len(ok) else math.nan
+                row[f"{name}: change from next dt"] = math.nan
+        conv = [name for name in CONV_METRICS.values() if row[f"{name}: change from next dt"] < CONVERGED]
         row["converged (< 1% change)"] = ", ".join(conv) if conv else "none"
         chat = ok[ok["chattering_index"] > CHATTER_FACTOR * tv_floor]["dt"]
         smooth = ok[ok["chattering_index"] <= CHATTER_FACTOR * tv_floor]["dt"]
@@ -98,7 +97,8 @@ def stepsize_section(ctx: Context) -> list[Block]:
     rows = convergence_rows(df, tv)
     cols = list(rows[0]) if rows else ["controller"]
     table = Table(cols, rows, "Convergence in the step: the finest step against the next one; chattering and "
-                  "divergence onset", key="step_convergence")
+                  "divergence onset", key="step_convergence",
+                  formats={c: fmt_pct for c in cols if c.endswith("change from next dt")})
     lead = Para(f"'Chatters' means a chattering index (total variation of v per second over [5, 9]) above "
                 f"{CHATTER_FACTOR:g} x that of the perfect tracker's torque ({tv:.3g} N m/s). A metric has converged "
                 f"when it changes by less than {CONVERGED:.0%} between the two finest steps.")

@@ -79,17 +79,20 @@ def varied_params(df: pd.DataFrame) -> tuple[str, ...]:
     return tuple(out)
 
 
+NO_OPTIONS = "(none: the paper's Section 4 setting)"
+
+
 def options_table(df: pd.DataFrame, key: str = "") -> Table:
-    """Which options produced each run: the settings that differ from the paper's defaults."""
-    seen, rows = set(), []
-    for _, r in df.iterrows():
-        k = (r["case"], r["options"])
-        if k in seen:
-            continue
-        seen.add(k)
-        rows.append({"case": r["case"], "controller": r["label"], "settings that differ from RunConfig()": r["options"]
-                     or "(none: the paper's Section 4 setting)"})
-    return Table(["case", "controller", "settings that differ from RunConfig()"], rows,
-                 "Options of each case (NOTES.md defaults otherwise)", formats={}, key=key)
-
-
+    """Which options produced each case: the settings shared by its runs that differ from the paper's defaults,
+    and the settings its runs vary."""
+    rows = []
+    for case, g in df.groupby("case", sort=False):
+        sets = [set(filter(None, str(o).split("; "))) for o in g["options"]]
+        common = set.intersection(*sets) if sets else set()
+        varied = sorted({item.split("=")[0] for s in sets for item in s - common})
+        shown = [item for item in str(g["options"].iloc[0]).split("; ") if item in common]
+        rows.append({"case": case, "controller": ", ".join(dict.fromkeys(g["label"])), "runs": len(g),
+                     "settings that differ from RunConfig()": "; ".join(shown) or NO_OPTIONS,
+                     "varied across its runs": ", ".join(varied) or "-"})
+    cols = ["case", "controller", "runs", "settings that differ from RunConfig()", "varied across its runs"]
+    return Table(cols, rows, "Options of each case (NOTES.md defaults otherwise)", key=key)
