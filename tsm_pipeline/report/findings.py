@@ -97,8 +97,13 @@ def differences(ctx: Context) -> list[str]:
             f"**Integral reading.** The paper's numbers ({names}) lie below the torque a perfect tracker needs in that "
             f"reading, (1/2) int_1^9 ||tau*|| dt = {fl:.4g} (paper/floor = "
             f"{', '.join(format(r['paper_over_floor_integral'], '.2f') for r in below)}). "
-            "Gravity alone (vertical plane) "
-            "sets that floor, so the printed formula cannot have produced them. In the L2 reading the floor is "
+            "The floor is the inverse dynamics along the motion with e = 0 and e^a = 0, which the paper says its "
+            "optimal controllers achieve; the arm moves in a vertical plane, so gravity alone makes it large. A "
+            "tracker on another self-motion (e^a != 0) needs a different torque, so for the controllers without "
+            "e^a = 0 the floor is a reference, not a strict bound; in that reading ours need "
+            + ", ".join(f"{r['controller']} {r['ours_integral']:.4g}" for r in rows if r["controller"] not in
+                        (C312, C329)) + ". The printed formula therefore cannot have produced the paper's numbers "
+            "for the optimal controllers. In the L2 reading the floor is "
             f"{below[0]['floor_L2']:.4g} and the paper's numbers are {lo:.2f}-{hi:.2f} times it: they are consistent "
             f"with the L2 reading, not with the formula printed beside them ({NOTES}, torque-norm row)."
         )
