@@ -84,18 +84,23 @@ def _worker(args: list[str], env_extra: dict[str, str]) -> dict:
 
 
 def compiled(repeats: int) -> dict:
-    out = {}
-    for label, _, controller in CONTROLLERS:
+    """Round-robin over the controllers, so that load from other processes spreads over all of them."""
+    for _, _, controller in CONTROLLERS:
         simulate(_config(controller, 0.01))  # warm-up: load from the cache or compile
-        loop_us, e2e = [], []
-        for _ in range(repeats):
+    loop_us = {label: [] for label, _, _ in CONTROLLERS}
+    e2e = {label: [] for label, _, _ in CONTROLLERS}
+    for _ in range(repeats):
+        for label, _, controller in CONTROLLERS:
             t0 = time.perf_counter()
             result = simulate(_config(controller, FULL))
-            e2e.append(time.perf_counter() - t0)
+            e2e[label].append(time.perf_counter() - t0)
             assert result.status == "ok" and result.steps == round(FULL / STEP), (label, result.status)
-            loop_us.append(result.us_per_step)
-        out[label] = {"best": min(loop_us), "median": statistics.median(loop_us), "runs_per_s": 1.0 / min(e2e)}
-    return out
+            loop_us[label].append(result.us_per_step)
+    return {
+        label: {"best": min(loop_us[label]), "median": statistics.median(loop_us[label]),
+                "runs_per_s": 1.0 / min(e2e[label])}
+        for label in loop_us
+    }
 
 
 def fixed_step_q(controller: dict, horizon: float) -> np.ndarray:
