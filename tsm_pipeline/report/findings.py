@@ -8,7 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .catalog import C45, C312, C325, C329, PAPER_TORQUE, TRACK_TOL, label_order
+from .catalog import C45, C312, C323, C325, C329, PAPER_TORQUE, TRACK_TOL, label_order
 from .doc import Block, Bullets, Para, Table, fmt_num
 from .runs import Context
 from .stepsize import CHATTER_FACTOR, floor_tv_rate
@@ -238,8 +238,8 @@ def claims(ctx: Context) -> list[Claim]:
               f"{C45} {b['integral']:.4g} / {b['L2']:.4g} (integral / L2; paper: 184.7 vs 202.8).")
         step = _step_compare(ctx, C329, C45, "torque_norm_l2")
         if step:
-            ev += (f" It depends on the step (L2): {step}. The differentiators' gain L = Lambda_max(||v|| + E) "
-                   "grows with the torque, so at coarse steps the loop chatters.")
+            ev += (f" It depends on the step (L2): {step}. {C329} chatters at every step of the sweep (claim on "
+                   "chattering below); its torque norm reaches the floor only at the finest steps.")
         test = lambda v: all(v[C329][c] < v[C45][c] for c in READINGS.values())  # noqa: E731
         cols = tuple(READINGS.values())
         out.append(Claim("(3.29)-(3.30) beats (4.5) on torque", "Sec. 4, exp. 2, Fig. 9",
@@ -286,6 +286,27 @@ def claims(ctx: Context) -> list[Claim]:
                     ev += "."
         out.append(Claim("Tracking stays good under noise (|e^e| below 1e-3)", "Sec. 4, exp. 3, Figs 10-11",
                          "held" if held else "not held", ev))
+    # 6. The boundary layer eliminates chattering (exp. 2's stated aim for (3.29)-(3.30)).
+    r = ctx.representative("exp2", C329)
+    if r is not None and r["status"] == "ok":
+        tv = floor_tv_rate(ctx, r["run_id"])
+        ci = _f(r["chattering_index"])
+        held = ci <= CHATTER_FACTOR * tv
+        ev = (f"exp2: chattering index of {C329} {ci:.3g} N m/s over [5, 9], against {CHATTER_FACTOR:g} x the "
+              f"perfect tracker's {tv:.3g} N m/s.")
+        smooth = step_series(ctx, C329, "chattering_index")
+        if smooth:
+            ev += " Step-size sweep: " + "; ".join(f"dt = {dt:g}: {'diverged' if math.isnan(v) else format(v, '.3g')}"
+                                                   for dt, v in sorted(smooth.items(), reverse=True)) + "."
+        bl = step_series(ctx, C323, "chattering_index")
+        fin = _finest(bl)
+        if fin is not None:
+            ev += (f" The same boundary layer without the differentiators, {C323}, has {fin[1]:.3g} N m/s at dt = "
+                   f"{fin[0]:g}: the chattering comes with the differentiators (3.27)-(3.28), whose gain "
+                   "L = Lambda_max(||v|| + E) rises with the torque (a likely mechanism, not isolated here).")
+        steps = [dt for dt, v in smooth.items() if not math.isnan(v) and v <= CHATTER_FACTOR * tv]
+        out.append(Claim("(3.29)-(3.30) eliminates chattering", "Sec. 4, exp. 2 (its stated aim), Remark 5",
+                         _verdict(held, _f(r["dt"]), steps, sorted(smooth, reverse=True)), ev))
     # Claims of the text around Figs 8 and the conclusion.
     ea = {lab: _val(ctx, "exp2", lab, "max_abs_ea") for lab in (C329, C45)}
     if all(not math.isnan(v) for v in ea.values()):
