@@ -226,7 +226,7 @@ def cmd_report(args) -> int:
     store = ResultStore(args.store)
     if not store.exists():
         raise CLIError(f"no result store at {store.path}; run `tsm run SPEC` first")
-    result = module.build_report(store, Path(args.out), args.studies or None)
+    result = module.build_report(store.path, Path(args.out), args.studies or None)
     if result is not None:
         print(result)
     return EXIT_OK
