@@ -12,6 +12,7 @@ with e^a = 0; it is not a lower bound over all joint motions that track p_d.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -78,6 +79,14 @@ def torque_floor(config: RunConfig | dict) -> TorqueFloor:
         out["tau"][i] = inverse_dynamics(q, qd, qdd, Y, d, m.q_init)
         qd_prev = qd
     return TorqueFloor(t=t, **out)
+
+
+def floor_key(config: RunConfig | dict) -> str:
+    """What the floor depends on (robot, friction, objective, trajectory, recording grid), as a cache key."""
+    d = as_config(config).model_dump(mode="json")
+    sim = d["simulation"]
+    return json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],
+                       sim["t_final"], sim["record_period"]], sort_keys=True)
 
 
 def floor_metrics(config: RunConfig | dict, window=mx.TORQUE_WINDOW) -> dict[str, float]:

@@ -20,7 +20,6 @@ the store's API is a change to ``StoreSource`` only.
 from __future__ import annotations
 
 import functools
-import json
 import math
 import re
 from collections.abc import Iterable, Mapping
@@ -33,7 +32,7 @@ import pandas as pd
 
 from ..diagnostics import assumption_diagnostics
 from ..schemas import RunConfig
-from ..torque_floor import floor_metrics, torque_floor
+from ..torque_floor import floor_key, floor_metrics, torque_floor
 
 # Array groups of a run's time series and their column stems (SimulationResult attribute names).
 SERIES_GROUPS = ("q", "qd", "v", "e", "e_hat", "s", "cum")
@@ -161,9 +160,7 @@ def floor_series(cfg: RunConfig) -> pd.DataFrame:
 
     Cached on what it depends on: robot, friction, objective, trajectory and the recording grid.
     """
-    d = cfg.model_dump(mode="json")
-    key = json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],
-                      d["simulation"]["t_final"], d["simulation"]["record_period"]], sort_keys=True)
+    key = floor_key(cfg)
     if key not in _FLOORS:
         if len(_FLOORS) > 32:
             _FLOORS.clear()
