@@ -302,8 +302,12 @@ def claims(ctx: Context) -> list[Claim]:
         fin = _finest(bl)
         if fin is not None:
             ev += (f" The same boundary layer without the differentiators, {C323}, has {fin[1]:.3g} N m/s at dt = "
-                   f"{fin[0]:g}: the chattering comes with the differentiators (3.27)-(3.28), whose gain "
-                   "L = Lambda_max(||v|| + E) rises with the torque (a likely mechanism, not isolated here).")
+                   f"{fin[0]:g}: the chattering comes with the differentiators (3.27)-(3.28). Discretised by "
+                   "explicit Euler, each step moves z_1 by lambda_0 L h with L = Lambda_max(||v|| + E) ~ 3e3, so "
+                   "inside the boundary layer v jumps by about (c/a)(V + W + c') lambda_0 L h / epsilon per step: "
+                   "a total-variation rate (c/a)(V + W + c') lambda_0 L / epsilon ~ 7.3 * 107 * 1.1 * 3e3 / 0.1 "
+                   "~ 2.6e7 N m/s that does not depend on h. A finer step shrinks the amplitude (hence the "
+                   "torque norm reaches the floor), not the rate.")
         steps = [dt for dt, v in smooth.items() if not math.isnan(v) and v <= CHATTER_FACTOR * tv]
         out.append(Claim("(3.29)-(3.30) eliminates chattering", "Sec. 4, exp. 2 (its stated aim), Remark 5",
                          _verdict(held, _f(r["dt"]), steps, sorted(smooth, reverse=True)), ev))
