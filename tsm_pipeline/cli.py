@@ -23,6 +23,7 @@ from .store import DEFAULT_STORE, ResultStore, StoreError
 from .study import PlannedRun, StudyError, expand_specs
 
 EXIT_OK, EXIT_FAILED_RUNS, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 130
+HUGE_RUNS = 10_000  # `tsm run` asks (or needs --yes) before computing more runs than this
 
 
 class CLIError(Exception):
@@ -82,6 +83,18 @@ def cmd_run(args) -> int:
               f"{counts['done']} complete, {counts['failed'] + counts['retry']} failed before; "
               f"{todo} would run (store {store.path}).")
         return EXIT_OK
+    if args.commit_every <= 0:
+        raise CLIError("--commit-every must be positive (seconds)")
+    todo = sum(v in ("new", "retry", "rerun") for v in plan.values())
+    if todo > HUGE_RUNS and not args.yes:
+        what = (f"{todo} runs would be computed (more than {HUGE_RUNS}) for {len(studies)} "
+                f"stud{'y' if len(studies) == 1 else 'ies'} into {store.path}")
+        if not sys.stdin.isatty():
+            raise CLIError(f"{what}; add --yes to confirm, or check the grid with --dry-run. Nothing was run.")
+        answer = input(f"{what}. Run them all? [y/N] ")
+        if answer.strip().lower() not in ("y", "yes"):
+            print("nothing done", file=sys.stderr)
+            return EXIT_OK
     rerun = sum(v == "rerun" for v in plan.values())
     if rerun and not args.yes:
         if not sys.stdin.isatty():
@@ -91,7 +104,8 @@ def cmd_run(args) -> int:
             print("nothing done", file=sys.stderr)
             return EXIT_OK
     summary = run_planned(runs, store, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-                          force=args.force, retry_failed=args.retry_failed, wait=args.wait, floor=not args.no_floor)
+                          force=args.force, retry_failed=args.retry_failed, wait=args.wait, floor=not args.no_floor,
+                          commit_every=args.commit_every)
     print(describe(summary), file=sys.stderr)
     again = "tsm run " + " ".join(shlex.quote(str(s)) for s in args.specs)
     if str(store.path) != str(DEFAULT_STORE):
@@ -295,7 +309,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--wait", nargs="?", const=True, default=False, type=float, metavar="SECONDS",
                    help="if another tsm run writes to the store, wait for it (for SECONDS, or without limit)")
     p.add_argument("--no-floor", action="store_true", help="store runs without the torque-floor metrics")
-    p.add_argument("--yes", "-y", action="store_true", help="do not ask before --force replaces complete runs")
+    p.add_argument("--commit-every", type=float, default=5.0, metavar="SECONDS",
+                   help="publish finished runs to the store at least this often (default 5); a kill loses at most "
+                        "the runs finished since the last commit")
+    p.add_argument("--yes", "-y", action="store_true",
+                   help=f"do not ask before --force replaces complete runs or before more than {HUGE_RUNS} runs")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("validate", parents=[common], formatter_class=fmt, epilog=_VALIDATE_EXAMPLES,

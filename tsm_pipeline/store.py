@@ -58,6 +58,19 @@ class StoreLocked(StoreError):
     """Another process holds the store's writer lock."""
 
 
+class StoreWriteError(StoreError):
+    """A commit failed (disk full, I/O error); the published catalogue and every earlier run are untouched."""
+
+    def __init__(self, writer: StoreWriter, exc: OSError):
+        self.errno = exc.errno
+        reason = os.strerror(exc.errno) if exc.errno else str(exc)
+        super().__init__(
+            f"writing the result store {writer.store.path} failed: {reason} ({exc}). The store is unchanged: "
+            f"the {len(writer.runs)} runs committed before are intact, and the {len(writer._pending)} runs of this "
+            "batch were not saved. Free space (or fix the disk) and run the same command again to compute them."
+        )
+
+
 # --- fault injection (tests and issue 5's kill -9 campaign) -------------------------------------
 
 _FAULT_COUNTS: dict[str, int] = {}
@@ -335,8 +348,12 @@ class StoreLock:
             return "unknown process"
 
     def acquire(self, wait: bool | float = False, on_wait=None) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise StoreError(f"cannot create the store lock file {self.path}: {exc.strerror or exc}. "
+                             "Is the store folder writable?") from None
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError as exc:
@@ -385,6 +402,47 @@ class StoreLock:
 # --- reading ---------------------------------------------------------------------------------
 
 
+def _open_catalogue(path: Path) -> h5py.File:
+    """The catalogue opened read-only, or a StoreError saying what the path holds instead."""
+    if not path.exists():
+        if path.is_symlink():
+            raise StoreError(f"the result store {path} is a symbolic link to a missing file")
+        raise StoreError(f"no result store at {path}; `tsm run SPEC --store {path}` creates it")
+    if path.is_dir():
+        raise StoreError(f"the result store path {path} is a directory, not a store file; "
+                         f"give the file inside it, e.g. --store {path / DEFAULT_STORE.name}")
+    if not os.access(path, os.R_OK):
+        raise StoreError(f"cannot read the result store {path}: permission denied")
+    try:
+        f = h5py.File(path, "r")
+    except OSError as exc:
+        text = str(exc)
+        if exc.errno == errno.EACCES or "Permission denied" in text:
+            raise StoreError(f"cannot read the result store {path}: permission denied") from None
+        if "signature" in text:
+            raise StoreError(f"{path} is not an HDF5 file, so it is not a tsm result store (its first bytes are not "
+                             "an HDF5 signature). Choose another --store path; nothing was changed.") from None
+        raise StoreError(f"cannot open the result store {path}: {exc}") from None
+    try:
+        fmt = f.attrs.get("format")
+        if fmt is None or "generation" not in f.attrs:
+            raise StoreError(
+                f"{path} is an HDF5 file but not a tsm result store (it has no tsm catalogue attributes; "
+                "another program wrote it?). Choose another --store path; nothing was changed.")
+        fmt = int(fmt)
+        if fmt > STORE_FORMAT:
+            raise StoreError(f"{path} has store format {fmt}, newer than the format {STORE_FORMAT} this "
+                             "tsm-pipeline reads: upgrade tsm-pipeline to read or write it. Nothing was changed.")
+        if fmt != STORE_FORMAT:
+            raise StoreError(f"{path} has store format {fmt}; this tsm-pipeline reads format {STORE_FORMAT} only and "
+                             "has no migration from it. Nothing was changed.")
+    except BaseException:
+        f.close()
+        raise
+    return f
+
+
+
 class ResultStore:
     """Read access to a result store (and ``writer()`` for the single writer).
 
@@ -421,16 +479,15 @@ class ResultStore:
 
     @contextlib.contextmanager
     def _catalogue(self):
-        if not self.path.exists():
-            raise StoreError(f"no result store at {self.path}; `tsm run SPEC --store {self.path}` creates it")
-        try:
-            f = h5py.File(self.path, "r")
-        except OSError as exc:
-            raise StoreError(f"cannot open the result store {self.path}: {exc}") from None
+        f = _open_catalogue(self.path)
         with f:
-            if f.attrs.get("format") != STORE_FORMAT:
-                raise StoreError(f"{self.path} is not a tsm result store of format {STORE_FORMAT}")
             yield f
+
+    def check(self) -> None:
+        """Raise ``StoreError`` if ``path`` exists but is not a readable tsm result store (no-op if absent)."""
+        if self.path.exists() or self.path.is_symlink():
+            with self._catalogue():
+                pass
 
     def _tables(self) -> tuple[Table, Table]:
         with self._catalogue() as f:
@@ -488,7 +545,12 @@ class ResultStore:
             if link is None:
                 raise StoreError(f"run {run_id!r} is not in {self.path}")
             shard = self.path.parent / link.filename
-        with h5py.File(shard, "r") as g:
+        try:
+            g = h5py.File(shard, "r")
+        except OSError as exc:
+            raise StoreError(f"the shard {link.filename} that holds run {run_id} cannot be opened ({exc}); "
+                             "the store was changed outside tsm") from None
+        with g:
             yield g[f"runs/{run_id}"]
 
     def record(self, run_id: str) -> dict[str, Any]:
@@ -602,6 +664,7 @@ class StoreWriter:
 
     # context ------------------------------------------------------------------------------
     def __enter__(self) -> StoreWriter:
+        self.store.check()  # a path holding something else is an error before any lock file is made
         self.lock.acquire(self.wait, self.on_wait)
         try:
             self._load()
@@ -611,9 +674,15 @@ class StoreWriter:
             raise
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, exc, tb) -> None:
         try:
-            self.commit()
+            if exc_type is None or not issubclass(exc_type, StoreWriteError):
+                self.commit()
+        except Exception:
+            if exc_type is None:
+                raise
+            # already failing (e.g. the disk is full): keep the first error; the buffered runs are
+            # lost, the published catalogue is untouched
         finally:
             self.lock.release()
 
@@ -705,6 +774,12 @@ class StoreWriter:
         if self.lock.fd is None:
             raise StoreError("commit() outside the writer context (the lock is not held)")
         _fault("commit")
+        try:
+            self._publish()
+        except OSError as exc:
+            raise StoreWriteError(self, exc) from exc
+
+    def _publish(self) -> None:
         generation = self.generation + 1
         token = secrets.token_hex(4)
         records = {rec["run_id"]: rec for rec in self._pending}  # the latest record of a run wins
@@ -727,12 +802,29 @@ class StoreWriter:
             members = members.take(np.flatnonzero(keep)).append([
                 dict(zip(("run_id", "study", "case", "replicate"), row, strict=True))
                 for rows in self._member_changes.values() for row in rows])
-        self._write_catalogue(runs, members, links, shards, generation, token)
+        try:
+            self._write_catalogue(runs, members, links, shards, generation, token)
+        except BaseException:
+            if records and not self._published(generation):  # reclaim the unreferenced shard's space now
+                (self.store.path.parent / shard_rel).unlink(missing_ok=True)
+            raise
         self.runs, self.members, self.links, self.shards, self.generation = runs, members, links, shards, generation
         self._status.update({rid: rec["status"] for rid, rec in records.items()})
         self._pending, self._member_changes, self._pending_bytes = [], {}, 0
         self._last_commit = time.monotonic()
         self.commits += 1
+        # published by os.replace above; the state is updated first, so a failing fsync of the folder
+        # cannot make this writer forget (or delete) runs that a reader may already see
+        _fsync(self.store.path.parent, directory=True)
+        _fault("catalogue-replaced")
+
+    def _published(self, generation: int) -> bool:
+        """True unless the catalogue on disk is known to be older than ``generation``."""
+        try:
+            with h5py.File(self.store.path, "r") as f:
+                return int(f.attrs.get("generation", 0)) >= generation
+        except Exception:  # unknown: keep the shard (the next writer's cleanup decides)
+            return self.store.path.exists()
 
     def _write_shard(self, final: Path, records: list[dict[str, Any]]) -> None:
         final.parent.mkdir(parents=True, exist_ok=True)
@@ -740,16 +832,20 @@ class StoreWriter:
         if not ignore.exists():
             ignore.write_text("# tsm result shards: data, not source\n*\n")
         tmp = final.with_name(final.name + ".partial")
-        with h5py.File(tmp, "w") as f:
-            f.attrs["format"] = STORE_FORMAT
-            runs = f.create_group("runs")
-            for i, rec in enumerate(records):
-                _write_run(runs.create_group(rec["run_id"]), rec)
-                if i == 0:
-                    _fault("shard")
-        _fsync(tmp)
-        _fault("shard-written")
-        os.rename(tmp, final)
+        try:
+            with h5py.File(tmp, "w") as f:
+                f.attrs["format"] = STORE_FORMAT
+                runs = f.create_group("runs")
+                for i, rec in enumerate(records):
+                    _write_run(runs.create_group(rec["run_id"]), rec)
+                    if i == 0:
+                        _fault("shard")
+            _fsync(tmp)
+            _fault("shard-written")
+            os.rename(tmp, final)
+        except BaseException:
+            tmp.unlink(missing_ok=True)  # we hold the lock: nobody else can be writing it
+            raise
         _fsync(final.parent, directory=True)
         _fault("shard-renamed")
 
@@ -777,8 +873,6 @@ class StoreWriter:
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
-        _fsync(path.parent, directory=True)
-        _fault("catalogue-replaced")
 
 
 def _write_run(group: h5py.Group, rec: dict[str, Any]) -> None:

@@ -251,21 +251,44 @@ _Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _mapping
 def read_yaml(path: str | Path) -> dict[str, Any]:
     """A YAML mapping from ``path``, loaded safely (no Python objects)."""
     path = Path(path)
+    if path.is_dir():
+        raise StudyError(f"{path} is a directory, not a study file")
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise StudyError(f"{path} is not a UTF-8 text file (byte {exc.start} cannot be decoded); "
+                         "a study is a YAML text file") from None
     except OSError as exc:
-        raise StudyError(f"cannot read {path}: {exc.strerror}") from None
+        raise StudyError(f"cannot read {path}: {exc.strerror or exc}") from None
     try:
         data = yaml.load(text, Loader=_Loader)  # noqa: S506 -- a SafeLoader subclass
     except StudyError as exc:
         raise StudyError(f"{path}: {exc}") from None
+    except yaml.MarkedYAMLError as exc:
+        raise StudyError(_yaml_message(path, exc)) from None
     except yaml.YAMLError as exc:
         raise StudyError(f"{path} is not valid YAML: {exc}") from None
+    except RecursionError:
+        raise StudyError(f"{path} is nested too deeply to be a study") from None
     if data is None:
         return {}
     if not isinstance(data, dict):
         raise StudyError(f"{path} must hold a mapping at the top level, not {type(data).__name__}")
     return data
+
+
+def _yaml_message(path: Path, exc: yaml.MarkedYAMLError) -> str:
+    """'<path>, line L, column C: <problem>' with the offending line and a caret."""
+    mark = exc.problem_mark or exc.context_mark
+    problem = exc.problem or exc.context or "invalid YAML"
+    if "constructor for the tag" in problem:
+        problem += " (only plain YAML is allowed: Python object tags are never loaded)"
+    where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "unknown position"
+    text = f"{path} is not valid YAML: {where}: {problem}"
+    if exc.context and exc.problem and exc.context_mark:
+        text += f" ({exc.context} at line {exc.context_mark.line + 1}, column {exc.context_mark.column + 1})"
+    snippet = mark.get_snippet(indent=4, max_length=80) if mark else None
+    return f"{text}\n{snippet}" if snippet else text
 
 
 def project_root(start: Path) -> Path:
@@ -396,8 +419,9 @@ class Study(BaseModel):
 
     def expand(self) -> list[PlannedRun]:
         """Every run of the study, validated; raise ``StudyError`` listing the invalid ones."""
+        included = self.included_base()  # its errors name the study already
         try:
-            common = merge(self.included_base(), expand_dotted(self.base), _DEFAULTS)
+            common = merge(included, expand_dotted(self.base), _DEFAULTS)
             cases = {name: expand_dotted(over) for name, over in (self.cases or {DEFAULT_CASE: {}}).items()}
         except StudyError as exc:
             raise StudyError(f"{self.label()}: {exc}") from None
@@ -437,6 +461,13 @@ def format_validation_error(exc: ValidationError) -> list[str]:
         for part in err["loc"]:
             loc += f"[{part}]" if isinstance(part, int) else (f".{part}" if loc else str(part))
         msg = err["msg"].removeprefix("Value error, ")
+        if err["type"] == "union_tag_invalid":
+            ctx = err.get("ctx", {})
+            lines.append(f"{loc}: unknown kind {ctx.get('tag')!r}; the valid kinds are {ctx.get('expected_tags')}")
+            continue
+        if err["type"] == "union_tag_not_found":
+            lines.append(f"{loc}: cannot tell which kind this is")
+            continue
         if err["type"] not in ("value_error", "assertion_error") and "input" in err:
             shown = repr(err["input"])
             msg += f" (got {shown if len(shown) <= 60 else shown[:57] + '...'})"
@@ -460,6 +491,14 @@ def load_study(path: str | Path) -> Study:
     """Read a study YAML file; errors name the file and the field."""
     path = Path(path)
     data = read_yaml(path)
+    version = data.get("schema_version", STUDY_SCHEMA_VERSION)
+    if version != STUDY_SCHEMA_VERSION or isinstance(version, bool):
+        newer = isinstance(version, int) and not isinstance(version, bool) and version > STUDY_SCHEMA_VERSION
+        raise StudyError(
+            f"{path}: schema_version {version!r} is not supported: this tsm-pipeline reads study schema version "
+            f"{STUDY_SCHEMA_VERSION} only" + ("; the file needs a newer tsm-pipeline." if newer else
+                                              "; version 1 is the first, so there is nothing to migrate from.")
+        )
     try:
         study = Study.model_validate(data)
     except ValidationError as exc:
