@@ -496,6 +496,8 @@ class ResultStore:
     def runs(self) -> pd.DataFrame:
         """One row per stored run: run_id, status, timings, config columns, ``metrics.*``."""
         runs, _ = self._tables()
+        if not runs.columns:  # a catalogue that holds study members but no run yet
+            return pd.DataFrame({"run_id": pd.Series([], dtype=object)})
         return runs.to_frame()
 
     def index(self, study: str | None = None, status: str | None = None) -> pd.DataFrame:
