@@ -172,6 +172,10 @@ def cmd_ls(args) -> int:
     if args.status:
         df = df[df["status"].isin(args.status)]
     if args.where:
+        if "__" in re.sub(r"`[^`]*`|'[^']*'|\"[^\"]*\"", "", args.where) or "@" in args.where:
+            # DataFrame.query follows attributes: dunders and @locals would reach Python objects
+            raise CLIError(f"--where {args.where!r}: names with '__' and '@' variables are not allowed; "
+                           "compare columns with values, e.g. \"controller.epsilon > 0.1 and status == 'ok'\"")
         try:
             df = df.query(quote_columns(args.where, df.columns))
         except Exception as exc:
