@@ -63,9 +63,9 @@ class StoreWriteError(StoreError):
 
     def __init__(self, writer: StoreWriter, exc: OSError):
         self.errno = exc.errno
-        reason = os.strerror(exc.errno) if exc.errno else str(exc)
+        reason = f"{os.strerror(exc.errno)} (errno {exc.errno})" if exc.errno else str(exc)
         super().__init__(
-            f"writing the result store {writer.store.path} failed: {reason} ({exc}). The store is unchanged: "
+            f"writing the result store {writer.store.path} failed: {reason}. The store is unchanged: "
             f"the {len(writer.runs)} runs committed before are intact, and the {len(writer._pending)} runs of this "
             "batch were not saved. Free space (or fix the disk) and run the same command again to compute them."
         )
@@ -835,13 +835,13 @@ class StoreWriter:
             ignore.write_text("# tsm result shards: data, not source\n*\n")
         tmp = final.with_name(final.name + ".partial")
         try:
-            with h5py.File(tmp, "w") as f:
+            with _memory_file() as f:
                 f.attrs["format"] = STORE_FORMAT
                 runs = f.create_group("runs")
-                for i, rec in enumerate(records):
+                for rec in records:
                     _write_run(runs.create_group(rec["run_id"]), rec)
-                    if i == 0:
-                        _fault("shard")
+                image = _image(f)
+            _write_bytes(tmp, image, "shard")
             _fsync(tmp)
             _fault("shard-written")
             os.rename(tmp, final)
@@ -857,24 +857,53 @@ class StoreWriter:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.name}.{token}.tmp.h5")
         try:
-            with h5py.File(tmp, "w") as f:
+            with _memory_file() as f:
                 f.attrs["format"] = STORE_FORMAT
                 f.attrs["generation"] = generation
                 f.attrs["updated"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
                 f.attrs["writer"] = f"{socket.gethostname()} pid {os.getpid()}"
                 runs.to_h5(f.create_group("index/runs"))
-                _fault("catalogue")
                 members.to_h5(f.create_group("index/members"))
                 f.create_dataset("meta/shards", data=np.asarray(shards, dtype=object), dtype=h5py.string_dtype())
                 group = f.create_group("runs")
                 for rid, shard in links.items():
                     group[rid] = h5py.ExternalLink(shard, f"/runs/{rid}")
+                image = _image(f)
+            _write_bytes(tmp, image, "catalogue")
             _fsync(tmp)
             _fault("catalogue-written")
             os.replace(tmp, path)
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
+
+
+def _memory_file() -> h5py.File:
+    """An HDF5 file in memory only (core driver, no backing store).
+
+    Files are built in memory and then written with plain ``os.write``: a full disk is then an
+    ordinary OSError, whereas HDF5 that fails to write its own file can crash the process on close.
+    """
+    return h5py.File(f"tsm-{os.getpid()}-{secrets.token_hex(6)}.h5", "w", driver="core", backing_store=False)
+
+
+def _image(f: h5py.File) -> bytes:
+    f.flush()
+    return f.id.get_file_image()
+
+
+def _write_bytes(path: Path, data: bytes, fault: str) -> None:
+    """Write ``data`` to a new file ``path`` (``fault`` fires half-way, for the kill tests)."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    try:
+        view, half, done, fired = memoryview(data), len(data) // 2, 0, False
+        while done < len(view):
+            done += os.write(fd, view[done:half] if done < half else view[done:])
+            if done >= half and not fired:
+                fired = True
+                _fault(fault)
+    finally:
+        os.close(fd)
 
 
 def _write_run(group: h5py.Group, rec: dict[str, Any]) -> None:
