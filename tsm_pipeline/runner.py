@@ -198,15 +198,35 @@ class LocalExecutor:
         self._start()
 
     def _start(self) -> None:
+        self._procs: dict[int, Any] = {}
         self.pool = cf.ProcessPoolExecutor(max_workers=self.jobs, mp_context=multiprocessing.get_context("spawn"),
                                            initializer=_worker_init)
 
     def submit(self, fn, *args):
-        return self.pool.submit(fn, *args)
+        fut = self.pool.submit(fn, *args)
+        self._procs.update(getattr(self.pool, "_processes", None) or {})  # to read exit codes after a crash
+        return fut
 
     def wait(self, futures, timeout: float):
         done, _ = cf.wait(list(futures), timeout=timeout, return_when=cf.FIRST_COMPLETED)
         return done
+
+    def death(self) -> str:
+        """How the pool's dead workers ended ('killed by SIGKILL', 'exit code 3'), or ''."""
+        causes = []
+        for proc in list(self._procs.values()):
+            with contextlib.suppress(Exception):
+                proc.join(timeout=0.5)
+            code = proc.exitcode
+            if code is None or code == 0:
+                continue
+            if code < 0:
+                name = signal.Signals(-code).name if -code in signal.valid_signals() else f"signal {-code}"
+                hint = ": out of memory, or killed from outside" if -code == signal.SIGKILL else ""
+                causes.append(f"killed by {name}{hint}")
+            else:
+                causes.append(f"exit code {code}")
+        return "; ".join(dict.fromkeys(causes))
 
     def restart(self) -> None:
         self.close(abandon=True)
@@ -254,6 +274,9 @@ class DaskExecutor:
 
     def restart(self) -> None:
         pass
+
+    def death(self) -> str:
+        return ""
 
     def close(self, abandon: bool = False) -> None:
         pending = [fut for fut in self.futures if not fut.done()]
@@ -381,6 +404,7 @@ class _Loop:
         self.stop = 0
         self.suspects: deque[PlannedRun] = deque()  # in flight when a worker died: re-run alone
         self.alone: str | None = None  # the run id now running alone, if any
+        self.death = ""  # how the workers of the last broken pool ended
         if executor == "local":
             self.executor = LocalExecutor(max(int(jobs), 1))
         elif executor == "dask":
@@ -425,6 +449,8 @@ class _Loop:
                     try:
                         record = fut.result()
                     except BrokenProcessPool:
+                        if not broken:
+                            self.death = self.executor.death()
                         broken = True
                         self._lost(run)
                         continue
@@ -463,8 +489,9 @@ class _Loop:
             self.suspects.append(run)
             return
         self.alone = None
+        how = f"; the worker ended: {self.death}" if self.death else ""  # best effort: exit codes may be gone
         self._finish(run, failed_record(run, "the worker process died while running this run alone: "
-                                              "it crashed or was killed (out of memory?)"))
+                                              f"it crashed or was killed (out of memory?){how}"))
 
     def _finish(self, run: PlannedRun, record: dict[str, Any]) -> None:
         self.writer.add(record)
