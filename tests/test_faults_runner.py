@@ -90,9 +90,12 @@ def test_a_worker_killed_from_outside_is_a_failed_run(tmp_path, monkeypatch):
             deadline = time.monotonic() + 60
             while not pidfile.exists() and time.monotonic() < deadline:
                 time.sleep(0.02)
-            pid = int(pidfile.read_text())
-            pidfile.unlink()
-            os.kill(pid, 9)
+            try:
+                pid = int(pidfile.read_text())
+                pidfile.unlink()
+                os.kill(pid, 9)
+            except (OSError, ValueError):  # the run is already recorded: nothing left to kill
+                return
 
     thread = threading.Thread(target=killer, daemon=True)
     thread.start()
