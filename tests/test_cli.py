@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import importlib
 import subprocess
 import sys
 from pathlib import Path
@@ -137,17 +136,12 @@ def test_shared_base_files_are_skipped(tmp_path, capsys):
     assert "shared base file" in captured.err and "s: 1 runs" in captured.out
 
 
-def test_report_without_the_report_module_is_a_clear_error(tmp_path, capsys, monkeypatch):
-    real = importlib.import_module
-
-    def fake(name, *a):
-        if name == "tsm_pipeline.report":
-            raise ModuleNotFoundError(f"No module named {name!r}", name=name)
-        return real(name, *a)
-
-    monkeypatch.setattr(importlib, "import_module", fake)
-    assert main(["report", "--store", str(tmp_path / "r.h5")]) == 2
-    assert "needs tsm_pipeline.report" in capsys.readouterr().err
+def test_report_of_a_store_not_yet_run_lists_each_study_with_its_command(tmp_path, capsys):
+    out = tmp_path / "report"
+    assert main(["report", "--store", str(tmp_path / "r.h5"), "--out", str(out)]) == 0
+    page = (out / "index.md").read_text()
+    for name in ("exp1", "exp2", "exp3", "ablation_noise", "step_size"):
+        assert f"tsm run experiments/{name}.yaml" in page
 
 
 def test_quote_columns_backticks_dotted_names_only_outside_strings():

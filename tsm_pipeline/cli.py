@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import fnmatch
-import importlib
 import json
 import re
 import shlex
@@ -234,19 +233,10 @@ def cmd_show(args) -> int:
 
 
 def cmd_report(args) -> int:
-    try:
-        module = importlib.import_module("tsm_pipeline.report")
-    except ModuleNotFoundError as exc:
-        if exc.name != "tsm_pipeline.report":
-            raise
-        raise CLIError("`tsm report` needs tsm_pipeline.report, which this installation does not have yet "
-                       "(the report stage is built separately).") from None
-    store = ResultStore(args.store)
-    if not store.exists():
-        raise CLIError(f"no result store at {store.path}; run `tsm run SPEC` first")
-    result = module.build_report(store.path, Path(args.out), args.studies or None)
-    if result is not None:
-        print(result)
+    from .report import build_report
+
+    # A missing store is not an error here: the report lists every study with the command that runs it.
+    print(build_report(ResultStore(args.store).path, Path(args.out), args.studies or None))
     return EXIT_OK
 
 

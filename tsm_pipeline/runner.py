@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import functools
 import importlib
 import json
 import multiprocessing
@@ -19,7 +18,6 @@ import os
 import secrets
 import signal
 import socket
-import subprocess
 import sys
 import threading
 import time
@@ -34,6 +32,7 @@ from typing import Any
 import numpy as np
 
 from .progress import Progress, duration
+from .provenance import git_commit, package_version
 from .store import ARRAYS, COMPLETE, ResultStore
 from .study import PlannedRun
 
@@ -42,29 +41,6 @@ FLOOR_MODULE = "tsm_pipeline.torque_floor"
 
 class RunnerError(RuntimeError):
     """The runner cannot start (missing dependency, unreachable scheduler, ...)."""
-
-
-# --- provenance ------------------------------------------------------------------------------
-
-
-@functools.lru_cache(maxsize=1)
-def git_commit() -> str | None:
-    """HEAD of the git checkout the package is imported from ('+dirty' if modified), or None."""
-    folder = Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(["git", "-C", str(folder), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(folder), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return head + ("+dirty" if dirty else "") if head else None
-
-
-def package_version() -> str:
-    from . import __version__
-
-    return __version__
 
 
 # --- the worker side -------------------------------------------------------------------------

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import datetime as _dt
 import logging
-import subprocess
 import traceback
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from .. import __version__
+from ..provenance import git_commit
 from .ablations import epsilon_section, noise_section, objective_section
 from .asprinted import asprinted_section
 from .assumptions import assumptions_section
@@ -61,19 +61,6 @@ class Report:
         return self.out_dir / "index.html"
 
 
-def git_commit() -> str:
-    """HEAD of the checkout the package is imported from ('+dirty' if modified), or 'unknown'."""
-    here = Path(__file__).resolve().parent
-    try:
-        head = subprocess.run(["git", "-C", str(here), "rev-parse", "HEAD"], capture_output=True, text=True,
-                              timeout=5, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "-C", str(here), "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True, timeout=5).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return head + ("+dirty" if dirty else "") if head else "unknown"
-
-
 def _header(ctx: Context, store_path: str, present: list[str], missing: list[str]) -> list[Block]:
     runs = ctx.runs
     counts = runs.drop_duplicates("run_id")["status"].value_counts().to_dict() if len(runs) else {}
@@ -84,7 +71,7 @@ def _header(ctx: Context, store_path: str, present: list[str], missing: list[str
                               f"{len(runs)} study memberships"},
         {"": "studies in this report", "value": ", ".join(present) or "none"},
         {"": "studies not run", "value": ", ".join(missing) or "none"},
-        {"": "git commit", "value": f"`{git_commit()}`"},
+        {"": "git commit", "value": f"`{git_commit() or 'unknown'}`"},
         {"": "package version", "value": f"tsm_pipeline {__version__}"},
         {"": "built", "value": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")},
     ]
