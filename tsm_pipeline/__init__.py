@@ -3,12 +3,8 @@
 from .api import simulate
 from .result import SimulationResult
 from .schemas import RunConfig
+from .store import ResultStore
+from .study import Study, load_study, run_id
 
 __version__ = "0.1.0"
-__all__ = ["RunConfig", "SimulationResult", "simulate", "__version__"]
-
-# Pipeline (issue 3): declarative studies and the HDF5 result store.
-from .store import ResultStore  # noqa: E402
-from .study import Study, load_study, run_id  # noqa: E402
-
-__all__ += ["ResultStore", "Study", "load_study", "run_id"]
+__all__ = ["ResultStore", "RunConfig", "SimulationResult", "Study", "__version__", "load_study", "run_id", "simulate"]

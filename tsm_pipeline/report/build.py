@@ -9,8 +9,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from .. import __version__
-from ..provenance import git_commit
+from ..provenance import git_commit, package_version
 from .ablations import epsilon_section, noise_section, objective_section
 from .asprinted import asprinted_section
 from .assumptions import assumptions_section
@@ -72,7 +71,7 @@ def _header(ctx: Context, store_path: str, present: list[str], missing: list[str
         {"": "studies in this report", "value": ", ".join(present) or "none"},
         {"": "studies not run", "value": ", ".join(missing) or "none"},
         {"": "git commit", "value": f"`{git_commit() or 'unknown'}`"},
-        {"": "package version", "value": f"tsm_pipeline {__version__}"},
+        {"": "package version", "value": f"tsm_pipeline {package_version()}"},
         {"": "built", "value": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M:%S UTC")},
     ]
     return [
