@@ -87,18 +87,20 @@ def simulate_loop(ctrl_kind, m, bnd, dif, tsm, zp, sim, eta_q, eta_e, rec_t, rec
     for k in range(sim.n_steps + 1):
         t = k * Tc
         desired_into(m.traj_kind, m.traj_params, t, p, pd, pdd)
-        # 1. sensors: true extended kinematics at the true q
+        # 1. sensors: true extended kinematics at the true q (the baseline needs it only to record e)
         link_angles_into(q, c, s_)
-        extended_kinematics_into(c, s_, m.X, q, m.q_rest, m.cK, m.normalized, True, Sx, Sy, N, dN, f, J)
-        e_true[0], e_true[1], e_true[2] = f[0] - p[0], f[1] - p[1], f[2]
-        for i in range(n):
-            ed_true[i] = J[i, 0] * qd[0] + J[i, 1] * qd[1] + J[i, 2] * qd[2]
-        ed_true[0] -= pd[0]
-        ed_true[1] -= pd[1]
+        recording = k % sim.record_every == 0
+        if is_tsm or recording:
+            extended_kinematics_into(c, s_, m.X, q, m.q_rest, m.cK, m.normalized, True, Sx, Sy, N, dN, f, J)
+            e_true[0], e_true[1], e_true[2] = f[0] - p[0], f[1] - p[1], f[2]
+            for i in range(n):
+                ed_true[i] = J[i, 0] * qd[0] + J[i, 1] * qd[1] + J[i, 2] * qd[2]
+            ed_true[0] -= pd[0]
+            ed_true[1] -= pd[1]
+            for i in range(nt):
+                e_meas[i] = e_true[i] + (eta_e[k, i] if sim.noise else 0.0)
         for i in range(n):
             q_meas[i] = q[i] + (eta_q[k, i] if sim.noise else 0.0)
-        for i in range(nt):
-            e_meas[i] = e_true[i] + (eta_e[k, i] if sim.noise else 0.0)
         if k == 0 and dif.enabled:
             for i in range(n):
                 y0[i] = q_meas[i]
@@ -150,7 +152,7 @@ def simulate_loop(ctrl_kind, m, bnd, dif, tsm, zp, sim, eta_q, eta_e, rec_t, rec
                 dv2 += (v[i] - v_prev[i]) ** 2
             cum_tv += math.sqrt(dv2)
         peak = max(peak, nv)
-        if k % sim.record_every == 0:
+        if recording:
             rec_t[i_rec] = t
             A = 0.0
             for i in range(n):
