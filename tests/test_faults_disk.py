@@ -63,8 +63,12 @@ def test_enospc_in_a_commit_fails_clearly_and_keeps_earlier_runs(tmp_path, monke
 
         monkeypatch.setattr(store_mod, "_fsync", fsync)
     else:
-        def replace(src, dst):
-            raise full
+        real_replace = store_mod.os.replace
+
+        def replace(src, dst):  # the catalogue's replace; shards are renamed into place the same way
+            if str(src).endswith(".tmp.h5"):
+                raise full
+            real_replace(src, dst)
 
         monkeypatch.setattr(store_mod.os, "replace", replace)
 

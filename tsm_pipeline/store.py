@@ -34,7 +34,7 @@ import signal
 import socket
 import sys
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -833,21 +833,13 @@ class StoreWriter:
         ignore = final.parent / ".gitignore"
         if not ignore.exists():
             ignore.write_text("# tsm result shards: data, not source\n*\n")
-        tmp = final.with_name(final.name + ".partial")
-        try:
-            with _memory_file() as f:
-                f.attrs["format"] = STORE_FORMAT
-                runs = f.create_group("runs")
-                for rec in records:
-                    _write_run(runs.create_group(rec["run_id"]), rec)
-                image = _image(f)
-            _write_bytes(tmp, image, "shard")
-            _fsync(tmp)
-            _fault("shard-written")
-            os.rename(tmp, final)
-        except BaseException:
-            tmp.unlink(missing_ok=True)  # we hold the lock: nobody else can be writing it
-            raise
+
+        def fill(f: h5py.File) -> None:
+            runs = f.create_group("runs")
+            for rec in records:
+                _write_run(runs.create_group(rec["run_id"]), rec)
+
+        _publish(final.with_name(final.name + ".partial"), final, fill, "shard")
         _fsync(final.parent, directory=True)
         _fault("shard-renamed")
 
@@ -855,27 +847,40 @@ class StoreWriter:
                          generation: int, token: str) -> None:
         path = self.store.path
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{token}.tmp.h5")
-        try:
-            with _memory_file() as f:
-                f.attrs["format"] = STORE_FORMAT
-                f.attrs["generation"] = generation
-                f.attrs["updated"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
-                f.attrs["writer"] = f"{socket.gethostname()} pid {os.getpid()}"
-                runs.to_h5(f.create_group("index/runs"))
-                members.to_h5(f.create_group("index/members"))
-                f.create_dataset("meta/shards", data=np.asarray(shards, dtype=object), dtype=h5py.string_dtype())
-                group = f.create_group("runs")
-                for rid, shard in links.items():
-                    group[rid] = h5py.ExternalLink(shard, f"/runs/{rid}")
-                image = _image(f)
-            _write_bytes(tmp, image, "catalogue")
-            _fsync(tmp)
-            _fault("catalogue-written")
-            os.replace(tmp, path)
-        except BaseException:
-            tmp.unlink(missing_ok=True)
-            raise
+
+        def fill(f: h5py.File) -> None:
+            f.attrs["generation"] = generation
+            f.attrs["updated"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+            f.attrs["writer"] = f"{socket.gethostname()} pid {os.getpid()}"
+            runs.to_h5(f.create_group("index/runs"))
+            members.to_h5(f.create_group("index/members"))
+            f.create_dataset("meta/shards", data=np.asarray(shards, dtype=object), dtype=h5py.string_dtype())
+            group = f.create_group("runs")
+            for rid, shard in links.items():
+                group[rid] = h5py.ExternalLink(shard, f"/runs/{rid}")
+
+        _publish(path.with_name(f".{path.name}.{token}.tmp.h5"), path, fill, "catalogue")
+
+
+def _publish(tmp: Path, final: Path, fill: Callable[[h5py.File], None], fault: str) -> None:
+    """Build an HDF5 file in memory with ``fill``, write it to ``tmp``, fsync it and rename it to ``final``.
+
+    ``final`` appears complete or not at all (rename is atomic); on any failure ``tmp`` is removed (the
+    writer holds the lock, so nobody else can be writing it). Fault points for the kill tests: ``fault``
+    half-way through the bytes and ``<fault>-written`` before the rename.
+    """
+    try:
+        with _memory_file() as f:
+            f.attrs["format"] = STORE_FORMAT
+            fill(f)
+            image = _image(f)
+        _write_bytes(tmp, image, fault)
+        _fsync(tmp)
+        _fault(f"{fault}-written")
+        os.replace(tmp, final)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
 
 
 def _memory_file() -> h5py.File:
