@@ -93,13 +93,18 @@ def _section(name: str, ctx: Context) -> list[Block]:
                            Para(f"Study `{name}` ({len(df)} runs): {info.purpose}.")]
     blocks.append(options_table(df, key=f"options_{name}"))
     maker = SECTIONS.get(name)
+    return blocks + _guarded(f"section {name}", "This section", lambda: maker(ctx) if maker else [
+        metrics_table(df, f"Runs of `{name}`", key=f"runs_{name}")])
+
+
+def _guarded(label: str, what: str, build: Callable[[], list[Block]]) -> list[Block]:
+    """``build()``, or a paragraph saying it failed: one broken section must not hide the others."""
     try:
-        blocks += maker(ctx) if maker else [metrics_table(df, f"Runs of `{name}`", key=f"runs_{name}")]
-    except Exception as exc:  # one broken section must not hide the others; say so in the page
-        log.exception("report section %s failed", name)
-        blocks.append(Para(f"**This section failed to build:** `{type(exc).__name__}: {exc}`"))
-        blocks.append(Para("`" + traceback.format_exc().strip().splitlines()[-1] + "`"))
-    return blocks
+        return build()
+    except Exception as exc:
+        log.exception("report %s failed", label)
+        return [Para(f"**{what} failed to build:** `{type(exc).__name__}: {exc}`"),
+                Para("`" + traceback.format_exc().strip().splitlines()[-1] + "`")]
 
 
 def assemble(source: RunSource, out_dir: str | Path, studies: Sequence[str] | None = None) -> Report:
@@ -121,20 +126,12 @@ def assemble(source: RunSource, out_dir: str | Path, studies: Sequence[str] | No
     blocks += [Heading(2, "Contents", anchor="contents"), Bullets(toc)]
     if any(s in present for s in ("exp1", "exp2")):
         blocks.append(Heading(2, "Summary: Table 1 and the paper's claims", anchor="summary"))
-        try:
-            blocks += summary_section(ctx)
-        except Exception as exc:
-            log.exception("report summary failed")
-            blocks.append(Para(f"**The summary failed to build:** `{type(exc).__name__}: {exc}`"))
+        blocks += _guarded("summary", "The summary", lambda: summary_section(ctx))
     for name in present:
         blocks += _section(name, ctx)
     if any(s in present for s in ("exp1", "exp2", "exp3")):
         blocks.append(Heading(2, "Theorem 1's hypotheses, tested", anchor="assumptions"))
-        try:
-            blocks += assumptions_section(ctx)
-        except Exception as exc:
-            log.exception("report assumptions failed")
-            blocks.append(Para(f"**This section failed to build:** `{type(exc).__name__}: {exc}`"))
+        blocks += _guarded("assumptions", "This section", lambda: assumptions_section(ctx))
     if missing:
         known = {s.name for s in STUDIES}
         blocks += [Heading(2, "Studies not in the store", anchor="missing"),
