@@ -92,7 +92,7 @@ def main() -> None:
     for _, _, controller in CONTROLLERS:
         simulate({"controller": controller, "simulation": {"t_final": 0.01},
                   **whole_run(0.01)})  # load the compiled code
-    floor_metrics({"simulation": {"t_final": 0.01}})
+    floor_metrics({"simulation": {"t_final": 0.01}, **whole_run(0.01)})
     best: dict[str, dict[str, float]] = {}
     for _ in range(args.repeats):
         for label, _, controller in CONTROLLERS:
