@@ -3,8 +3,11 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 JOBS ?= 2
+# The studies of `make report`: the paper's (Section 4, the step size, the ablations) and the small
+# benchmark. `make report-all` adds the tuning grids, the control-rate study and the 32-sample benchmark.
+MAIN_STUDIES := exp1 exp2 exp3 as_printed ablation_epsilon ablation_objective ablation_noise step_size benchmark
 
-.PHONY: report test test-fast bench mutate lint clean
+.PHONY: report report-all test test-fast bench mutate lint clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -18,9 +21,14 @@ $(VENV)/.test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q -e ".[test]"
 	touch $@
 
-## report: run the paper's studies and the ablations into store/results.h5, then build reports/index.html
+## report: run the paper's studies, the ablations and the small benchmark into store/results.h5, then build reports/index.html
 report: $(VENV)/.main
-	$(BIN)/tsm run experiments/*.yaml --jobs $(JOBS)
+	$(BIN)/tsm run $(MAIN_STUDIES:%=experiments/%.yaml) --jobs $(JOBS)
+	$(BIN)/tsm report
+
+## report-all: every study of experiments/ and the full benchmark (1120 runs), then the report
+report-all: $(VENV)/.main
+	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml --jobs $(JOBS)
 	$(BIN)/tsm report
 
 ## test: lint and run the whole test suite, slow tests included (what CI runs)

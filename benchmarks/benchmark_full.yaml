@@ -9,7 +9,7 @@ description: >
   sample draws X_hat uniformly in [X_lower, X_upper] of (2.6), every element of Y_hat (Y_1..Y_9, d0,
   d1) within +-20 % of the value it estimates, and the true Coulomb friction d2 from N(5, 0.5)
   truncated at 0; every controller and scenario sees the same draws. This is the full
-  benchmark, 32 samples (1120 runs); experiments/benchmark.yaml is the same study with its first 3.
+  benchmark, 32 samples (1120 runs); experiments/benchmark.yaml is the same study with its first 2.
 include: ../experiments/paper_base.yaml
 seed: 20261216
 sample:

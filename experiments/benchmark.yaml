@@ -8,12 +8,13 @@ description: >
   that the controllers' model does not know (Y_hat = the nominal Y, perturbed like the others). Each
   sample draws X_hat uniformly in [X_lower, X_upper] of (2.6), every element of Y_hat (Y_1..Y_9, d0,
   d1) within +-20 % of the value it estimates, and the true Coulomb friction d2 from N(5, 0.5)
-  truncated at 0; every controller and scenario sees the same draws. 3 samples keep `make report`
-  short; benchmarks/benchmark_full.yaml is the same study with 32 (its first 3 samples are these runs).
+  truncated at 0; every controller and scenario sees the same draws. 2 samples keep `make report`
+  short (their intervals are wide: one degree of freedom); benchmarks/benchmark_full.yaml is the same
+  study with 32 (its first 2 samples are these runs).
 include: paper_base.yaml
 seed: 20261216
 sample:
-  n: 3
+  n: 2
   paired: true
   fields:
     uncertainty.X_hat: {uniform: [uncertainty.X_lower, uncertainty.X_upper]}

@@ -163,8 +163,8 @@ def test_the_shipped_benchmark_is_paired_and_its_full_version_extends_it():
     small = load_study(ROOT / "experiments" / "benchmark.yaml").expand()
     full = load_study(ROOT / "benchmarks" / "benchmark_full.yaml")
     assert full.sample.n == 32 and full.size == 1120
-    first = [r.run_id for r in full.expand(samples=[0, 1, 2])]
-    assert len(small) == len(set(first)) == 105 and [r.run_id for r in small] == first
+    first = [r.run_id for r in full.expand(samples=[0, 1])]
+    assert len(small) == len(set(first)) == 70 and [r.run_id for r in small] == first
 
 
 # --- running one sample ------------------------------------------------------------------------
