@@ -1,6 +1,6 @@
 """Dask at scale: the same study through a Dask ``LocalCluster`` and through the local process pool.
 
-    python benchmarks/bench_dask.py [--runs 200] [--t-final 0.2] [--workers 2]
+    python benchmarks/bench_dask.py [--runs 200] [--t-final 0.2] [--workers 2] [--rounds 3]
 
 In one script run, the same ``--runs`` short runs (a grid over the TSM gain lambda_0 and the
 boundary-layer width, so every run has its own id) go through
@@ -10,7 +10,9 @@ boundary-layer width, so every run has its own id) go through
   ``run_planned(..., executor="dask", scheduler=cluster.scheduler_address)``,
 
 each into its own temporary store, after one warm-up run per executor (numba's on-disk cache is
-warm for both). The local pool's wall time includes starting its worker processes, as every
+warm for both). The machine may be shared, so the two alternate for ``--rounds`` rounds (local
+first in odd rounds, Dask first in even ones, each into a fresh store) and the ratio is taken per
+round; the median round is the figure. The local pool's wall time includes starting its worker processes, as every
 `tsm run` does; the cluster is started before its clock starts, as an existing cluster would be.
 It prints the throughput (runs/s) of each, their ratio, and whether the two indexes are identical
 in run ids, statuses, configuration columns and metrics (the columns that describe where and when
@@ -72,6 +74,7 @@ def main() -> None:
     ap.add_argument("--runs", type=int, default=200)
     ap.add_argument("--t-final", type=float, default=0.2)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
     from distributed import LocalCluster
 
@@ -79,22 +82,31 @@ def main() -> None:
     warm = study(1, 0.01).expand()
     print(f"# bench_dask: {len(runs)} runs of {args.t_final:g} s (boundary-layer TSM, dt = 1e-5 s), "
           f"{args.workers} workers; load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    walls: dict[str, list[float]] = {"local": [], "dask": []}
     with tempfile.TemporaryDirectory(prefix="bench_dask_") as tmp:
         tmp = Path(tmp)
-        local_store, dask_store = ResultStore(tmp / "local.h5"), ResultStore(tmp / "dask.h5")
         timed(warm, ResultStore(tmp / "warm_local.h5"), jobs=args.workers)
-        local = timed(runs, local_store, jobs=args.workers)
         with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True, dashboard_address=None,
                           silence_logs=40) as cluster:
             timed(warm, ResultStore(tmp / "warm_dask.h5"), executor="dask", scheduler=cluster.scheduler_address)
-            remote = timed(runs, dask_store, executor="dask", scheduler=cluster.scheduler_address)
-        a, b = comparable(local_store.index()), comparable(dask_store.index())
+            options = {"local": {"jobs": args.workers},
+                       "dask": {"executor": "dask", "scheduler": cluster.scheduler_address}}
+            indexes = {}
+            for k in range(args.rounds):
+                for name in (("local", "dask") if k % 2 == 0 else ("dask", "local")):
+                    store = ResultStore(tmp / f"{name}-{k}.h5")
+                    walls[name].append(timed(runs, store, **options[name]))
+                    indexes.setdefault(name, comparable(store.index()))
+        a, b = indexes["local"], indexes["dask"]
         same = a.columns.equals(b.columns) and a.equals(b)
-    print(f"{'executor':10s} {'wall s':>8s} {'runs/s':>8s}")
-    print(f"{'local':10s} {local:8.2f} {len(runs) / local:8.2f}")
-    print(f"{'dask':10s} {remote:8.2f} {len(runs) / remote:8.2f}")
-    ratio = local / remote
-    print(f"dask / local throughput: {ratio:.3f} (target >= 0.85); indexes identical: {same}")
+    print(f"{'round':6s} {'local s':>8s} {'dask s':>8s} {'local/s':>8s} {'dask/s':>8s} {'dask/local':>10s}")
+    ratios = []
+    for k, (lo, da) in enumerate(zip(walls["local"], walls["dask"], strict=True)):
+        ratios.append(lo / da)
+        print(f"{k + 1:<6d} {lo:8.2f} {da:8.2f} {len(runs) / lo:8.2f} {len(runs) / da:8.2f} {lo / da:10.3f}")
+    ratio = float(np.median(ratios))
+    print(f"dask / local throughput, median of {args.rounds} rounds: {ratio:.3f} (target >= 0.85); "
+          f"indexes identical: {same}")
     print(f"# load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     if not same:
         diff = [c for c in a.columns if c in b.columns and not a[c].equals(b[c])]
