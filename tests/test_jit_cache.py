@@ -79,3 +79,25 @@ def test_a_clone_loads_what_another_clone_compiled_and_a_changed_kernel_recompil
     vec3.write_text(vec3.read_text().replace('"""||x||."""', '"""||x|| (changed)."""'))
     changed = _probe(second, cache)
     assert changed["misses"] == 1 and changed["path"] != compiled["path"]
+
+
+def test_gc_compiled_cache_deletes_other_core_versions_only(tmp_path, monkeypatch, capsys):
+    """`tsm gc --compiled-cache` removes the hash directories of other core versions and keeps the current one
+    and anything that is not a cache directory; --dry-run changes nothing."""
+    from tsm_pipeline.cli import main
+
+    root = tmp_path / "numba"
+    current, old = root / "fedcba9876543210", root / "0123456789abcdef"
+    for d in (current, old):
+        (d / "model").mkdir(parents=True)
+        (d / "model" / "kernels.nbc").write_bytes(b"x" * 1000)
+    (root / "notes").mkdir()
+    (root / "README").write_text("mine")
+    monkeypatch.setenv("TSM_NUMBA_CACHE_DIR", str(root))
+    monkeypatch.setattr(_jit_cache, "CACHE_DIR", current)
+    assert main(["gc", "--compiled-cache", "--dry-run"]) == 0
+    out = capsys.readouterr().out
+    assert "would delete 1 " in out and str(old) in out and old.is_dir()
+    assert main(["gc", "--compiled-cache"]) == 0
+    assert "deleted 1 " in capsys.readouterr().err
+    assert not old.exists() and current.is_dir() and (root / "notes").is_dir() and (root / "README").exists()

@@ -58,6 +58,27 @@ def cache_root() -> Path:
 CACHE_DIR = cache_root() / core_hash()
 
 
+def stale_cache_dirs(root: Path | None = None, current: Path | None = None) -> list[tuple[Path, int]]:
+    """(directory, size in bytes) of every other core version's cache under ``root`` (``tsm gc --compiled-cache``).
+
+    Only directories named like a core hash (16 hex digits) are listed, so a root shared with other
+    files loses nothing else; the current version's directory (``current``, default CACHE_DIR) stays.
+    """
+    root = cache_root() if root is None else root
+    current = CACHE_DIR if current is None else current
+    if not root.is_dir():
+        return []
+    out = []
+    for d in sorted(root.iterdir()):
+        if d.is_dir() and not d.is_symlink() and d != current and len(d.name) == 16 and _is_hex(d.name):
+            out.append((d, sum(f.stat().st_size for f in d.rglob("*") if f.is_file())))
+    return out
+
+
+def _is_hex(text: str) -> bool:
+    return all(c in "0123456789abcdef" for c in text)
+
+
 def _install() -> None:
     try:
         from numba.core.caching import CacheImpl, _CacheLocator, _SourceFileBackedLocatorMixin

@@ -420,6 +420,8 @@ def cmd_rm(args) -> int:
 def cmd_gc(args) -> int:
     from .store.housekeeping import plan_gc
 
+    if args.compiled_cache:
+        return _gc_compiled_cache(args.dry_run)
     store = open_store(args.store)
     if args.dry_run:
         victims = plan_gc(store)
@@ -430,6 +432,24 @@ def cmd_gc(args) -> int:
         victims = writer.drop_unreferenced_shards()
     print(f"deleted {len(victims)} shard file(s) that no run links to, {_size(sum(n for _, n in victims))} "
           f"freed ({store.path})", file=sys.stderr)
+    return EXIT_OK
+
+
+def _gc_compiled_cache(dry_run: bool) -> int:
+    import shutil
+
+    from ._jit_cache import CACHE_DIR, stale_cache_dirs
+
+    stale = stale_cache_dirs()
+    size = _size(sum(n for _, n in stale))
+    if dry_run:
+        print(f"would delete {len(stale)} compiled-code cache director(y/ies) of other core versions ({size}); "
+              f"kept: {CACHE_DIR}" + "".join(f"\n  {d}" for d, _ in stale))
+        return EXIT_OK
+    for d, _ in stale:
+        shutil.rmtree(d, ignore_errors=True)
+    print(f"deleted {len(stale)} compiled-code cache director(y/ies) of other core versions, {size} freed; "
+          f"kept: {CACHE_DIR}", file=sys.stderr)
     return EXIT_OK
 
 
@@ -473,6 +493,7 @@ _RM_EXAMPLES = """examples:
 _GC_EXAMPLES = """examples:
   tsm gc --dry-run                                the shard files no run links to, and their size
   tsm gc                                          delete them (e.g. after --force or tsm rm)
+  tsm gc --compiled-cache                         delete numba's compiled code of older core versions
 """
 
 
@@ -578,6 +599,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "the other shard files (superseded by --force, or left by tsm rm).")
     store_opt(p)
     p.add_argument("--dry-run", action="store_true", help="print the files that would go; change nothing")
+    p.add_argument("--compiled-cache", action="store_true",
+                   help="instead of shards: delete the compiled-code cache of every other core version "
+                   "(README, Compiled-code cache); the store is not opened")
     p.add_argument("--wait", nargs="?", const=True, default=False, type=float, metavar="SECONDS",
                    help="if another tsm process writes to the store, wait for it")
     p.set_defaults(func=cmd_gc)
