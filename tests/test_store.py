@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import random
 import signal
@@ -102,31 +103,53 @@ def test_timeseries_has_exactly_the_columns_and_values_of_to_frame(tmp_path, con
     pd.testing.assert_frame_equal(store.result(rid).to_frame(), expected)
 
 
+def _plain_h5py_run(store: ResultStore, rid: str) -> tuple[dict, dict, h5py.File]:
+    """What a plain h5py user does: find the run's shard in the catalogue's index, read its record and
+    the shard's contract (no tsm code). The caller closes the shard."""
+    with h5py.File(store.path, "r") as f:
+        runs = f["index/runs"]
+        ids = runs["run_id::categories"].asstr()[()][runs["run_id"][()]]
+        shards = runs["shard::categories"].asstr()[()][runs["shard"][()]] if "shard::categories" in runs else None
+        shard = shards[list(ids).index(rid)] if shards is not None else runs["shard"].asstr()[()]
+        assert f["index/runs/metrics.max_abs_ee"].attrs["units"] == "m"
+    g = h5py.File(store.path.parent / shard, "r")
+    return json.loads(g[f"runs/{rid}/record"].asstr()[()]), json.loads(g["contract"].asstr()[()]), g
+
+
 def test_a_shard_read_with_plain_h5py_carries_columns_units_and_descriptions(tmp_path):
     store, cfgs = _stored(tmp_path, [paper.C312.config, paper.C45.config])
     tsm, baseline = cfgs
-    with h5py.File(store.path, "r") as f:  # the catalogue's external links lead into the shards
-        g = f[f"runs/{tsm}"]
-        assert list(g["q"].attrs["columns"]) == ["q1", "q2", "q3"] and list(g["q"].attrs["units"]) == ["rad"] * 3
-        assert list(g["e"].attrs["units"]) == ["m", "m", "1/rad"]
-        assert list(g["s"].attrs["units"]) == ["m/s", "m/s", "1/(rad s)"]  # s of (3.10)
-        assert list(g["cum"].attrs["columns"]) == ["cum_v", "cum_v2", "cum_tv"]
-        assert list(g["cum"].attrs["units"]) == ["N m s", "N^2 m^2 s", "N m"]
-        assert g["metrics/torque_norm_l2"].attrs["units"] == "N m s^1/2"
-        assert g["metrics/floor_torque_norm_integral"].attrs["units"] == "N m s"
-        assert list(g["diagnostics/norm_D"].attrs["units"]) == ["N m"]
-        b = f[f"runs/{baseline}"]
-        assert list(b["e_hat"].attrs["columns"]) == ["e_hat1", "e_hat2"]  # the baseline's e^e only
-        assert list(b["s"].attrs["units"]) == ["rad/s"] * 3  # the filtered joint-velocity error r of (4.5)
-        datasets = []
-        f[f"runs/{tsm}"].visititems(lambda name, obj: datasets.append(obj) if isinstance(obj, h5py.Dataset) else None)
-        assert len(datasets) > 30
-        for ds in datasets:
-            assert ds.attrs["description"] and "units" in ds.attrs, ds.name
-            if ds.ndim:  # a series: one label and one unit per component
-                width = 1 if ds.ndim == 1 else ds.shape[1]
-                assert len(ds.attrs["columns"]) == len(ds.attrs["units"]) == width, ds.name
-        assert f["index/runs/metrics.max_abs_ee"].attrs["units"] == "m"
+    rec, contract, g = _plain_h5py_run(store, tsm)
+    with g:
+        layout = rec["layout"]["series"]
+        assert layout["q"]["columns"] == ["q1", "q2", "q3"] and layout["q"]["units"] == ["rad"] * 3
+        assert layout["e"]["units"] == ["m", "m", "1/rad"]
+        assert layout["s"]["units"] == ["m/s", "m/s", "1/(rad s)"]  # s of (3.10)
+        assert layout["cum"]["columns"] == ["cum_v", "cum_v2", "cum_tv"]
+        assert layout["cum"]["units"] == ["N m s", "N^2 m^2 s", "N m"]
+        assert contract["metrics"]["torque_norm_l2"]["units"] == "N m s^1/2"
+        assert contract["metrics"]["floor_torque_norm_integral"]["units"] == "N m s"
+        assert rec["layout"]["diagnostics"]["norm_D"]["units"] == ["N m"]
+        assert set(rec["metrics"]) >= {"torque_norm_l2", "floor_torque_norm_integral"}
+        # every recorded array: one label and one unit per row of its block, and a description in the contract
+        run = g[f"runs/{tsm}"]
+        for part in ("series", "diagnostics"):
+            assert len(rec["layout"][part]) > 5
+            for name, item in rec["layout"][part].items():
+                assert contract["series"][name]["description"], name
+                block = run[item["dataset"]]
+                rows = block[item["row"]: item["row"] + len(item["columns"])]
+                assert len(item["columns"]) == len(item["units"]) == rows.shape[0], name
+                assert rows.shape[1] == len(run[rec["layout"]["series"]["t"]["dataset"]][0])  # on the t grid
+        assert all(contract["metrics"][name]["description"] for name in rec["metrics"])
+        # the q rows of the block are the simulated q (independent of the reader's slicing)
+        q = layout["q"]
+        np.testing.assert_array_equal(run[q["dataset"]][q["row"]: q["row"] + 3].T, simulate(cfgs[tsm]).q)
+    rec, _, g = _plain_h5py_run(store, baseline)
+    with g:
+        layout = rec["layout"]["series"]
+        assert layout["e_hat"]["columns"] == ["e_hat1", "e_hat2"]  # the baseline's e^e only
+        assert layout["s"]["units"] == ["rad/s"] * 3  # the filtered joint-velocity error r of (4.5)
 
 
 def test_a_record_outside_the_contract_is_refused_before_it_is_buffered(tmp_path):
@@ -232,18 +255,30 @@ def test_missing_store_is_a_clear_error(tmp_path):
         ResultStore(tmp_path / "nope.h5").index()
 
 
-def test_external_links_let_h5py_users_navigate_runs(tmp_path):
+def test_runs_are_few_hdf5_objects_and_keep_float32_and_absent_series(tmp_path):
+    """A run is a record plus one block per part and dtype (not a dataset per series); a run recorded as
+    float32, without some series, or without any series round-trips as it was recorded."""
     store = ResultStore(tmp_path / "r.h5")
-    rec = fake_record(3)
-    commit(store, [rec])
-    cwd = os.getcwd()
-    try:
-        os.chdir(tmp_path / "r.h5.shards")  # links are relative to the catalogue, not the cwd
-        with h5py.File(store.path, "r") as f:
-            assert f[f"runs/{rec['run_id']}/q"].shape == (200, 3)
-            assert f[f"runs/{rec['run_id']}"].attrs["status"] == "ok"
-    finally:
-        os.chdir(cwd)
+    full, single, bare = fake_record(0), fake_record(1), fake_record(2)
+    single["arrays"] = {k: (v if k == "t" else v.astype(np.float32)) for k, v in single["arrays"].items()
+                        if k in ("t", "q", "e")}
+    bare["arrays"], bare["diagnostics"] = {}, {}
+    commit(store, [full, single, bare])
+    with h5py.File(store.path.parent / store.index().shard.iloc[0], "r") as f:
+        objects = []
+        f["runs"].visit(objects.append)
+        assert len(objects) <= 3 * 4  # per run: its group, record, series (+ series1 for float32), diagnostics
+    got = store.arrays(single["run_id"])
+    assert sorted(got) == ["e", "q", "t"] and got["q"].dtype == np.float32 and got["t"].dtype == np.float64
+    np.testing.assert_array_equal(got["q"], single["arrays"]["q"])
+    ts = store.timeseries(single["run_id"])
+    assert list(ts.columns) == ["q1", "q2", "q3", "e1", "e2", "e3"]
+    assert store.record(bare["run_id"])["arrays"] == [] and store.metrics(bare["run_id"]) == bare["metrics"]
+    with pytest.raises(StoreError, match="no time series"):
+        store.timeseries(bare["run_id"])
+    with pytest.raises(StoreError, match="without the series"):
+        store.result(single["run_id"])
+    np.testing.assert_array_equal(store.arrays(full["run_id"])["cum"], full["arrays"]["cum"])
 
 
 # --- crash safety ----------------------------------------------------------------------------
@@ -256,8 +291,8 @@ WRITER = textwrap.dedent(
     from tsm_pipeline.store import ResultStore
 
     store = ResultStore(sys.argv[1])
-    start, batches, per = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-    with store.writer(max_age=1e9) as w:
+    start, batches, per, max_log = int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[6])
+    with store.writer(max_age=1e9, max_log=max_log) as w:
         print("ready", flush=True)
         for b in range(batches):
             ids = []
@@ -272,12 +307,12 @@ WRITER = textwrap.dedent(
 )
 
 
-def writer_process(path, start, batches, per, n, fault=None):
+def writer_process(path, start, batches, per, n, fault=None, max_log=64):
     env = dict(os.environ)
     env.pop("TSM_STORE_FAULT", None)
     if fault:
         env["TSM_STORE_FAULT"] = fault
-    return subprocess.Popen([sys.executable, "-c", WRITER, str(path), str(start), str(batches), str(per), str(n)],
+    return subprocess.Popen([sys.executable, "-c", WRITER, str(path), str(start), str(batches), str(per), str(n), str(max_log)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
@@ -291,30 +326,39 @@ def check_store(store: ResultStore, expected_ids: list[str]) -> None:
         assert (ts["q1"] == float(i)).all() and (ts["v3"] == float(i)).all()
 
 
-@pytest.mark.parametrize("point", ["commit", "shard", "shard-written", "shard-renamed", "catalogue",
-                                   "catalogue-written", "catalogue-replaced"])
-def test_kill_9_during_a_commit_never_corrupts_committed_runs(tmp_path, point):
+# (write point, the writer's max_log, the hit of the point that kills, the commit it is in). A commit appends
+# a log entry, except the first of a store, which writes its base; max_log=0 makes every commit compact the
+# catalogue; max_log=1 makes the third commit compact the entry before it into the base.
+KILL_POINTS = [("commit", 64, 2, 2), ("shard", 64, 2, 2), ("shard-written", 64, 2, 2), ("shard-renamed", 64, 2, 2),
+               ("log", 64, 1, 2), ("log-written", 64, 1, 2), ("log-renamed", 64, 1, 2),
+               ("catalogue", 0, 2, 2), ("catalogue-written", 0, 2, 2), ("catalogue-replaced", 0, 2, 2),
+               ("catalogue", 1, 2, 3), ("catalogue-replaced", 1, 2, 3), ("log-pruned", 1, 1, 3)]
+PUBLISHED = {"log-renamed", "catalogue-replaced", "log-pruned"}  # the killed commit is on disk already
+
+
+@pytest.mark.parametrize(("point", "max_log", "hit", "nth"), KILL_POINTS, ids=lambda v: str(v))
+def test_kill_9_during_a_commit_never_corrupts_committed_runs(tmp_path, point, max_log, hit, nth):
     store = ResultStore(tmp_path / "r.h5")
-    proc = writer_process(store.path, 0, 3, 4, 300, fault=f"{point}:2")  # dies in the 2nd commit
+    fault = f"{point}:{hit}"
+    proc = writer_process(store.path, 0, 3, 4, 300, fault=fault, max_log=max_log)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == -signal.SIGKILL, err
     committed = [rid for line in out.splitlines() for rid in line.split()[1:]]
-    assert len(committed) == 4  # only the first batch was reported committed
-    second = [fake_record(i)["run_id"] for i in range(4, 8)]
-    # after os.replace the second batch is published even though the writer never said so
-    check_store(store, committed + (second if point == "catalogue-replaced" else []))
+    assert len(committed) == 4 * (nth - 1)  # only the batches before the killed commit were reported committed
+    killed = [fake_record(i)["run_id"] for i in range(4 * (nth - 1), 4 * nth)]
+    # after the rename the killed batch is published even though the writer never said so
+    published = committed + (killed if point in PUBLISHED else [])
+    check_store(store, published)
     # the lock died with the writer; the next writer cleans up and carries on
     proc = writer_process(store.path, 100, 1, 2, 50)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     later = [rid for line in out.splitlines() if line.startswith("committed") for rid in line.split()[1:]]
-    check_store(store, committed + (second if point == "catalogue-replaced" else []) + later)
-    leftovers = [p.name for p in tmp_path.rglob("*") if p.name.endswith((".partial", ".tmp.h5"))]
+    check_store(store, published + later)
+    leftovers = [p.name for p in tmp_path.rglob("*") if p.name.endswith((".partial", ".tmp.h5", ".tmp"))]
     assert not leftovers
     shards = {p.name for p in store.shard_dir.glob("*.h5")}
-    with h5py.File(store.path, "r") as f:
-        referenced = {name.split("/")[-1] for name in f["meta/shards"].asstr()[()]}
-    assert shards == referenced  # the orphan shard of the killed writer was removed
+    assert shards == {rel.split("/")[-1] for rel in store.runs().shard}  # the killed writer's orphan shard went
 
 
 @pytest.mark.slow

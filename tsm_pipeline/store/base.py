@@ -14,10 +14,12 @@ import h5py
 
 # 2: datasets carry the recorded-data contract's columns/units/description attributes, metrics are
 # scalar datasets, and the baseline's epsilon is controller.epsilon_R (issue 8). Run ids did not change.
-STORE_FORMAT = 2
+# 3: a run is a JSON record plus one 2-D block per part (series, diagnostics) and dtype; the catalogue is
+# a base file plus an append-only log of commits, and runs are found by the index's shard column (no
+# ExternalLinks) (issue 13). Run ids did not change.
+STORE_FORMAT = 3
 DEFAULT_STORE = Path("store/results.h5")
 COMPLETE = ("ok", "diverged")
-_MAX_ATTR = 60_000  # HDF5 compact attributes hold < 64 KiB
 
 
 class StoreError(RuntimeError):
@@ -36,7 +38,7 @@ class StoreWriteError(StoreError):
         reason = f"{os.strerror(exc.errno)} (errno {exc.errno})" if exc.errno else str(exc)
         super().__init__(
             f"writing the result store {writer.store.path} failed: {reason}. The store is unchanged: "
-            f"the {len(writer.runs)} runs committed before are intact, and the {len(writer._pending)} runs of this "
+            f"the {writer.committed} runs committed before are intact, and the {len(writer._pending)} runs of this "
             "batch were not saved. Free space (or fix the disk) and run the same command again to compute them."
         )
 

@@ -1,8 +1,9 @@
 """Store housekeeping: remove runs or study memberships (``tsm rm``), drop unreferenced shards (``tsm gc``).
 
-Both publish a new catalogue the way a commit does (built in memory, written, fsynced, renamed over
-the old one), and gc deletes a shard file only after the catalogue that no longer lists it is on
-disk. A kill at any instant leaves the old catalogue or the new one, each with every link intact.
+Both publish their change the way a commit does (a catalogue log entry, or a compacted catalogue:
+written, fsynced, renamed), and gc deletes a shard file only after the catalogue that no longer lists
+it is on disk. A kill at any instant leaves the old catalogue or the new one, each with every run's
+shard intact.
 """
 
 from __future__ import annotations
@@ -57,8 +58,6 @@ def plan_gc(store: StoreReader) -> list[tuple[Path, int]]:
     folder = store.shard_dir
     if not folder.is_dir() or not store.exists():
         return []
-    with store._catalogue() as f:
-        links = f["runs"] if "runs" in f else {}
-        referenced = {store.path.parent / links.get(rid, getlink=True).filename for rid in links}
+    referenced = {store.path.parent / rel for rel in set(store._locations().values())}
     return [(p, p.stat().st_size) for p in sorted(folder.glob("*.h5")) if p not in referenced]
 

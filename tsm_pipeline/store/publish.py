@@ -1,4 +1,4 @@
-"""Atomic publication of an HDF5 file: build in memory, write, fsync, rename."""
+"""Atomic publication of a file (an HDF5 file built in memory, or plain bytes): write, fsync, rename."""
 
 from __future__ import annotations
 
@@ -25,6 +25,18 @@ def _publish(tmp: Path, final: Path, fill: Callable[[h5py.File], None], fault: s
             fill(f)
             image = _image(f)
         _write_bytes(tmp, image, fault)
+        _fsync(tmp)
+        _fault(f"{fault}-written")
+        os.replace(tmp, final)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _publish_bytes(tmp: Path, final: Path, data: bytes, fault: str) -> None:
+    """Write ``data`` to ``tmp``, fsync it and rename it to ``final`` (fault points as ``_publish``)."""
+    try:
+        _write_bytes(tmp, data, fault)
         _fsync(tmp)
         _fault(f"{fault}-written")
         os.replace(tmp, final)

@@ -1,29 +1,39 @@
-"""The HDF5 result store: immutable run shards under a small catalogue that is replaced atomically.
+"""The HDF5 result store: immutable run shards under a catalogue made of a base file and an append-only log.
 
-Layout of a store at ``store/results.h5``::
+Layout of a store at ``store/results.h5`` (store format 3)::
 
-    store/results.h5               catalogue (never modified in place; replaced by os.replace)
-        /index/runs/<column>       one row per run: run_id, status, timings, config.*, metrics.*
+    store/results.h5               catalogue base (never modified in place; replaced by os.replace)
+        /index/runs/<column>       one row per run: run_id, status, timings, shard, config.*, metrics.*
         /index/members/<column>    one row per (study, case, replicate) a run belongs to
-        /runs/<run_id>             h5py.ExternalLink into the run's shard
         /meta/shards               every shard this catalogue (or an earlier version) referenced
         /meta/studies              JSON: study name -> its specification (grid, zip, cases, report: block)
-    store/results.h5.shards/<generation>-<token>.h5   immutable shards, one per commit
-        /runs/<run_id>             attrs: config JSON, status, error, traceback, timings, provenance
-            t, q, qd, v, e, e_hat, s, A, v_peak, cum, v_cmd    gzip-compressed time series (sim.result.SERIES)
-            metrics/<name>         scalar metrics (sim.metrics.METRICS, sim.floor.FLOOR_METRICS)
-            diagnostics/<name>     per-sample diagnostics on the same t grid (sim.diagnostics.DIAGNOSTICS)
-
-Every dataset of a shard carries the recorded-data contract as attributes: ``columns`` (the labels
-of its components, as in ``SimulationResult.to_frame()``), ``units`` (one per column; ``units`` is a
-string for a metric) and ``description``, so a plain h5py reader can interpret a shard.
+        attrs: format, generation  (the commit this base is the state after)
+    store/results.h5.log/<generation>.json   one immutable file per commit since the base: the index rows
+                                   of its runs, the runs it removed, the studies whose members or spec it set,
+                                   the shard it wrote (catalogue.Snapshot.apply reads it)
+    store/results.h5.shards/<generation>-<token>.h5   immutable shards, one per commit that added runs
+        /contract                  JSON, once per shard: description and units of every series,
+                                   diagnostic and metric of the recorded-data contract
+        /runs/<run_id>/record      JSON: config (as JSON text), status, reason, error, traceback, timings,
+                                   provenance, ``metrics`` (name -> value) and ``layout``
+        /runs/<run_id>/series      (components, samples) block of the time series t, q, qd, v, e, e_hat, s,
+                                   A, v_peak, cum, v_cmd (sim.result.SERIES) that the run recorded
+        /runs/<run_id>/diagnostics the same for the diagnostics (sim.diagnostics.DIAGNOSTICS), on the t grid
     store/results.h5.lock          fcntl.flock lock of the single writer
 
+A block is gzip-compressed (level 1, shuffle) and holds the arrays of one dtype (float64, or float32
+if the run was recorded so); arrays of another dtype or length go to ``series1``, ``series2``, ...
+``layout[part][name]`` gives a recorded array's block, first row, ndim, column labels (as in
+``SimulationResult.to_frame()``) and units; a series the run did not record is absent.
+
 Crash safety: no file that a published catalogue references is ever opened for writing again. A
-commit writes a new shard to ``*.partial``, fsyncs and renames it, then writes the complete new
-catalogue to a temporary file, fsyncs it and ``os.replace``s it over the old one (atomic on POSIX),
-then fsyncs the directory. A kill at any point leaves either the old catalogue or the new one, and
-every shard either catalogue references is complete. See docs/pipeline.md.
+commit writes a new shard to ``*.partial``, fsyncs and renames it, then publishes its log file the
+same way (temporary file, fsync, rename, fsync of the folder). Every ``max_log`` commits the writer
+compacts: it writes the whole catalogue to a temporary file, fsyncs it, ``os.replace``s the base, and
+only then deletes the log files the new base includes. A reader takes the base and the log files that
+follow its generation without a gap (and starts over if a compaction removed one meanwhile), so it
+sees the state after some commit; a kill at any point leaves a catalogue whose every run resolves.
+See docs/pipeline.md.
 """
 
 from __future__ import annotations
@@ -44,19 +54,21 @@ from ..sim.contract import frame
 from ..sim.diagnostics import DIAGNOSTICS
 from ..sim.result import SERIES, SimulationResult
 from .base import COMPLETE, DEFAULT_STORE, StoreError, _open_catalogue
+from .catalogue import Snapshot, read_snapshot, state_key
 from .table import Table
 
 
 class StoreReader:
     """Read access to a result store (``ResultStore`` adds ``writer()`` for the single writer).
 
-    Every read opens the current catalogue once, so a call sees one consistent version even while
-    a writer publishes a new one; readers never take the lock.
+    Every read takes one snapshot of the catalogue (base plus log), so a call sees one consistent
+    version even while a writer publishes a new one; readers never take the lock.
 
 """
 
     def __init__(self, path: str | os.PathLike = DEFAULT_STORE):
         self.path = Path(path)
+        self._located: tuple[tuple, dict[str, str]] | None = None  # (catalogue state, run id -> shard)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({str(self.path)!r})"
@@ -87,9 +99,28 @@ class StoreReader:
             with self._catalogue():
                 pass
 
+    def _snapshot(self) -> Snapshot:
+        return read_snapshot(self.path)
+
     def _tables(self) -> tuple[Table, Table]:
-        with self._catalogue() as f:
-            return Table.from_h5(f.get("index/runs")), Table.from_h5(f.get("index/members"))
+        snap = self._snapshot()
+        return snap.runs_table(), snap.members_table()
+
+    def _locations(self) -> dict[str, str]:
+        """run id -> shard of the current snapshot; kept while the catalogue is unchanged, so reading many
+        runs one by one does not read the whole index each time."""
+        try:
+            key = state_key(self.path)
+        except FileNotFoundError:
+            self.check()  # the error for a missing or unreadable store
+            raise
+        if self._located is None or self._located[0] != key:
+            locations = self._snapshot().locations()
+            with contextlib.suppress(FileNotFoundError):
+                if state_key(self.path) == key:  # nothing was published while it was read
+                    self._located = key, locations
+            return locations
+        return self._located[1]
 
     def runs(self) -> pd.DataFrame:
         """One row per stored run: run_id, status, timings, config columns, ``metrics.*``."""
@@ -123,14 +154,10 @@ class StoreReader:
     def study_specs(self) -> dict[str, dict[str, Any]]:
         """study name -> its specification as ``tsm run`` stored it (``Study.model_dump(mode="json")``);
         empty for a store written before specs were stored, or by hand."""
-        with self._catalogue() as f:
-            if "meta/studies" not in f:
-                return {}
-            return {name: json.loads(text) for name, text in json.loads(f["meta/studies"].asstr()[()]).items()}
+        return {name: json.loads(text) for name, text in self._snapshot().specs.items()}
 
     def run_ids(self) -> list[str]:
-        with self._catalogue() as f:
-            return sorted(f["runs"].keys()) if "runs" in f else []
+        return sorted(self._locations())
 
     def statuses(self) -> dict[str, str]:
         """run_id -> status of every stored run."""
@@ -148,27 +175,27 @@ class StoreReader:
 
     @contextlib.contextmanager
     def _run_group(self, run_id: str):
-        with self._catalogue() as f:
-            link = f["runs"].get(run_id, getlink=True) if "runs" in f else None
-            if link is None:
-                raise StoreError(f"run {run_id!r} is not in {self.path}")
-            shard = self.path.parent / link.filename
+        """The run's group in its shard and its record (the JSON ``record`` dataset, parsed)."""
+        rel = self._locations().get(run_id)
+        if rel is None:
+            raise StoreError(f"run {run_id!r} is not in {self.path}")
         try:
-            g = h5py.File(shard, "r")
+            g = h5py.File(self.path.parent / rel, "r")
         except OSError as exc:
-            raise StoreError(f"the shard {link.filename} that holds run {run_id} cannot be opened ({exc}); "
+            raise StoreError(f"the shard {rel} that holds run {run_id} cannot be opened ({exc}); "
                              "the store was changed outside tsm") from None
         with g:
-            yield g[f"runs/{run_id}"]
+            group = g[f"runs/{run_id}"]
+            yield group, json.loads(group["record"].asstr()[()])
 
     def record(self, run_id: str) -> dict[str, Any]:
-        """Attributes of a stored run (config JSON, status, error, traceback, timings, provenance)."""
-        with self._run_group(run_id) as g:
-            out = {k: _attr(v) for k, v in g.attrs.items()}
-            out["metrics"] = {k: _attr(v[()]) for k, v in g["metrics"].items()} if "metrics" in g else {}
-            out["arrays"] = sorted(k for k in g.keys() if isinstance(g[k], h5py.Dataset))
-            out["diagnostics"] = sorted(g["diagnostics"].keys()) if "diagnostics" in g else []
-        return out
+        """Attributes of a stored run (config JSON, status, error, traceback, timings, provenance), its
+        ``metrics`` and the names of its recorded ``arrays`` and ``diagnostics``."""
+        with self._run_group(run_id) as (_, rec):
+            layout = rec.pop("layout")
+        rec["arrays"] = sorted(layout["series"])
+        rec["diagnostics"] = sorted(layout["diagnostics"])
+        return rec
 
     def config(self, run_id: str):
         """The resolved RunConfig of a stored run."""
@@ -178,15 +205,17 @@ class StoreReader:
         return self.record(run_id)["metrics"]
 
     def arrays(self, run_id: str) -> dict[str, np.ndarray]:
-        """The stored time series of a run as numpy arrays (shapes of ``SimulationResult``)."""
-        with self._run_group(run_id) as g:
-            return {s.name: g[s.name][()] for s in SERIES if s.name in g}
+        """The stored time series of a run as numpy arrays (shapes of ``SimulationResult``; the dtype it was
+        recorded with; only the series the run recorded)."""
+        with self._run_group(run_id) as (g, rec):
+            return _read(g, rec["layout"]["series"], [s.name for s in SERIES])
 
     def timeseries(self, run_id: str | Sequence[str], series: Sequence[str] | None = None) -> pd.DataFrame:
         """The time series of a run, or of several runs in long (tidy) form.
 
         One run id: a frame indexed by t, with the columns of ``SimulationResult.to_frame()``: q1..q3,
-        qd1.., v1.., e1..e3, e_hat1.., s1.., A, v_peak, cum_v, cum_v2, cum_tv (labels read from the shard).
+        qd1.., v1.., e1..e3, e_hat1.., s1.., A, v_peak, cum_v, cum_v2, cum_tv (labels read from the shard;
+        only the series the run recorded).
         A list of ids: one frame with a row per (run, sample), columns run_id, t, then those columns
         (a run without some series, e.g. a two-column e_hat, has NaN there), ready for ``groupby("run_id")``.
         ``series`` reads only those series of ``sim.result.SERIES`` (e.g. ``("e", "v")``: e1..e3, v1..v3).
@@ -197,17 +226,22 @@ class StoreReader:
                 return pd.DataFrame(columns=["run_id", "t"])
             long = pd.concat(parts, ignore_index=True)
             return long[["run_id", "t", *(c for c in long.columns if c not in ("run_id", "t"))]]
-        with self._run_group(run_id) as g:
-            if "t" not in g:
-                raise StoreError(f"run {run_id} has no time series (status {_attr(g.attrs.get('status'))})")
-            return _labelled(g, [s.name for s in SERIES[1:] if series is None or s.name in series])
+        with self._run_group(run_id) as (g, rec):
+            layout = rec["layout"]["series"]
+            if "t" not in layout:
+                raise StoreError(f"run {run_id} has no time series (status {rec.get('status')})")
+            names = ["t", *(s.name for s in SERIES[1:] if series is None or s.name in series)]
+            return _labelled(_read(g, layout, names), layout)
 
     def diagnostics(self, run_id: str) -> pd.DataFrame:
         """Per-sample diagnostics of a run indexed by t, columns as in ``sim.diagnostics.DIAGNOSTICS``."""
-        with self._run_group(run_id) as g:
-            if "diagnostics" not in g or "t" not in g:
+        with self._run_group(run_id) as (g, rec):
+            layout = rec["layout"]
+            if not layout["diagnostics"] or "t" not in layout["series"]:
                 raise StoreError(f"run {run_id} has no diagnostics")
-            return _labelled(g["diagnostics"], [d.name for d in DIAGNOSTICS], t=g["t"][()])
+            arrays = _read(g, layout["diagnostics"], [d.name for d in DIAGNOSTICS])
+            arrays["t"] = _read(g, layout["series"], ["t"])["t"]
+            return _labelled(arrays, layout["diagnostics"])
 
     def result(self, run_id: str) -> SimulationResult:
         """Rebuild the ``SimulationResult`` of a stored run (no re-simulation)."""
@@ -215,8 +249,9 @@ class StoreReader:
         if rec.get("status") not in COMPLETE:
             raise StoreError(f"run {run_id} has status {rec.get('status')}: no result to rebuild")
         arrays = self.arrays(run_id)
-        # shards written before issue 12 have no v_cmd; they had no hardware effects, so v was the command
-        arrays.setdefault("v_cmd", arrays["v"])
+        missing = [s.name for s in SERIES if s.name not in arrays]
+        if missing:
+            raise StoreError(f"run {run_id} was recorded without the series {missing}: no result to rebuild")
         return SimulationResult(
             config=RunConfig.model_validate_json(rec["config"]), status=rec["status"], reason=rec.get("reason"),
             t_stop=float(rec["t_stop"]), wall_time=float(rec["sim_wall_time"]), steps=int(rec["steps"]),
@@ -224,18 +259,19 @@ class StoreReader:
         )
 
 
-def _attr(value: Any) -> Any:
-    if isinstance(value, bytes):
-        return value.decode()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
+def _read(group: h5py.Group, layout: dict[str, dict[str, Any]], names: list[str]) -> dict[str, np.ndarray]:
+    """The arrays ``names`` (those recorded) cut out of their blocks, each block read once."""
+    present = [name for name in names if name in layout]
+    blocks = {ds: group[ds][()] for ds in {layout[name]["dataset"] for name in present}}
+    out = {}
+    for name in present:
+        item = layout[name]
+        rows = blocks[item["dataset"]][item["row"]: item["row"] + len(item["columns"])]
+        out[name] = rows[0].copy() if item["ndim"] == 1 else np.ascontiguousarray(rows.T)
+    return out
 
 
-def _labelled(group: h5py.Group, names: list[str], t: np.ndarray | None = None) -> pd.DataFrame:
-    """The datasets ``names`` of ``group`` (those present) as a frame indexed by t, labelled by their
-    ``columns`` attributes."""
-    present = [name for name in names if name in group]
-    arrays = {name: group[name][()] for name in present}
-    columns = {name: tuple(group[name].attrs["columns"]) for name in present}
-    return frame(group["t"][()] if t is None else t, arrays, columns)
+def _labelled(arrays: dict[str, np.ndarray], layout: dict[str, dict[str, Any]]) -> pd.DataFrame:
+    """``arrays`` (with t) as a frame indexed by t, labelled by the layout's columns."""
+    t = arrays.pop("t")
+    return frame(t, arrays, {name: tuple(layout[name]["columns"]) for name in arrays})
