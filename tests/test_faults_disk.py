@@ -31,7 +31,8 @@ def files(folder: Path) -> dict[str, int]:
     return {p.name: p.stat().st_ino for p in folder.rglob("*") if p.is_file() and not p.name.endswith(".lock")}
 
 
-@pytest.mark.parametrize("where", ["shard dataset", "shard fsync", "catalogue fsync", "catalogue replace"])
+@pytest.mark.parametrize("where", ["shard dataset", "shard fsync", "log fsync", "log replace", "catalogue fsync",
+                                   "catalogue replace"])
 def test_enospc_in_a_commit_fails_clearly_and_keeps_earlier_runs(tmp_path, monkeypatch, where):
     store = ResultStore(tmp_path / "r.h5")
     first = [fake_record(i) for i in range(3)]
@@ -44,18 +45,18 @@ def test_enospc_in_a_commit_fails_clearly_and_keeps_earlier_runs(tmp_path, monke
     full = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
     if where == "shard dataset":
         calls = {"n": 0}
-        real = writer_mod._series_dataset
+        real = writer_mod._write_blocks
 
-        def dataset(group, series, arr, controller):
+        def blocks(*args):
             calls["n"] += 1
-            if calls["n"] > 5:  # mid-shard, after some data went out
+            if calls["n"] > 3:  # mid-shard, after some data went out
                 raise full
-            real(group, series, arr, controller)
+            return real(*args)
 
-        monkeypatch.setattr(writer_mod, "_series_dataset", dataset)
-    elif where in ("shard fsync", "catalogue fsync"):
+        monkeypatch.setattr(writer_mod, "_write_blocks", blocks)
+    elif where.endswith("fsync"):
         real_fsync = publish_mod._fsync
-        suffix = ".partial" if where == "shard fsync" else ".tmp.h5"
+        suffix = {"shard fsync": ".partial", "log fsync": ".tmp", "catalogue fsync": ".tmp.h5"}[where]
 
         def fsync(path, directory=False):
             if str(path).endswith(suffix):
@@ -66,15 +67,15 @@ def test_enospc_in_a_commit_fails_clearly_and_keeps_earlier_runs(tmp_path, monke
     else:
         real_replace = os.replace
 
-        def replace(src, dst):  # the catalogue's replace; shards are renamed into place the same way
-            if str(src).endswith(".tmp.h5"):
+        def replace(src, dst):  # the log file's or catalogue's replace; shards are renamed into place the same way
+            if str(src).endswith(".tmp" if where == "log replace" else ".tmp.h5"):
                 raise full
             real_replace(src, dst)
 
         monkeypatch.setattr(os, "replace", replace)
 
     with pytest.raises(StoreWriteError, match=r"No space left on device.*the 3 runs committed before are intact"):
-        with store.writer() as w:
+        with store.writer(max_log=0 if where.startswith("catalogue") else 64) as w:  # 0: the commit compacts
             for i in range(3, 6):
                 w.add(fake_record(i))
     monkeypatch.undo()
@@ -96,10 +97,10 @@ def test_tsm_run_on_a_full_disk_exits_2_with_the_reason(tmp_path, monkeypatch, c
         w.add(fake_record(0))
         w.set_study_members("st", [(fake_record(0)["run_id"], "c", 0)])
 
-    def dataset(group, series, arr, controller):
+    def blocks(*args):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(writer_mod, "_series_dataset", dataset)
+    monkeypatch.setattr(writer_mod, "_write_blocks", blocks)
     rc = main(["run", str(spec), "--store", str(path), "--no-floor", "--jobs", "1"])
     err = capsys.readouterr().err
     print(f"\n[ENOSPC, patched] {err.strip().splitlines()[-3:]}")

@@ -39,8 +39,9 @@ cases:
   printed: {{controller: {{kind: zergeroglu, r_sign: as_printed}}}}
 """
 N_RUNS = 48
-FAULT_POINTS = ["commit", "shard", "shard-written", "shard-renamed", "catalogue", "catalogue-written",
-                "catalogue-replaced"]
+FAULT_POINTS = ["commit", "shard", "shard-written", "shard-renamed", "log", "log-written", "log-renamed",
+                "catalogue", "catalogue-written", "catalogue-replaced", "log-pruned"]
+MAX_LOG = "2"  # the writer compacts the catalogue log every third commit, so every point is hit in a study
 # columns that differ between two computations of the same run (time, host, process, file)
 VOLATILE = {"started", "finished", "sim_wall_time", "run_time", "host", "shard", "git_commit", "package_version"}
 
@@ -50,6 +51,7 @@ class Run:
 
     def __init__(self, spec: Path, store: Path, fault: str | None = None):
         env = {k: v for k, v in os.environ.items() if k != "TSM_STORE_FAULT"}
+        env["TSM_STORE_MAX_LOG"] = MAX_LOG
         if fault:
             env["TSM_STORE_FAULT"] = fault
         self.t0 = time.monotonic()
@@ -113,7 +115,7 @@ def plain(col: pd.Series) -> list:
 
 
 def leftovers(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.rglob("*") if p.name.endswith((".partial", ".tmp.h5")))
+    return sorted(p.name for p in folder.rglob("*") if p.name.endswith((".partial", ".tmp.h5", ".tmp")))
 
 
 @dataclass
@@ -334,8 +336,10 @@ def test_sigterm_sighup_and_kill_9_at_5_random_points_each_leave_no_process_and_
 
 # --- kill -9 inside tsm rm and tsm gc ---------------------------------------------------------------
 
-HOUSEKEEPING_POINTS = {"rm": ["commit", "catalogue", "catalogue-written", "catalogue-replaced"],
-                       "gc": ["commit", "catalogue", "catalogue-written", "catalogue-replaced", "gc-unlinked"]}
+# (write point, TSM_STORE_MAX_LOG): 64 appends the change to the catalogue log, 0 compacts the catalogue
+_LOGGED = [("commit", 64), ("log", 64), ("log-written", 64), ("log-renamed", 64)]
+_COMPACTED = [("catalogue", 0), ("catalogue-written", 0), ("catalogue-replaced", 0), ("log-pruned", 0)]
+HOUSEKEEPING_POINTS = {"rm": [*_LOGGED, *_COMPACTED], "gc": [*_LOGGED, *_COMPACTED, ("gc-unlinked", 64)]}
 
 
 @pytest.mark.slow
@@ -348,13 +352,13 @@ def test_kill_9_inside_tsm_rm_and_tsm_gc_leaves_the_old_or_the_new_catalogue(tmp
     removed = fake_record(3)["run_id"]  # held by two studies and the newest shard
     hits = []
     for command, points in HOUSEKEEPING_POINTS.items():
-        for point in points:
-            store = superseded_store(tmp_path / f"{command}-{point}" / "r.h5")
+        for point, max_log in points:
+            store = superseded_store(tmp_path / f"{command}-{point}-{max_log}" / "r.h5")
             before = stable_runs(store)
             series = {rid: store.timeseries(rid) for rid in before.run_id}
             after = before[before.run_id != removed].reset_index(drop=True) if command == "rm" else before
             argv = [TSM, command, "--store", str(store.path), *([removed, "--yes"] if command == "rm" else [])]
-            env = {**os.environ, "TSM_STORE_FAULT": point}
+            env = {**os.environ, "TSM_STORE_FAULT": point, "TSM_STORE_MAX_LOG": str(max_log)}
             killed = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=120)
             assert killed.returncode == -signal.SIGKILL, (command, point, killed.stderr)
             now = stable_runs(store)
@@ -362,7 +366,7 @@ def test_kill_9_inside_tsm_rm_and_tsm_gc_leaves_the_old_or_the_new_catalogue(tmp
             for rid in now.run_id:
                 assert store.timeseries(rid).equals(series[rid]), (command, point, rid)
             published = command == "rm" and len(now) < len(before)
-            hits.append(f"{command}@{point}: {'new' if published else 'old'} catalogue")
+            hits.append(f"{command}@{point} (max_log {max_log}): {'new' if published else 'old'} catalogue")
             again = subprocess.run(argv, capture_output=True, text=True, timeout=120)
             # a removal already published: the run is gone, and asking again says so
             assert again.returncode == (2 if published else 0), again.stderr

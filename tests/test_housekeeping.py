@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import sys
 
-import h5py
 import numpy as np
 import pytest
 from test_store import fake_record
@@ -18,13 +17,13 @@ def shard_files(store: ResultStore) -> set[str]:
 
 
 def listed_shards(store: ResultStore) -> list[str]:
-    with h5py.File(store.path, "r") as f:
-        return list(f["meta/shards"].asstr()[()])
+    """The shard list of the current catalogue (base plus log)."""
+    return store._snapshot().shards
 
 
 def linked_shards(store: ResultStore) -> set[str]:
-    with h5py.File(store.path, "r") as f:
-        return {f["runs"].get(rid, getlink=True).filename.rsplit("/", 1)[1] for rid in f["runs"]}
+    """The shard files the catalogue's runs are stored in."""
+    return {rel.rsplit("/", 1)[1] for rel in store.runs().shard}
 
 
 def redone(i: int) -> dict:

@@ -312,7 +312,8 @@ def writer_process(path, start, batches, per, n, fault=None, max_log=64):
     env.pop("TSM_STORE_FAULT", None)
     if fault:
         env["TSM_STORE_FAULT"] = fault
-    return subprocess.Popen([sys.executable, "-c", WRITER, str(path), str(start), str(batches), str(per), str(n), str(max_log)],
+    argv = [str(path), str(start), str(batches), str(per), str(n), str(max_log)]
+    return subprocess.Popen([sys.executable, "-c", WRITER, *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
 
 
@@ -434,3 +435,68 @@ def test_the_lock_of_a_killed_writer_is_released(tmp_path):
     proc.wait()
     with store.writer():
         pass
+
+
+# --- the catalogue log ------------------------------------------------------------------------
+
+
+def _same_state(a: ResultStore, b: ResultStore) -> None:
+    pd.testing.assert_frame_equal(a.index().drop(columns="shard"), b.index().drop(columns="shard"))
+    pd.testing.assert_frame_equal(a.runs().drop(columns="shard"), b.runs().drop(columns="shard"))
+    assert a.study_specs() == b.study_specs() and a.run_ids() == b.run_ids()
+
+
+def test_the_log_gives_the_catalogue_a_full_rewrite_gives(tmp_path):
+    """The same commits into a store that rewrites its catalogue at every commit (max_log=0, the format-2
+    scheme), one that only appends to its log, and one that compacts every third commit: after each
+    commit the three read the same."""
+    stores = {n: ResultStore(tmp_path / f"{n}.h5") for n in (0, 2, 64)}
+    ids = [fake_record(i)["run_id"] for i in range(8)]
+    steps = [
+        lambda w: [w.add(fake_record(i)) for i in range(3)]
+        and w.set_study_members("a", [(r, "c", 0) for r in ids[:3]]),
+        lambda w: w.set_study_spec("a", {"name": "a", "grid": [1]}),
+        lambda w: [w.add(fake_record(i)) for i in (3, 4)]
+        and w.set_study_members("b", [(r, "k", 1) for r in ids[2:5]]),
+        lambda w: w.add(fake_record(1, status="failed")),  # a run rewritten: its row is replaced, moved to the end
+        lambda w: w.remove_runs([ids[2]]),  # held by a and b: both memberships go
+        lambda w: w.set_study_members("a", [(ids[2], "c", 0), (ids[0], "c", 0)]),  # re-listed, not stored: hidden
+        lambda w: w.add(fake_record(2)),  # stored again: listed by a only (b's row went with the removal)
+        lambda w: w.set_study_members("b", []) or w.set_study_spec("b", {"name": "b"}),
+        lambda w: [w.add(fake_record(i, kind="zergeroglu")) for i in (5, 6)],  # new columns appear
+        lambda w: w.set_study_members("a", []),  # a study without members keeps no spec
+    ]
+    for step in steps:
+        for n, store in stores.items():
+            with store.writer(max_log=n) as w:
+                step(w)
+        _same_state(stores[0], stores[64])
+        _same_state(stores[0], stores[2])
+    assert len(os.listdir(f"{stores[64].path}.log")) == len(steps) - 1  # the first commit wrote the base
+    assert sorted(stores[0].index().study) == []
+    assert len(stores[0].runs()) == 7
+    np.testing.assert_array_equal(stores[2].timeseries(ids[2])["q1"].to_numpy(), np.full(200, 2.0))
+
+
+def test_readers_see_whole_commits_while_the_writer_compacts(tmp_path):
+    """A reader polling a store that a writer subprocess commits to (compacting every other commit) sees
+    only whole batches, and every run it lists resolves to its data."""
+    store = ResultStore(tmp_path / "r.h5")
+    proc = writer_process(store.path, 0, 150, 3, 50, max_log=1)
+    seen, live = set(), 0
+    try:
+        assert proc.stdout.readline() == "ready\n"
+        while proc.poll() is None or not seen:
+            if not store.exists():
+                continue
+            runs = store.runs()
+            assert len(runs) % 3 == 0 and set(runs.run_id) >= seen  # whole batches, never fewer than before
+            seen = set(runs.run_id)
+            for rid, seed in runs.sort_values("simulation.seed")[["run_id", "simulation.seed"]].tail(3).to_numpy():
+                assert (store.timeseries(rid, series=("q",))["q1"] == seed).all()
+            live += proc.poll() is None
+    finally:
+        out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert live >= 3, live  # reads overlapped the commits (the writer compacts every other one)
+    assert set(store.run_ids()) == {fake_record(i)["run_id"] for i in range(450)}

@@ -159,7 +159,7 @@ class Snapshot:
 
 
 def encode(entry: dict[str, Any]) -> bytes:
-    return json.dumps(entry, sort_keys=True, default=_plain).encode()
+    return json.dumps(entry, default=_plain).encode()  # key order kept: it is the column order
 
 
 def _plain(value: Any) -> Any:
@@ -176,14 +176,27 @@ def read_base(f: h5py.File) -> Snapshot:
 
 
 def read_snapshot(path: Path, attempts: int = 100) -> Snapshot:
-    """The current snapshot of the store at ``path`` (StoreError if there is no readable catalogue)."""
+    """The current snapshot of the store at ``path`` (StoreError if there is no readable catalogue).
+
+    The base must be the same file before and after the log is read: a compaction in between may have
+    deleted log files this reader needed (a gap, or a base older than the state it saw a moment ago).
+    """
     for _ in range(attempts):
+        before = _stamp(path)
         with _open_catalogue(path) as f:  # an open file stays readable if a compaction replaces it
             snap = read_base(f)
-        if _apply_log(snap, path):
+        if _apply_log(snap, path) and _stamp(path) == before:
             return snap
-        time.sleep(0.01)  # a compaction removed log files this reader was about to read: start over
+        time.sleep(0.01)  # a compaction raced this reader: start over
     raise StoreError(f"the catalogue of {path} kept changing while it was read ({attempts} attempts); try again")
+
+
+def _stamp(path: Path) -> tuple[int, int, int] | None:
+    try:
+        st = os.stat(path)
+    except FileNotFoundError:
+        return None
+    return st.st_ino, st.st_mtime_ns, st.st_size
 
 
 def _apply_log(snap: Snapshot, path: Path) -> bool:

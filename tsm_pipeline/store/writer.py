@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import secrets
 import time
 from collections.abc import Iterable
@@ -30,16 +31,20 @@ class StoreWriter:
 
     Use as a context manager; it holds the store lock from ``__enter__`` to ``__exit__`` and commits
     whatever is buffered on exit (also on an exception: buffered runs are complete). A commit appends
-    one log entry; when the log holds ``max_log`` entries or ``max_log_bytes`` bytes the commit instead
-    compacts the catalogue into a new base file (``max_log=0``: every commit rewrites the catalogue).
+    one log entry; when the log would hold more than ``max_log`` entries or ``max_log_bytes`` bytes the
+    commit instead compacts the catalogue into a new base file (``max_log=0``: every commit rewrites the
+    catalogue, as store format 2 did). ``max_log`` defaults to 64, or to ``TSM_STORE_MAX_LOG`` if set (the
+    kill -9 tests use it to make a `tsm run` compact often).
     """
 
     def __init__(self, store: StoreReader, wait: bool | float = False, on_wait=None, max_runs: int = 32,
-                 max_bytes: int = 256 << 20, max_age: float = 5.0, max_log: int = 64, max_log_bytes: int = 32 << 20):
+                 max_bytes: int = 256 << 20, max_age: float = 5.0, max_log: int | None = None,
+                 max_log_bytes: int = 32 << 20):
         self.store = store
         self.wait, self.on_wait = wait, on_wait
         self.max_runs, self.max_bytes, self.max_age = max_runs, max_bytes, max_age
-        self.max_log, self.max_log_bytes = max_log, max_log_bytes
+        self.max_log = int(os.environ.get("TSM_STORE_MAX_LOG", 64)) if max_log is None else max_log
+        self.max_log_bytes = max_log_bytes
         self.lock = StoreLock(store.lock_path)
         self.snapshot = Snapshot()
         self._status: dict[str, str] = {}
