@@ -12,11 +12,14 @@ it does them, and the store write of the record it returns:
 - metrics, diagnostics (Theorem 1's hypotheses along the motion);
 - floor: the torque floor computed afresh (the first run of a worker with this robot and trajectory)
   and from the worker's cache (every later one);
-- store: ``StoreWriter.add`` of the record and one commit of a batch of one, into a fresh store.
+- store: ``StoreWriter.add`` of the record and one commit of a batch of one into a store that has a
+  catalogue already (a shard and a catalogue log entry: what every commit of a study but the first
+  pays), and, as the reference, the format-2 commit of the same record (``_store_format2``: one dataset
+  per series and metric, the whole catalogue rewritten), timed in the same run.
 
 Each phase is the best of ``--repeats``; the budget is 15 % of the loop's time. The shares are
-printed with the floor cached or fresh, and without the store (the parent's work in a study). The machine is
-shared: the load average is printed.
+printed with the floor cached or fresh, with the format-2 store, and without the store (the parent's work
+in a study). The machine is shared: the load average is printed.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from _controllers import CONTROLLERS, whole_run  # noqa: E402
+from _store_format2 import commit_format2  # noqa: E402
 
 from tsm_pipeline import ResultStore, simulate  # noqa: E402
 from tsm_pipeline.config.identity import canonical_json, run_id  # noqa: E402
@@ -74,7 +78,10 @@ def phases(controller: dict, t_final: float) -> dict[str, float]:
     _, out["floor, cached"] = _timed(runner.cached_floor_metrics, cfg)
     record = runner.execute_run(rid, config)
     with tempfile.TemporaryDirectory(prefix="bench-overhead-") as tmp:
+        _, out["store, format 2 (ref)"] = _timed(commit_format2, Path(tmp) / "v2", record)
         store = ResultStore(Path(tmp) / "results.h5")
+        with store.writer() as writer:  # the first commit writes the catalogue's base
+            writer.set_study_members("other", [("0" * 16, "c", 0)])
         with store.writer() as writer:
             _, add = _timed(writer.add, record)
             _, commit = _timed(writer.commit)
@@ -106,8 +113,11 @@ def main() -> None:
     print(f"{'loop [s]':<28}" + "".join(f"{row['loop']:>13.3f}" for row in best.values()))
     for phase in names:
         print(f"{phase + ' [ms]':<28}" + "".join(f"{1e3 * row[phase]:>13.1f}" for row in best.values()))
-    for label, skip in (("outside, floor cached", ("floor, fresh",)), ("outside, floor fresh", ("floor, cached",)),
-                        ("outside but the store", ("floor, fresh", "store add + commit"))):
+    ref = "store, format 2 (ref)"
+    for label, skip in (("outside, floor cached", ("floor, fresh", ref)),
+                        ("outside, floor fresh", ("floor, cached", ref)),
+                        ("floor cached, format-2 store", ("floor, fresh", "store add + commit")),
+                        ("outside but the store", ("floor, fresh", "store add + commit", ref))):
         shares = [sum(v for k, v in row.items() if k not in ("loop", *skip)) / row["loop"] for row in best.values()]
         print(f"{label + ' / loop':<28}" + "".join(f"{100 * s:>12.1f}%" for s in shares)
               + f"   (budget {100 * BUDGET:.0f} %)")

@@ -1,19 +1,28 @@
-"""Benchmark of the result store's run index at 10^5 runs.
+"""Benchmark of the result store's catalogue at 10^3, 10^4 and 10^5 runs.
 
-Builds a store whose catalogue indexes N synthetic runs (default 100,000; realistic columns: the
-flattened RunConfig of both controller branches, meta columns, 13 metrics), then times:
+For each size it builds a store whose catalogue indexes N synthetic runs (realistic columns: the
+flattened RunConfig of both controller branches, meta columns, the metrics), then times, alternating
+the schemes in one writer session:
 
-- ``ResultStore.index()`` and ``.runs()`` (the catalogue read into typed DataFrames);
-- typical pandas filters on the index;
-- one incremental commit at that size (lock, load the catalogue, write a shard, rewrite and
-  atomically replace the catalogue), which is what ``tsm run`` pays per batch.
+- a commit of one run that rewrites the whole catalogue (``max_log=0``: what every commit of store
+  format 2 did; it also wrote one ExternalLink per run, which format 3 dropped, so the format-2 figure
+  was higher still);
+- an incremental commit of one run (a shard plus one catalogue log entry), which is what ``tsm run``
+  pays per batch;
+- a compaction (the log folded into a new base: the cost of the full rewrite, once every ``max_log``
+  commits);
+- opening the writer (lock, catalogue read), and ``ResultStore.index()`` with 64 log entries on top of
+  the base and right after a compaction.
 
-Usage: python benchmarks/bench_store.py [--rows 100000] [--dir /tmp/bench_store]
+At the largest size it also times ``index()``, ``runs()`` and typical pandas filters.
+
+Usage: python benchmarks/bench_store.py [--sizes 1000 10000 100000] [--repeats 3] [--dir /tmp/bench_store]
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import secrets
 import shutil
 import tempfile
@@ -27,7 +36,8 @@ from tsm_pipeline.config.identity import run_id
 from tsm_pipeline.config.schemas import RunConfig
 from tsm_pipeline.sim.floor import FLOOR_METRICS
 from tsm_pipeline.sim.metrics import METRICS as RUN_METRICS
-from tsm_pipeline.store import Table, flatten, index_row
+from tsm_pipeline.store import Table, flatten
+from tsm_pipeline.store.catalogue import Snapshot, compact
 
 METRICS = tuple(q.name for q in (*RUN_METRICS, *FLOOR_METRICS))  # the recorded-data contract's metrics
 
@@ -88,31 +98,79 @@ def timed(label: str, fn, repeat: int = 3):
     return out
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--rows", type=int, default=100_000)
-    parser.add_argument("--dir", type=Path, default=None, help="where to build the store (default: a temp dir)")
-    args = parser.parse_args()
-    folder = args.dir or Path(tempfile.mkdtemp(prefix="bench_store_"))
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def build(folder: Path, table: Table, members: Table) -> ResultStore:
+    """A store whose base indexes ``table`` (runs whose shards do not exist: the index is what is timed)."""
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
     store = ResultStore(folder / "results.h5")
+    with store.writer():
+        pass  # creates the lock file
+    compact(store.path, Snapshot(1, table, members, ["results.h5.shards/000001-00000000.h5"], {}), "bench", {})
+    return store
 
+
+def commits(store: ResultStore, record: dict, repeats: int) -> dict[str, float]:
+    """Best times [s] of a full-rewrite commit, an incremental commit and a compaction, alternated."""
+    best = {"full": float("inf"), "log": float("inf"), "compact": float("inf")}
+    with store.writer(max_age=1e9) as w:
+        for _ in range(repeats):
+            for kind in ("full", "log", "compact"):
+                if kind != "compact":
+                    w.add(record)
+                    w.set_study_members("bench", [(record["run_id"], "c", 0)])
+                t0 = time.perf_counter()
+                w.commit(compact={"full": True, "log": False, "compact": True}[kind])
+                best[kind] = min(best[kind], time.perf_counter() - t0)
+                if kind != "compact":
+                    w.set_study_members("bench", [])  # the next add is a change again
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1_000, 10_000, 100_000])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--dir", type=Path, default=None, help="where to build the stores (default: a temp dir)")
+    args = parser.parse_args()
+    folder = args.dir or Path(tempfile.mkdtemp(prefix="bench_store_"))
+    print(f"# bench_store: load average at the start {load()}")
     t0 = time.perf_counter()
-    rows = synthetic_rows(args.rows)
+    rows = synthetic_rows(max(args.sizes))
     table = Table().append(rows)
     members = Table().append([{"run_id": r["run_id"], "study": f"study{i % 8}", "case": f"case{i % 5}",
                                "replicate": i % 5} for i, r in enumerate(rows)])
-    build = time.perf_counter() - t0
-    with store.writer() as w:
-        t0 = time.perf_counter()
-        links = {r["run_id"]: r["shard"] for r in rows}
-        w._write_catalogue(table, members, links, [], 1, "bench")  # dangling links: the index is what is timed
-        write = time.perf_counter() - t0
-    print(f"store: {store.path} ({store.path.stat().st_size / 1e6:.1f} MB catalogue), {args.rows} runs, "
-          f"{len(table.columns)} run columns")
-    print(f"{'build the synthetic rows (Python dicts -> typed columns)':58s} {build * 1e3:9.1f} ms")
-    print(f"{'write the catalogue (index + links, fsync, os.replace)':58s} {write * 1e3:9.1f} ms")
+    label = "build the synthetic rows (Python dicts -> typed columns)"
+    print(f"{label:58s} {(time.perf_counter() - t0) * 1e3:9.1f} ms")
+    record = one_record()
+    results = {}
+    for n in args.sizes:
+        idx = np.arange(n)
+        store = build(folder / f"n{n}", table.take(idx), members.take(idx))
+        print(f"\n## {n} runs: base {store.path.stat().st_size / 1e6:.1f} MB, {len(table.columns)} run columns")
+        best = commits(store, record, args.repeats)
+        for label, key in (("commit, full catalogue rewrite (format-2 scheme)", "full"),
+                           ("commit, incremental (shard + log entry)", "log"),
+                           ("compaction (log folded into a new base)", "compact")):
+            print(f"{label:58s} {best[key] * 1e3:9.1f} ms")
+        timed("open the writer (lock + catalogue read)", lambda s=store: s.writer().__enter__().lock.release(),
+              repeat=args.repeats)
+        with store.writer(max_age=1e9, max_log=1 << 30) as w:  # 64 entries on the log
+            for i in range(64):
+                w.set_study_members("bench", [(record["run_id"], "c", i)])
+                w.commit()
+        timed("ResultStore.index(), 64 log entries on the base", store.index, repeat=args.repeats)
+        with store.writer() as w:
+            w.commit(compact=True)
+        timed("ResultStore.index(), right after a compaction", store.index, repeat=args.repeats)
+        results[n] = best
+        print(f"# load average {load()}")
+    print("\n# summary [ms]: runs, full rewrite, incremental, compaction")
+    for n, best in results.items():
+        print(f"  {n:>7d} {best['full'] * 1e3:10.1f} {best['log'] * 1e3:10.1f} {best['compact'] * 1e3:10.1f}")
 
     idx = timed("ResultStore.index()  (runs joined with study members)", store.index)
     timed("ResultStore.runs()   (one row per run)", store.runs)
@@ -126,18 +184,7 @@ def main() -> None:
         "`controller.kind` == 'zergeroglu' and `simulation.dt` <= 1e-5 and `metrics.torque_norm_l2` < 100"))
     timed("groupby study/case: median torque norm", lambda: idx.groupby(["study", "case"])[
         "metrics.torque_norm_l2"].median())
-
-    record = one_record()
-
-    def commit_one():
-        with store.writer() as w:
-            w.add(record)
-            w.set_study_members("bench", [(record["run_id"], "c", 0)])
-            w.commit()
-
-    timed("one incremental commit at this size (load + shard + rewrite)", commit_one, repeat=2)
-    assert record["run_id"] in set(store.index(study="bench").run_id)
-    _ = index_row  # the row builder the writer uses for real records
+    print(f"# load average at the end {load()}")
     if args.dir is None:
         shutil.rmtree(folder)
 

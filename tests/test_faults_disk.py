@@ -45,15 +45,15 @@ def test_enospc_in_a_commit_fails_clearly_and_keeps_earlier_runs(tmp_path, monke
     full = OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
     if where == "shard dataset":
         calls = {"n": 0}
-        real = writer_mod._write_blocks
+        real = writer_mod._write_run
 
-        def blocks(*args):
+        def run(*args):
             calls["n"] += 1
-            if calls["n"] > 3:  # mid-shard, after some data went out
+            if calls["n"] > 1:  # mid-shard, after some data went out
                 raise full
             return real(*args)
 
-        monkeypatch.setattr(writer_mod, "_write_blocks", blocks)
+        monkeypatch.setattr(writer_mod, "_write_run", run)
     elif where.endswith("fsync"):
         real_fsync = publish_mod._fsync
         suffix = {"shard fsync": ".partial", "log fsync": ".tmp", "catalogue fsync": ".tmp.h5"}[where]
@@ -97,10 +97,10 @@ def test_tsm_run_on_a_full_disk_exits_2_with_the_reason(tmp_path, monkeypatch, c
         w.add(fake_record(0))
         w.set_study_members("st", [(fake_record(0)["run_id"], "c", 0)])
 
-    def blocks(*args):
+    def run(*args):
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(writer_mod, "_write_blocks", blocks)
+    monkeypatch.setattr(writer_mod, "_write_run", run)
     rc = main(["run", str(spec), "--store", str(path), "--no-floor", "--jobs", "1"])
     err = capsys.readouterr().err
     print(f"\n[ENOSPC, patched] {err.strip().splitlines()[-3:]}")

@@ -38,6 +38,7 @@ from ..sim.floor import floor_key, floor_metrics
 from ..sim.result import SERIES
 from ..sim.simulate import simulate
 from ..store import COMPLETE, ResultStore
+from ..store.writer import pack
 from .progress import Progress, duration
 from .provenance import git_commit, package_version
 from .study import PlannedRun
@@ -127,6 +128,13 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
     rec["run_time"] = time.perf_counter() - t0
     rec["finished"] = _now()
     return rec
+
+
+def execute_packed(run_id: str, config: dict[str, Any], simulate_fn: Callable | None = None,
+                   floor: bool = True) -> dict[str, Any]:
+    """``execute_run`` with the record's arrays compressed into the store's blocks (``store.writer.pack``):
+    the workers do the compression, so the parent, which writes the store, only copies bytes."""
+    return pack(execute_run(run_id, config, simulate_fn, floor))
 
 
 def nonfinite_reason(arrays: dict[str, np.ndarray], metrics: dict[str, Any]) -> str | None:
@@ -577,8 +585,8 @@ class _Loop:
         self.executor.restart()
 
     def _submit(self, run: PlannedRun):
-        return self.executor.submit(execute_run, run.run_id, run.config.model_dump(mode="json"), self.simulate_fn,
-                                    self.floor)
+        return self.executor.submit(execute_packed, run.run_id, run.config.model_dump(mode="json"),
+                                    self.simulate_fn, self.floor)
 
     def _dispatch(self, run: PlannedRun, inflight: dict[Any, PlannedRun], origin: deque, progress: Progress) -> bool:
         """Submit ``run``, or return False if a worker died since the last wait and broke the pool first:

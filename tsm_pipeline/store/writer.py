@@ -6,6 +6,7 @@ import json
 import os
 import secrets
 import time
+import zlib
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -194,13 +195,14 @@ class StoreWriter:
     def add(self, record: dict[str, Any]) -> None:
         """Buffer a finished run (a worker record); commit when the batch is full.
 
-        Raises ValueError if the record holds an array, diagnostic or metric that the recorded-data
-        contract does not declare (it could not be written with its units).
+        The record may come ``pack``ed from the worker; otherwise it is packed here. Raises ValueError if
+        the record holds an array, diagnostic or metric that the recorded-data contract does not declare
+        (it could not be written with its units).
         """
         _check_contract(record)
+        record = pack(record)
         self._pending.append(record)
-        arrays = [*(record.get("arrays") or {}).values(), *(record.get("diagnostics") or {}).values()]
-        self._pending_bytes += sum(np.asarray(a).nbytes for a in arrays)
+        self._pending_bytes += packed_bytes(record)
         self.maybe_commit()
 
     @property
@@ -322,8 +324,12 @@ _METRIC_COLUMN_ATTRS = {f"metrics.{q.name}": {"units": q.unit, "description": q.
 
 
 def _check_contract(rec: dict[str, Any]) -> None:
+    layout = rec["packed"]["layout"] if "packed" in rec else {}
+    names = {"arrays": rec.get("arrays") or layout.get("series", {}),
+             "diagnostics": rec.get("diagnostics") or layout.get("diagnostics", {}),
+             "metrics": rec.get("metrics") or {}}
     for part, known in (("arrays", _SERIES), ("diagnostics", _DIAGNOSTICS), ("metrics", _SCALARS)):
-        unknown = sorted(set(rec.get(part) or {}) - set(known))
+        unknown = sorted(set(names[part]) - set(known))
         if unknown:
             raise ValueError(f"run {rec['run_id']}: {part} {unknown} are not declared by the recorded-data contract "
                              f"(sim.result.SERIES, sim.diagnostics.DIAGNOSTICS, sim.metrics.METRICS, "
@@ -339,35 +345,38 @@ _CONTRACT = json.dumps({
                for s in (*SERIES, *DIAGNOSTICS)},
     "metrics": {q.name: {"description": q.description, "units": q.unit} for q in _SCALARS.values()},
 }, sort_keys=True)
-_COMPRESSION = {"compression": "gzip", "compression_opts": 1, "shuffle": True}
+_LEVEL = 1  # gzip level of the blocks (with the shuffle filter); see docs/pipeline.md for the choice
 _CHUNK_BYTES = 1 << 20
 
 
-def _write_run(group: h5py.Group, rec: dict[str, Any]) -> None:
-    """One run group of a shard: a ``record`` (JSON: provenance, config, metrics and the ``layout`` of the
-    arrays) and a few 2-D blocks, one per part (series, diagnostics) and dtype, one row per component."""
-    meta: dict[str, Any] = {"run_id": rec["run_id"], "config": json.dumps(rec["config"], sort_keys=True)}
-    meta.update({key: str(rec[key]) for key in _TEXT if rec.get(key) is not None})
-    meta.update({key: float(rec[key]) for key in ("t_stop", "sim_wall_time", "run_time") if rec.get(key) is not None})
-    meta.update({key: int(rec[key]) for key in ("steps", "pid") if rec.get(key) is not None})
-    meta["metrics"] = {name: float(value) for name, value in (rec.get("metrics") or {}).items()}
+def pack(rec: dict[str, Any]) -> dict[str, Any]:
+    """The record with its arrays and diagnostics compressed into the shard's blocks (``packed``).
+
+    The runner's workers call it, so the gzip work runs on the worker cores and the parent that writes
+    the store only copies bytes. Raises ValueError for a name the recorded-data contract does not declare.
+    """
+    if "packed" in rec:
+        return rec
+    _check_contract(rec)
+    out = {key: value for key, value in rec.items() if key not in ("arrays", "diagnostics")}
     controller = rec["config"]["controller"]["kind"]
-    meta["layout"] = {part: _write_blocks(group, part, rec.get(key) or {}, declared, controller)
-                      for part, key, declared in (("series", "arrays", _SERIES),
-                                                  ("diagnostics", "diagnostics", _DIAGNOSTICS))}
-    group.create_dataset("record", data=json.dumps(meta, sort_keys=True), dtype=h5py.string_dtype())
+    layout, blocks = {}, {}
+    for part, key, declared in (("series", "arrays", _SERIES), ("diagnostics", "diagnostics", _DIAGNOSTICS)):
+        layout[part] = _pack_part(part, rec.get(key) or {}, declared, controller, blocks)
+    out["packed"] = {"layout": layout, "blocks": blocks}
+    return out
 
 
-def _write_blocks(group: h5py.Group, part: str, arrays: dict[str, Any], declared: dict, controller: str
-                  ) -> dict[str, dict[str, Any]]:
-    """Stack the arrays of one part into a (components, samples) block per (dtype, length); return their layout:
-    name -> dataset, first row, ndim, columns, units."""
-    blocks: dict[tuple[str, int], list[tuple[str, np.ndarray]]] = {}
+def _pack_part(part: str, arrays: dict[str, Any], declared: dict, controller: str, blocks: dict[str, dict]
+               ) -> dict[str, dict[str, Any]]:
+    """Stack the arrays of one part into a (components, samples) block per (dtype, length), compressed into
+    ``blocks``; return their layout: name -> dataset, first row, ndim, columns, units."""
+    groups: dict[tuple[str, int], list[tuple[str, np.ndarray]]] = {}
     for name, arr in arrays.items():
         arr = np.asarray(arr)
-        blocks.setdefault((arr.dtype.str, len(arr)), []).append((name, arr))
+        groups.setdefault((arr.dtype.str, len(arr)), []).append((name, arr))
     layout = {}
-    for j, items in enumerate(blocks.values()):
+    for j, items in enumerate(groups.values()):
         dataset = part if j == 0 else f"{part}{j}"
         rows, first = [], 0
         for name, arr in items:
@@ -376,10 +385,48 @@ def _write_blocks(group: h5py.Group, part: str, arrays: dict[str, Any], declared
                             "units": list(units)}
             rows.append(arr.reshape(len(arr), -1).T)
             first += len(columns)
-        block = np.concatenate(rows) if len(rows) > 1 else np.ascontiguousarray(rows[0])
-        if block.size >= 512 and block.dtype.kind in "fiub":
-            chunk = (block.shape[0], max(1, min(block.shape[1], _CHUNK_BYTES // (block.shape[0] * block.itemsize))))
-            group.create_dataset(dataset, data=block, chunks=chunk, **_COMPRESSION)
-        else:
-            group.create_dataset(dataset, data=block)
+        blocks[dataset] = _compress(np.concatenate(rows) if len(rows) > 1 else np.ascontiguousarray(rows[0]))
     return layout
+
+
+def _compress(block: np.ndarray) -> dict[str, Any]:
+    """A block as the chunks HDF5's shuffle + deflate filters would store (``write_direct_chunk`` takes them)."""
+    if block.size < 512 or block.dtype.kind not in "fiub":
+        return {"data": block}
+    k, n = block.shape
+    m = max(1, min(n, _CHUNK_BYTES // (k * block.itemsize)))
+    chunks = []
+    for start in range(0, n, m):
+        part = block[:, start:start + m]
+        if part.shape[1] < m:  # HDF5 stores an edge chunk at full size; the padding is never read
+            part = np.concatenate([part, np.zeros((k, m - part.shape[1]), block.dtype)], axis=1)
+        raw = np.ascontiguousarray(part).view(np.uint8).reshape(-1, block.itemsize).T  # the shuffle filter
+        chunks.append(zlib.compress(raw.tobytes(), _LEVEL))
+    return {"dtype": block.dtype.str, "shape": (k, n), "chunks": (k, m), "compressed": chunks}
+
+
+def packed_bytes(rec: dict[str, Any]) -> int:
+    return sum(b["data"].nbytes if "data" in b else sum(map(len, b["compressed"]))
+               for b in rec["packed"]["blocks"].values())
+
+
+def _write_run(group: h5py.Group, rec: dict[str, Any]) -> None:
+    """One run group of a shard: a ``record`` (JSON: provenance, config, metrics and the ``layout`` of the
+    arrays) and the packed blocks, one per part (series, diagnostics) and dtype, one row per component."""
+    meta: dict[str, Any] = {"run_id": rec["run_id"], "config": json.dumps(rec["config"], sort_keys=True)}
+    meta.update({key: str(rec[key]) for key in _TEXT if rec.get(key) is not None})
+    meta.update({key: float(rec[key]) for key in ("t_stop", "sim_wall_time", "run_time") if rec.get(key) is not None})
+    meta.update({key: int(rec[key]) for key in ("steps", "pid") if rec.get(key) is not None})
+    meta["metrics"] = {name: float(value) for name, value in (rec.get("metrics") or {}).items()}
+    meta["layout"] = rec["packed"]["layout"]
+    for name, block in rec["packed"]["blocks"].items():
+        if "data" in block:
+            group.create_dataset(name, data=block["data"])
+            continue
+        ds = group.create_dataset(name, shape=tuple(block["shape"]), dtype=np.dtype(block["dtype"]),
+                                  chunks=tuple(block["chunks"]), compression="gzip", compression_opts=_LEVEL,
+                                  shuffle=True)
+        m = block["chunks"][1]
+        for i, data in enumerate(block["compressed"]):
+            ds.id.write_direct_chunk((0, i * m), data)
+    group.create_dataset("record", data=json.dumps(meta, sort_keys=True), dtype=h5py.string_dtype())
