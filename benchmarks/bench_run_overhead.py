@@ -12,7 +12,9 @@ it does them, and the store write of the record it returns:
 - metrics, diagnostics (Theorem 1's hypotheses along the motion);
 - floor: the torque floor computed afresh (the first run of a worker with this robot and trajectory)
   and from the worker's cache (every later one);
-- store: ``StoreWriter.add`` of the record and one commit of a batch of one into a store that has a
+- pack: ``store.writer.pack``, which the runner's workers run: the arrays compressed into the shard's
+  blocks;
+- store: ``StoreWriter.add`` of the packed record and one commit of a batch of one into a store that has a
   catalogue already (a shard and a catalogue log entry: what every commit of a study but the first
   pays), and, as the reference, the format-2 commit of the same record (``_store_format2``: one dataset
   per series and metric, the whole catalogue rewritten), timed in the same run.
@@ -44,6 +46,7 @@ from tsm_pipeline.config.schemas import RunConfig  # noqa: E402
 from tsm_pipeline.pipeline import runner  # noqa: E402
 from tsm_pipeline.sim.floor import floor_metrics  # noqa: E402
 from tsm_pipeline.sim.result import SERIES  # noqa: E402
+from tsm_pipeline.store.writer import pack  # noqa: E402
 
 BUDGET = 0.15  # of the loop's time
 
@@ -77,13 +80,14 @@ def phases(controller: dict, t_final: float) -> dict[str, float]:
     runner.cached_floor_metrics(cfg)
     _, out["floor, cached"] = _timed(runner.cached_floor_metrics, cfg)
     record = runner.execute_run(rid, config)
+    packed, out["pack (in the worker)"] = _timed(pack, record)
     with tempfile.TemporaryDirectory(prefix="bench-overhead-") as tmp:
         _, out["store, format 2 (ref)"] = _timed(commit_format2, Path(tmp) / "v2", record)
         store = ResultStore(Path(tmp) / "results.h5")
         with store.writer() as writer:  # the first commit writes the catalogue's base
             writer.set_study_members("other", [("0" * 16, "c", 0)])
         with store.writer() as writer:
-            _, add = _timed(writer.add, record)
+            _, add = _timed(writer.add, packed)
             _, commit = _timed(writer.commit)
     out["store add + commit"] = add + commit
     return out
@@ -113,14 +117,17 @@ def main() -> None:
     print(f"{'loop [s]':<28}" + "".join(f"{row['loop']:>13.3f}" for row in best.values()))
     for phase in names:
         print(f"{phase + ' [ms]':<28}" + "".join(f"{1e3 * row[phase]:>13.1f}" for row in best.values()))
-    ref = "store, format 2 (ref)"
+    ref, new = "store, format 2 (ref)", ("pack (in the worker)", "store add + commit")
     for label, skip in (("outside, floor cached", ("floor, fresh", ref)),
                         ("outside, floor fresh", ("floor, cached", ref)),
-                        ("floor cached, format-2 store", ("floor, fresh", "store add + commit")),
-                        ("outside but the store", ("floor, fresh", "store add + commit", ref))):
+                        ("floor cached, format-2 store", ("floor, fresh", *new)),
+                        ("outside but the store", ("floor, fresh", *new, ref))):
         shares = [sum(v for k, v in row.items() if k not in ("loop", *skip)) / row["loop"] for row in best.values()]
         print(f"{label + ' / loop':<28}" + "".join(f"{100 * s:>12.1f}%" for s in shares)
               + f"   (budget {100 * BUDGET:.0f} %)")
+    for label, phases_ in (("parent, format 2 / loop", (ref,)), ("parent, add + commit / loop", new[1:])):
+        shares = [sum(row[p] for p in phases_) / row["loop"] for row in best.values()]
+        print(f"{label:<28}" + "".join(f"{100 * s:>12.1f}%" for s in shares) + "   (the store writer's share)")
     print(f"# load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

@@ -1,7 +1,8 @@
 """The HDF5 result store (layout and crash safety: ``reader`` module docstring, docs/pipeline.md).
 
 Layers: ``base`` (layout constants, errors, the catalogue opener) under ``table``, ``lock`` and
-``publish``; ``reader`` and ``writer`` build on those and not on each other; ``ResultStore`` joins them.
+``publish``; ``catalogue`` (the base plus its append-only log) on those; ``reader`` and ``writer`` build
+on those and not on each other; ``ResultStore`` joins them.
 """
 
 from .base import COMPLETE, DEFAULT_STORE, STORE_FORMAT, StoreError, StoreLocked, StoreWriteError
