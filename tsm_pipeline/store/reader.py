@@ -112,7 +112,8 @@ class StoreReader:
         try:
             key = state_key(self.path)
         except FileNotFoundError:
-            self.check()  # the error for a missing or unreadable store
+            with self._catalogue():  # raises the StoreError for a missing store
+                pass
             raise
         if self._located is None or self._located[0] != key:
             locations = self._snapshot().locations()
