@@ -114,6 +114,12 @@ _ADDED_FIELDS: dict[str, Any] = {
     "metrics.torque_window": [1.0, 9.0],
     "metrics.error_window": [5.0, 9.0],
     "metrics.settling_threshold": 0.001,
+    # issue 13: what a run stores. Hashed off its defaults because a run that stores fewer series cannot serve
+    # a figure that needs them; at the defaults (store everything in float64) every id stays as it was
+    "recording": {"series": "all", "diagnostics": True, "dtype": "float64"},
+    "recording.series": "all",
+    "recording.diagnostics": True,
+    "recording.dtype": "float64",
 }
 
 # Fields renamed after schema version 1: today's dotted path -> its path in _V1_FIELDS. The canonical

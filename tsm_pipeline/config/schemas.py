@@ -516,6 +516,48 @@ class Metrics(Spec):
                                       "settled [m] (Section 4: 1e-3)")
 
 
+# The names of ``sim.result.SERIES`` in their order (config sits above sim; tests/test_recording.py checks
+# that the two agree).
+SERIES_NAMES = ("t", "q", "qd", "v", "e", "e_hat", "s", "A", "v_peak", "cum", "v_cmd")
+
+
+class Recording(Spec):
+    """What a run stores besides its metrics (issue 13). Storage only: the simulation and the metrics,
+    computed in float64 from the full grid of ``simulation.record_period`` before anything is dropped or
+    cast, are the same whatever these fields say.
+
+    Metrics only (a Monte Carlo of many runs): ``{series: [], diagnostics: false}``.
+    """
+
+    series: Literal["all"] | tuple[str, ...] = Field(
+        "all", description="the recorded series to store (names of sim.result.SERIES: t, q, qd, v, e, e_hat, s, A, "
+        "v_peak, cum, v_cmd): 'all', or a list; [] stores none. t, their time axis, is stored with any series or "
+        "with the diagnostics, listed or not")
+    diagnostics: bool = Field(True, description="store the per-sample diagnostics of Theorem 1's hypotheses "
+                              "(sim.diagnostics.DIAGNOSTICS, 13 series on the grid of t)")
+    dtype: Literal["float64", "float32"] = Field(
+        "float64", description="storage type of the stored series and diagnostics (t stays float64: float32 would "
+        "move samples across the metric windows' edges); float32 halves their size and keeps ~7 significant digits")
+
+    @field_validator("series")
+    @classmethod
+    def _known(cls, value: str | tuple[str, ...]) -> str | tuple[str, ...]:
+        if value == "all":
+            return value
+        unknown = [name for name in value if name not in SERIES_NAMES]
+        if unknown:
+            raise ValueError(f"recording.series names unknown series {unknown}: the recorded series are "
+                             f"{', '.join(SERIES_NAMES)} (or write 'all')")
+        # one spelling per stored set, so equal sets give equal run ids: SERIES order, t with any series
+        chosen = set(value) | ({"t"} if value else set())
+        return "all" if len(chosen) == len(SERIES_NAMES) else tuple(n for n in SERIES_NAMES if n in chosen)
+
+    def stored_series(self) -> tuple[str, ...]:
+        """The names of the series a run stores, t included when the diagnostics need it."""
+        names = SERIES_NAMES if self.series == "all" else self.series
+        return ("t", *names) if self.diagnostics and "t" not in names else names
+
+
 class RunConfig(Spec):
     """One simulated run. ``RunConfig()`` is the paper's Section 4 setting with controller (3.12)-(3.13)."""
 
@@ -528,6 +570,7 @@ class RunConfig(Spec):
     simulation: Simulation = Simulation()
     hardware: Hardware = Hardware()
     metrics: Metrics = Metrics()
+    recording: Recording = Recording()
 
     @model_validator(mode="after")
     def _windows(self) -> RunConfig:

@@ -8,8 +8,9 @@ Both are estimates from the configuration alone, meant as a guard against a typo
   per control step (one substep) on a quiet 2-core machine (README, "Speed"); 2 us leaves room for a
   machine that is shared, as this one is (3.6 us was seen under load).
 - size: recorded samples x ``BYTES_PER_SAMPLE``, the uncompressed size of the time series (24
-  float64 columns) and the 13 diagnostics columns of one sample, measured on a default run. The
-  store compresses with gzip, so the real size is smaller.
+  float64 columns) and the 13 diagnostics columns of one sample, measured on a default run, scaled by
+  the share of those columns the run's ``recording`` section stores. The store compresses with gzip, so
+  the real size is smaller.
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from ..config.schemas import RunConfig
+from ..sim.diagnostics import DIAGNOSTICS
+from ..sim.result import SERIES
 
 SECONDS_PER_STEP = 2e-6
 SECONDS_PER_RUN = 0.3
@@ -49,9 +52,24 @@ def run_seconds(cfg: RunConfig) -> float:
 
 
 def run_bytes(cfg: RunConfig) -> float:
-    """Upper estimate of one run's stored size [bytes] (before compression)."""
+    """Upper estimate of one run's stored size [bytes] (before compression): ``BYTES_PER_SAMPLE`` per sample
+    for a run that stores everything in float64, the stored columns' share of it under ``recording``."""
     sim = cfg.simulation
-    return (sim.n_steps // sim.record_every + 1) * BYTES_PER_SAMPLE
+    return (sim.n_steps // sim.record_every + 1) * BYTES_PER_SAMPLE * stored_share(cfg)
+
+
+_COLUMNS = {s.name: len(s.columns) for s in SERIES}
+_ALL_COLUMNS = sum(_COLUMNS.values()) + len(DIAGNOSTICS)
+
+
+def stored_share(cfg: RunConfig) -> float:
+    """The fraction of a full float64 sample that ``cfg.recording`` keeps (1 at the defaults; t stays float64)."""
+    rec = cfg.recording
+    names = rec.stored_series()
+    narrow = 0.5 if rec.dtype == "float32" else 1.0
+    cols = sum(_COLUMNS[n] * (1.0 if n == "t" else narrow) for n in names)
+    cols += len(DIAGNOSTICS) * narrow if rec.diagnostics else 0.0
+    return cols / _ALL_COLUMNS
 
 
 def estimate(configs: Iterable[RunConfig], jobs: int = 1) -> Cost:

@@ -83,8 +83,9 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
     Returns
     -------
     dict with run_id, config, status ("ok", "diverged" or "failed"), reason, error, traceback,
-    arrays {t, q, qd, v, e, e_hat, s, A, v_peak, cum}, diagnostics {name: (N,) array},
-    metrics {name: float}, timings and provenance.
+    arrays {t, q, qd, v, e, e_hat, s, A, v_peak, cum, v_cmd}, diagnostics {name: (N,) array}, metrics
+    {name: float}, timings and provenance. ``config.recording`` selects the arrays and diagnostics kept and
+    their dtype; the metrics and the status are computed from the full float64 record first.
     """
     t0 = time.perf_counter()
     rec: dict[str, Any] = {
@@ -103,10 +104,11 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
                    sim_wall_time=float(result.wall_time))
         rec["arrays"] = {s.name: np.ascontiguousarray(getattr(result, s.name), dtype=np.float64) for s in SERIES}
         metrics = {key: float(value) for key, value in result.metrics().items()}
-        try:
-            rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in result.diagnostics().items()}
-        except Exception as exc:  # diagnostics are extras: keep the run
-            rec["diagnostics_error"] = f"{type(exc).__name__}: {exc}"
+        if cfg.recording.diagnostics:
+            try:
+                rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in result.diagnostics().items()}
+            except Exception as exc:  # diagnostics are extras: keep the run
+                rec["diagnostics_error"] = f"{type(exc).__name__}: {exc}"
         if floor:
             try:
                 extra = cached_floor_metrics(cfg)
@@ -121,12 +123,29 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
         reason = nonfinite_reason(rec["arrays"], metrics) if rec["status"] == "ok" else None
         if reason:
             rec.update(status="diverged", reason=reason)
+        # metrics and status come from the full float64 record above; only now is the record cut to what is stored
+        rec["arrays"], rec["diagnostics"] = stored_arrays(cfg, rec["arrays"], rec["diagnostics"])
     except Exception as exc:
         rec.update(status="failed", error=f"{type(exc).__name__}: {exc}", traceback=traceback.format_exc(),
                    arrays={}, metrics={}, diagnostics={})
     rec["run_time"] = time.perf_counter() - t0
     rec["finished"] = _now()
     return rec
+
+
+def stored_arrays(cfg: RunConfig, arrays: dict[str, np.ndarray],
+                  diagnostics: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """The series and diagnostics a run stores under its ``recording`` section: the chosen series (t with any
+    of them), cast to ``recording.dtype`` except t, and the diagnostics only if ``recording.diagnostics``."""
+    rec = cfg.recording
+    dtype = np.dtype(rec.dtype)
+
+    def cast(name: str, arr: np.ndarray) -> np.ndarray:
+        return arr if name == "t" or arr.dtype == dtype else arr.astype(dtype)
+
+    kept = {name: cast(name, arrays[name]) for name in rec.stored_series() if name in arrays}
+    diag = {name: cast(name, arr) for name, arr in diagnostics.items()} if rec.diagnostics else {}
+    return kept, diag
 
 
 def nonfinite_reason(arrays: dict[str, np.ndarray], metrics: dict[str, Any]) -> str | None:

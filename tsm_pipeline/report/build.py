@@ -14,7 +14,7 @@ from .ablations import epsilon_section, noise_section, objective_section
 from .asprinted import asprinted_section
 from .assumptions import assumptions_section
 from .catalog import EW, INTERPRETATION, INTERPRETATION_FILE, STUDIES, STUDY_NAMES, TW, study_info
-from .data import RunSource, open_source
+from .data import RunSource, open_source, unless_unstored
 from .doc import Block, Bullets, Heading, Para, Table, render_html, render_markdown, slug
 from .experiments import experiment_section
 from .findings import summary_section
@@ -125,9 +125,11 @@ def _section(name: str, ctx: Context) -> list[Block]:
 
 
 def _guarded(label: str, what: str, build: Callable[[], list[Block]]) -> list[Block]:
-    """``build()``, or a paragraph saying it failed: one broken section must not hide the others."""
+    """``build()``, or a paragraph saying it failed (or was skipped, for lack of stored series): one broken
+    section must not hide the others."""
     try:
-        return build()
+        made = unless_unstored(what, build)
+        return [Para(made)] if isinstance(made, str) else made
     except Exception as exc:
         log.exception("report %s failed", label)
         return [Para(f"**{what} failed to build:** `{type(exc).__name__}: {exc}`"),

@@ -21,8 +21,9 @@ import contextlib
 import functools
 import hashlib
 import os
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -31,7 +32,7 @@ from ..config.schemas import Metrics, RunConfig
 from ..sim.diagnostics import assumption_diagnostics
 from ..sim.floor import FLOOR_TORQUE, floor_key, torque_floor
 from ..sim.result import SERIES
-from ..store import META_FIELDS, METRIC_COLUMNS, ResultStore, StoreError, flatten
+from ..store import META_FIELDS, METRIC_COLUMNS, ResultStore, SeriesNotStored, StoreError, flatten
 
 _COLUMNS = {s.name: s.columns for s in (*SERIES, FLOOR_TORQUE)}
 
@@ -57,6 +58,18 @@ class RunSource(Protocol):
 def group(ts: pd.DataFrame, name: str) -> np.ndarray:
     """(N, k) array of the components of the series ``name`` (``SERIES``, or the floor's ``tau``) in a frame."""
     return ts[[c for c in _COLUMNS[name] if c in ts.columns]].to_numpy(float)
+
+
+T = TypeVar("T")
+
+
+def unless_unstored(what: str, build: Callable[[], T]) -> T | str:
+    """``build()``, or a note saying that ``what`` is skipped because a run's ``recording`` option left out the
+    series it needs (``SeriesNotStored``: a metrics-only Monte Carlo has no time series to draw)."""
+    try:
+        return build()
+    except SeriesNotStored as exc:
+        return f"*{what} skipped: its series are not stored.* {exc}."
 
 
 # The metric windows of a run stored before RunConfig had a ``metrics`` section: the paper's (its defaults then).
@@ -164,7 +177,7 @@ class StoreSource:
             df = None
         if df is not None and len(df):
             return df
-        return diagnostics_from_series(self.config(run_id), self.timeseries(run_id))
+        return diagnostics_from_series(self.config(run_id), self.timeseries(run_id, ("q", "qd")))
 
     def config(self, run_id: str) -> RunConfig:
         return self._store.config(run_id)

@@ -20,7 +20,7 @@ import pandas as pd
 
 from ..pipeline.reportspec import TIMESERIES_NORMS, FigureSpec
 from .catalog import OKABE_ITO
-from .data import group
+from .data import group, unless_unstored
 from .doc import Block, Figure, Para, Table
 from .runs import Context
 from .stats import Interval, t_half_width, t_interval, wilson_interval
@@ -363,9 +363,12 @@ def generated_blocks(ctx: Context, name: str, df: pd.DataFrame, parts: Collectio
             blocks.append(axis_figure(ctx, name, df, st, CASE))
     if "heatmap" in parts and len(st.axes) == 2:
         blocks.append(heatmap_figure(ctx, name, df, st))
+    made: list[Block | str] = []
     if "overlays" in parts and len(df) <= SMALL and (df["status"] != "failed").any():
-        blocks.append(overlay_figure(ctx, name, df, st))
+        made.append(unless_unstored(f"The figure of {name}'s runs against time",
+                                    lambda: overlay_figure(ctx, name, df, st)))
     if "extra" in parts and spec:
-        blocks += [extra_figure(ctx, name, df, st, i, FigureSpec.model_validate(f))
-                   for i, f in enumerate(spec.get("report", []))]
-    return blocks
+        made += [unless_unstored(f"Figure {i + 1} of {name}'s report: block",
+                                 lambda i=i, f=f: extra_figure(ctx, name, df, st, i, FigureSpec.model_validate(f)))
+                 for i, f in enumerate(spec.get("report", []))]
+    return blocks + [Para(b) if isinstance(b, str) else b for b in made]

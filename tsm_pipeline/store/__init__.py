@@ -5,10 +5,11 @@ Layers: ``base`` (layout constants, errors, the catalogue opener) under ``table`
 """
 
 from .base import COMPLETE, DEFAULT_STORE, STORE_FORMAT, StoreError, StoreLocked, StoreWriteError
-from .reader import StoreReader
+from .reader import SeriesNotStored, StoreReader
 from .result_store import ResultStore
 from .table import META_FIELDS, METRIC_COLUMNS, Table, flatten, index_row
 from .writer import StoreWriter
 
-__all__ = ["COMPLETE", "DEFAULT_STORE", "META_FIELDS", "METRIC_COLUMNS", "STORE_FORMAT", "ResultStore", "StoreError",
-           "StoreLocked", "StoreReader", "StoreWriteError", "StoreWriter", "Table", "flatten", "index_row"]
+__all__ = ["COMPLETE", "DEFAULT_STORE", "META_FIELDS", "METRIC_COLUMNS", "STORE_FORMAT", "ResultStore",
+           "SeriesNotStored", "StoreError", "StoreLocked", "StoreReader", "StoreWriteError", "StoreWriter", "Table",
+           "flatten", "index_row"]

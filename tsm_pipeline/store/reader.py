@@ -39,7 +39,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from ..config.schemas import RunConfig
+from ..config.schemas import SERIES_NAMES, RunConfig
 from ..sim.contract import frame
 from ..sim.diagnostics import DIAGNOSTICS
 from ..sim.result import SERIES, SimulationResult
@@ -198,6 +198,7 @@ class StoreReader:
             long = pd.concat(parts, ignore_index=True)
             return long[["run_id", "t", *(c for c in long.columns if c not in ("run_id", "t"))]]
         with self._run_group(run_id) as g:
+            _require(g, run_id, ("t", *(series or ())))
             if "t" not in g:
                 raise StoreError(f"run {run_id} has no time series (status {_attr(g.attrs.get('status'))})")
             return _labelled(g, [s.name for s in SERIES[1:] if series is None or s.name in series])
@@ -205,6 +206,7 @@ class StoreReader:
     def diagnostics(self, run_id: str) -> pd.DataFrame:
         """Per-sample diagnostics of a run indexed by t, columns as in ``sim.diagnostics.DIAGNOSTICS``."""
         with self._run_group(run_id) as g:
+            _require(g, run_id, ("t", "diagnostics"))
             if "diagnostics" not in g or "t" not in g:
                 raise StoreError(f"run {run_id} has no diagnostics")
             return _labelled(g["diagnostics"], [d.name for d in DIAGNOSTICS], t=g["t"][()])
@@ -214,7 +216,9 @@ class StoreReader:
         rec = self.record(run_id)
         if rec.get("status") not in COMPLETE:
             raise StoreError(f"run {run_id} has status {rec.get('status')}: no result to rebuild")
-        arrays = self.arrays(run_id)
+        with self._run_group(run_id) as g:
+            _require(g, run_id, [s.name for s in SERIES])
+            arrays = {s.name: g[s.name][()] for s in SERIES if s.name in g}
         # shards written before issue 12 have no v_cmd; they had no hardware effects, so v was the command
         arrays.setdefault("v_cmd", arrays["v"])
         return SimulationResult(
@@ -239,3 +243,29 @@ def _labelled(group: h5py.Group, names: list[str], t: np.ndarray | None = None) 
     arrays = {name: group[name][()] for name in present}
     columns = {name: tuple(group[name].attrs["columns"]) for name in present}
     return frame(group["t"][()] if t is None else t, arrays, columns)
+
+
+class SeriesNotStored(StoreError):
+    """A read asks for series (or diagnostics) that the run's ``recording`` section chose not to store."""
+
+
+def _require(group: h5py.Group, run_id: str, names: Sequence[str]) -> None:
+    """Raise ``SeriesNotStored`` if ``group`` lacks some of ``names`` because of its run's ``recording`` option.
+
+    A run at the default recording that lacks a series (v_cmd in a shard older than issue 12) is not an error here.
+    """
+    missing = [name for name in dict.fromkeys(names) if name not in group]
+    if not missing:
+        return
+    recording = json.loads(_attr(group.attrs.get("config", "{}"))).get("recording") or {}
+    series, diagnostics = recording.get("series", "all"), recording.get("diagnostics", True)
+    if series == "all" and diagnostics:
+        return
+    option = f"recording.series = {series!r}" if series == "all" else f"recording.series = {list(series)}"
+    option += "" if diagnostics else ", recording.diagnostics = false"
+    kept = [name for name in SERIES_NAMES if name in group]
+    raise SeriesNotStored(
+        f"run {run_id} does not store {'any time series' if missing == ['t'] else ', '.join(missing)}: it was run "
+        f"with {option}, so only its metrics" + (f" and {', '.join(kept)}" if kept else "")
+        + " were kept. To read them, run it again with a recording section that keeps them (the defaults keep "
+          "everything); that is another run id")
