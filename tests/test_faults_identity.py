@@ -93,6 +93,7 @@ def variants(value, annotation) -> list:
                                                  (0.1, 0.2, 0.3), 1e-4, 0.5] + variants(None, inner)
     if origin in (typing.Union, types.UnionType):  # a number or a named choice (controller.b_nominal)
         return [v for a in args for v in (variants(value, a) if typing.get_origin(a) is typing.Literal
+                                          else [(), ("e",), ("q", "v")] if a == tuple[str, ...]  # recording.series
                                           else _float_variants(1.0))]
     if isinstance(value, bool):
         return [not value]
