@@ -163,7 +163,7 @@ def test_tsm_run_stores_each_recording_as_asked(store):
         assert set(groups["sparse"]) == {"t", "v", "e", "metrics", "diagnostics"}
         assert set(groups["metrics_only"]) == {"metrics"}
         assert set(groups["diag_only"]) == {"t", "metrics", "diagnostics"}
-        assert groups["sparse"]["e"].dtype == np.float32 and groups["sparse"]["diagnostics/lambda_min"].dtype == np.float32
+        assert groups["sparse"]["e"].dtype == groups["sparse"]["diagnostics/lambda_min"].dtype == np.float32
 
 
 def test_float32_is_read_back_as_float32(store):
