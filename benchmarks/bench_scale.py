@@ -11,7 +11,7 @@ not the point), runs ``tsm run --jobs 2 --yes`` into a fresh temporary store and
 - ``ResultStore.index()``, best of 3 (target <= 0.5 s);
 - the wall time of ``tsm report`` on the store (target <= 60 s).
 
-Recordings: ``metrics`` = ``{series: [], diagnostics: false}``; ``sparse`` = e and v (and t) in float32, no
+Recordings: ``metrics`` = ``{series: none, diagnostics: false}``; ``sparse`` = e and v (and t) in float32, no
 diagnostics; ``full`` = the defaults. The machine is shared: the load average is printed beside each figure.
 """
 
@@ -33,7 +33,7 @@ from tsm_pipeline import ResultStore
 ROOT = Path(__file__).resolve().parents[1]
 TSM = Path(sys.executable).with_name("tsm")
 RECORDINGS = {
-    "metrics": {"series": [], "diagnostics": False},
+    "metrics": {"series": "none", "diagnostics": False},
     "sparse": {"series": ["e", "v"], "diagnostics": False, "dtype": "float32"},
     "full": {},
 }

@@ -26,7 +26,7 @@ from tsm_pipeline.store import SeriesNotStored
 TSM = str(Path(sys.executable).with_name("tsm"))
 SHORT = {"simulation": {"t_final": 0.05}, "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 SPARSE = {"series": ["v", "e"], "dtype": "float32"}  # t comes with them
-METRICS_ONLY = {"series": [], "diagnostics": False}
+METRICS_ONLY = {"series": "none", "diagnostics": False}
 SPEC = f"""\
 name: rec
 base: {SHORT}
@@ -57,7 +57,7 @@ def test_an_unknown_series_is_an_error_naming_the_field_the_names_and_the_valid_
     assert "t, q, qd, v, e, e_hat, s, A, v_peak, cum, v_cmd" in text
 
 
-@pytest.mark.parametrize("recording, field", [({"dtype": "float16"}, "dtype"), ({"series": "some"}, "series"),
+@pytest.mark.parametrize("recording, field", [({"dtype": "float16"}, "dtype"), ({"series": "some"}, "series"), ({"series": None}, "series"),
                                                ({"diagnostic": False}, "diagnostic")])
 def test_other_bad_recording_values_name_their_field(recording, field):
     with pytest.raises(ValidationError) as info:
@@ -68,7 +68,8 @@ def test_other_bad_recording_values_name_their_field(recording, field):
 def test_one_stored_set_has_one_spelling():
     assert cfg(series=["e", "v", "e"]).recording.series == ("t", "v", "e")  # SERIES order, t added, once
     assert cfg(series=list(reversed(SERIES_NAMES))).recording.series == "all"
-    assert cfg(series=[]).recording.series == ()
+    assert cfg(series=[]).recording.series == cfg(series="none").recording.series == "none"
+    assert run_id(cfg(series=[])) == run_id(cfg(series="none"))
 
 
 # --- run identity --------------------------------------------------------------------------------

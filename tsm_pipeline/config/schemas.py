@@ -526,12 +526,12 @@ class Recording(Spec):
     computed in float64 from the full grid of ``simulation.record_period`` before anything is dropped or
     cast, are the same whatever these fields say.
 
-    Metrics only (a Monte Carlo of many runs): ``{series: [], diagnostics: false}``.
+    Metrics only (a Monte Carlo of many runs): ``{series: none, diagnostics: false}``.
     """
 
-    series: Literal["all"] | tuple[str, ...] = Field(
+    series: Literal["all", "none"] | tuple[str, ...] = Field(
         "all", description="the recorded series to store (names of sim.result.SERIES: t, q, qd, v, e, e_hat, s, A, "
-        "v_peak, cum, v_cmd): 'all', or a list; [] stores none. t, their time axis, is stored with any series or "
+        "v_peak, cum, v_cmd): 'all', 'none' (or []), or a list. t, their time axis, is stored with any series or "
         "with the diagnostics, listed or not")
     diagnostics: bool = Field(True, description="store the per-sample diagnostics of Theorem 1's hypotheses "
                               "(sim.diagnostics.DIAGNOSTICS, 13 series on the grid of t)")
@@ -542,19 +542,22 @@ class Recording(Spec):
     @field_validator("series")
     @classmethod
     def _known(cls, value: str | tuple[str, ...]) -> str | tuple[str, ...]:
-        if value == "all":
+        if isinstance(value, str):
             return value
         unknown = [name for name in value if name not in SERIES_NAMES]
         if unknown:
             raise ValueError(f"recording.series names unknown series {unknown}: the recorded series are "
-                             f"{', '.join(SERIES_NAMES)} (or write 'all')")
-        # one spelling per stored set, so equal sets give equal run ids: SERIES order, t with any series
+                             f"{', '.join(SERIES_NAMES)} (or write 'all' or 'none')")
+        # one spelling per stored set, so that equal sets have equal run ids (and 'none' is an index column,
+        # where an empty list would leave none): SERIES order, t with any series
         chosen = set(value) | ({"t"} if value else set())
+        if not chosen:
+            return "none"
         return "all" if len(chosen) == len(SERIES_NAMES) else tuple(n for n in SERIES_NAMES if n in chosen)
 
     def stored_series(self) -> tuple[str, ...]:
         """The names of the series a run stores, t included when the diagnostics need it."""
-        names = SERIES_NAMES if self.series == "all" else self.series
+        names = {"all": SERIES_NAMES, "none": ()}.get(self.series, self.series)
         return ("t", *names) if self.diagnostics and "t" not in names else names
 
 

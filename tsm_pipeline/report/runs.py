@@ -110,33 +110,70 @@ def _short(v) -> str:
     return str(v)
 
 
+def _missing(values: pd.Series) -> np.ndarray:
+    """Per row: None, NA or NaN (what ``_same`` reads as missing)."""
+    return values.isna().to_numpy(bool)
+
+
+def _differs(values: pd.Series, default) -> np.ndarray:
+    """Per row: ``not _same(value, default)``, vectorised (the index has 10^4 rows and 10^2 columns)."""
+    default_missing = default is None or (isinstance(default, float) and np.isnan(default))
+    if values.dtype.kind in "fi" and (default_missing or (isinstance(default, int | float)
+                                                          and not isinstance(default, bool))):
+        missing = _missing(values)
+        if default_missing:
+            return ~missing
+        return missing | (values.to_numpy(float) != float(default))
+    codes, uniques = pd.factorize(values, use_na_sentinel=True)  # _same on each distinct value only
+    same = np.array([not _same(u, default) for u in uniques] + [not default_missing], bool)
+    return same[codes]
+
+
 def non_default_options(runs: pd.DataFrame) -> pd.Series:
     """The settings in which each row's configuration differs from the paper's defaults, dotted, '; '-separated.
 
     Read from the index's configuration columns. A section whose ``kind`` differs from the default (e.g.
     the Zergeroglu controller) is compared with that kind's own defaults, so only the settings a user
-    chose are listed; a vector is shown whole, ``uncertainty.X_hat=(0.4, 0.36, 0.3)``.
+    chose are listed; a vector is shown whole, ``uncertainty.X_hat=(0.4, 0.36, 0.3)``. Computed a column at a
+    time (a row at a time took 36 s on a 10^4-run Monte Carlo).
     """
     measured = set(METRIC_COLUMNS)  # metrics.<name> values share the prefix of the metrics section, not its fields
     config = [c for c in runs.columns if c.split(".")[0].split("[")[0] in _SECTIONS and c not in measured]
     out = pd.Series("", index=runs.index, dtype=object)
     kinds = [k for k in _KINDS if k in runs]
     groups = runs.groupby([_column(runs, k, _DEFAULTS[k]) for k in kinds]) if kinds else [((), runs)]
+    bases: dict[str, list[str]] = {}
+    for col in config:
+        bases.setdefault(col.split("[")[0], []).append(col)
     for combo, rows in groups:
         default = _defaults(dict(zip(kinds, combo if isinstance(combo, tuple) else (combo,), strict=True)))
         place = {k.split("[")[0]: n for n, k in enumerate(default)}
-        for i, row in zip(rows.index, rows[config].to_dict("records"), strict=True):
-            diffs: dict[str, str] = {}
-            for col, value in row.items():
-                base = col.split("[")[0]
-                if base in diffs or _same(value, default.get(col)):
-                    continue
-                if "[" in col:  # a vector: show every component of the row
-                    value = tuple(row[c] for c in config if c.startswith(base + "[") and not _same(row[c], None))
-                if value is None or value is pd.NA or (isinstance(value, float) and np.isnan(value)):
-                    continue  # the default has the field, this row has not (a kind without it)
-                diffs[base] = f"{base}={_short(value)}"
-            out[i] = "; ".join(diffs[k] for k in sorted(diffs, key=lambda k: place.get(k, len(place))))
+        texts: list[tuple[str, pd.Series]] = []  # (base, its text where the row differs, else "")
+        for base, cols in bases.items():
+            text = pd.Series("", index=rows.index, dtype=object)
+            taken = np.zeros(len(rows), bool)
+            for col in cols:  # the first column of a base that differs (and is present) names it, as per row
+                values = rows[col]
+                hit = _differs(values, default.get(col)) & ~taken
+                if "[" in col:  # a vector: show every present component of the row
+                    if hit.any():
+                        vector = rows[[c for c in cols if "[" in c]]
+                        at = np.flatnonzero(hit)
+                        values, missing = vector.to_numpy(object)[at], vector.isna().to_numpy(bool)[at]
+                        text.iloc[at] = [f"{base}=(" + ", ".join(_short(v) for v, m in zip(vs, ms, strict=True)
+                                                                if not m) + ")"
+                                         for vs, ms in zip(values, missing, strict=True)]
+                else:
+                    hit &= ~_missing(values)  # the default has the field, this row has not (a kind without it)
+                    if hit.any():
+                        text.iloc[np.flatnonzero(hit)] = [f"{base}={_short(v)}" for v in values[hit]]
+                taken |= hit
+            if taken.any():
+                texts.append((base, text))
+        texts.sort(key=lambda bt: place.get(bt[0], len(place)))
+        if texts:
+            joined = pd.DataFrame({i: t for i, (_, t) in enumerate(texts)}).to_numpy(object)
+            out[rows.index] = ["; ".join(x for x in row if x) for row in joined]
     return out
 
 

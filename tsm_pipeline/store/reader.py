@@ -261,7 +261,7 @@ def _require(group: h5py.Group, run_id: str, names: Sequence[str]) -> None:
     series, diagnostics = recording.get("series", "all"), recording.get("diagnostics", True)
     if series == "all" and diagnostics:
         return
-    option = f"recording.series = {series!r}" if series == "all" else f"recording.series = {list(series)}"
+    option = f"recording.series = {series!r}" if isinstance(series, str) else f"recording.series = {list(series)}"
     option += "" if diagnostics else ", recording.diagnostics = false"
     kept = [name for name in SERIES_NAMES if name in group]
     raise SeriesNotStored(
