@@ -232,7 +232,7 @@ def test_unchanged_figures_are_taken_from_the_published_folder_and_changed_ones_
 
 def test_the_example_studies_validate_and_vary_what_they_say():
     specs = {p.stem: load_study(p) for p in sorted(EXAMPLES.glob("*.yaml"))}
-    assert set(specs) == {"gain_grid", "noise_replicates", "horizons", "x_hat"}
+    assert set(specs) == {"gain_grid", "noise_replicates", "horizons", "x_hat", "monte_carlo_metrics"}
     runs = {name: s.expand() for name, s in specs.items()}
     assert len(runs["gain_grid"]) == 9 and len(specs["gain_grid"].grid) == 2
     seeds = {r.config.simulation.seed for r in runs["noise_replicates"]}
@@ -240,5 +240,8 @@ def test_the_example_studies_validate_and_vary_what_they_say():
     assert sorted({r.config.simulation.t_final for r in runs["horizons"]}) == [4.0, 12.0]
     assert all(r.config.metrics.torque_window[1] == r.config.simulation.t_final for r in runs["horizons"])
     assert len({r.config.uncertainty.X_hat for r in runs["x_hat"]}) == 3
+    mc = runs["monte_carlo_metrics"]
+    assert len(mc) == 16 and len({r.config.uncertainty.X_hat for r in mc}) == 8
+    assert all(r.config.recording.stored_series() == () and not r.config.recording.diagnostics for r in mc)
     frame = pd.DataFrame([r.params for r in runs["gain_grid"]])
     assert frame.drop_duplicates().shape == (9, 2)
