@@ -57,8 +57,8 @@ def test_an_unknown_series_is_an_error_naming_the_field_the_names_and_the_valid_
     assert "t, q, qd, v, e, e_hat, s, A, v_peak, cum, v_cmd" in text
 
 
-@pytest.mark.parametrize("recording, field", [({"dtype": "float16"}, "dtype"), ({"series": "some"}, "series"), ({"series": None}, "series"),
-                                               ({"diagnostic": False}, "diagnostic")])
+@pytest.mark.parametrize("recording, field", [({"dtype": "float16"}, "dtype"), ({"series": "some"}, "series"),
+                                               ({"series": None}, "series"), ({"diagnostic": False}, "diagnostic")])
 def test_other_bad_recording_values_name_their_field(recording, field):
     with pytest.raises(ValidationError) as info:
         cfg(**recording)
@@ -208,3 +208,13 @@ def test_the_report_builds_and_says_what_it_skipped(store, tmp_path):
     note = next(line for line in text.splitlines() if "skipped: its series are not stored" in line)
     assert "against time" in note and any(f"run {_id(store, c)} does not store" in note
                                           for c in ("sparse", "metrics_only", "diag_only"))
+
+
+def test_a_large_study_lists_its_first_runs_and_says_where_the_rest_are(store, tmp_path, monkeypatch):
+    monkeypatch.setattr(sys.modules[build_report.__module__], "RUN_ROWS", 3)
+    build_report(store.path, tmp_path / "report", studies=["rec"], processes=1)
+    text = (tmp_path / "report" / "index.md").read_text()
+    table = text[text.index("**The first 3 of the 4 runs of `rec`**"):]
+    ids = [rid[:10] for rid in store.index()["run_id"]]
+    assert sum(rid in table for rid in ids) == 3
+    assert "The other 1 runs are in the store: `tsm ls --study rec`" in table

@@ -9,6 +9,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
+
 from ..pipeline.provenance import git_commit, package_version
 from .ablations import epsilon_section, noise_section, objective_section
 from .asprinted import asprinted_section
@@ -119,9 +121,20 @@ def _section(name: str, ctx: Context) -> list[Block]:
                        lambda: generated_blocks(ctx, name, df, GENERATED.get(name, PARTS)))
     blocks += _guarded(f"Monte Carlo part of {name}", "The robustness statistics",
                        lambda: montecarlo_blocks(ctx, name, df))
-    return blocks + _guarded(f"runs of {name}", "The table of runs",
-                             lambda: [metrics_table(df, f"Every run of `{name}`", key=f"runs_{name}",
-                                                    structure=ctx.structure(name))])
+    return blocks + _guarded(f"runs of {name}", "The table of runs", lambda: runs_table(ctx, name, df))
+
+
+RUN_ROWS = 1000  # a study's table of runs lists at most this many (a 10^4-run Monte Carlo took 30 s more)
+
+
+def runs_table(ctx: Context, name: str, df: pd.DataFrame) -> list[Block]:
+    """The table of a study's runs: every run, or the first ``RUN_ROWS`` with a note on where the rest are."""
+    if len(df) <= RUN_ROWS:
+        return [metrics_table(df, f"Every run of `{name}`", key=f"runs_{name}", structure=ctx.structure(name))]
+    return [metrics_table(df.iloc[:RUN_ROWS], f"The first {RUN_ROWS} of the {len(df)} runs of `{name}`",
+                          key=f"runs_{name}", structure=ctx.structure(name)),
+            Para(f"The other {len(df) - RUN_ROWS} runs are in the store: `tsm ls --study {name}` lists them all, "
+                 f"with their metrics (`ResultStore.index(study=\"{name}\")` in Python).")]
 
 
 def _guarded(label: str, what: str, build: Callable[[], list[Block]]) -> list[Block]:
