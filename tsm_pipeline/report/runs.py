@@ -129,6 +129,17 @@ def _differs(values: pd.Series, default) -> np.ndarray:
     return same[codes]
 
 
+def _shorts(values: pd.Series) -> list[str | None]:
+    """``_short`` of each value, None where it is missing; a float column at once (``%g`` is ``_short``'s format)."""
+    missing = _missing(values)
+    if values.dtype.kind == "f":
+        text = np.char.mod("%g", values.to_numpy(float)).astype(object)
+    else:
+        text = np.array([_short(v) for v in values.to_numpy(object)], object)
+    text[missing] = None
+    return list(text)
+
+
 def non_default_options(runs: pd.DataFrame) -> pd.Series:
     """The settings in which each row's configuration differs from the paper's defaults, dotted, '; '-separated.
 
@@ -150,25 +161,25 @@ def non_default_options(runs: pd.DataFrame) -> pd.Series:
         place = {k.split("[")[0]: n for n, k in enumerate(default)}
         texts: list[tuple[str, pd.Series]] = []  # (base, its text where the row differs, else "")
         for base, cols in bases.items():
-            text = pd.Series("", index=rows.index, dtype=object)
+            text = None
             taken = np.zeros(len(rows), bool)
             for col in cols:  # the first column of a base that differs (and is present) names it, as per row
                 values = rows[col]
                 hit = _differs(values, default.get(col)) & ~taken
+                if hit.any() and text is None:
+                    text = pd.Series("", index=rows.index, dtype=object)
                 if "[" in col:  # a vector: show every present component of the row
                     if hit.any():
                         vector = rows[[c for c in cols if "[" in c]]
                         at = np.flatnonzero(hit)
-                        values, missing = vector.to_numpy(object)[at], vector.isna().to_numpy(bool)[at]
-                        text.iloc[at] = [f"{base}=(" + ", ".join(_short(v) for v, m in zip(vs, ms, strict=True)
-                                                                if not m) + ")"
-                                         for vs, ms in zip(values, missing, strict=True)]
+                        shown = np.array([_shorts(vector[c].iloc[at]) for c in vector], object).T
+                        text.iloc[at] = [f"{base}=(" + ", ".join(v for v in vs if v is not None) + ")" for vs in shown]
                 else:
                     hit &= ~_missing(values)  # the default has the field, this row has not (a kind without it)
                     if hit.any():
                         text.iloc[np.flatnonzero(hit)] = [f"{base}={_short(v)}" for v in values[hit]]
                 taken |= hit
-            if taken.any():
+            if text is not None and taken.any():
                 texts.append((base, text))
         texts.sort(key=lambda bt: place.get(bt[0], len(place)))
         if texts:

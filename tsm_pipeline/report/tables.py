@@ -34,8 +34,8 @@ HEADLINE = ("metrics.torque_norm_integral", "metrics.torque_norm_l2", "metrics.m
 def window_of(df: pd.DataFrame, name: str) -> tuple[float, float] | None:
     """The ``metrics.<name>`` window [s] shared by every row of ``df``, or None if the rows differ."""
     cols = [f"metrics.{name}[0]", f"metrics.{name}[1]"]
-    pairs = {(float(a), float(b)) for a, b in df[cols].itertuples(index=False)} if len(df) else set()
-    return pairs.pop() if len(pairs) == 1 else None
+    pairs = df[cols].astype(float).drop_duplicates() if len(df) else df[cols].iloc[:0]  # vectorised: 10^4 rows
+    return (float(pairs.iat[0, 0]), float(pairs.iat[0, 1])) if len(pairs) == 1 else None
 
 
 def metric_header(metric: str, df: pd.DataFrame) -> str:
