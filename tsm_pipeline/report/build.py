@@ -9,12 +9,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
+
 from ..pipeline.provenance import git_commit, package_version
 from .ablations import epsilon_section, noise_section, objective_section
 from .asprinted import asprinted_section
 from .assumptions import assumptions_section
 from .catalog import EW, INTERPRETATION, INTERPRETATION_FILE, STUDIES, STUDY_NAMES, TW, study_info
-from .data import RunSource, open_source
+from .data import RunSource, open_source, unless_unstored
 from .doc import Block, Bullets, Heading, Para, Table, render_html, render_markdown, slug
 from .experiments import experiment_section
 from .findings import summary_section
@@ -119,15 +121,28 @@ def _section(name: str, ctx: Context) -> list[Block]:
                        lambda: generated_blocks(ctx, name, df, GENERATED.get(name, PARTS)))
     blocks += _guarded(f"Monte Carlo part of {name}", "The robustness statistics",
                        lambda: montecarlo_blocks(ctx, name, df))
-    return blocks + _guarded(f"runs of {name}", "The table of runs",
-                             lambda: [metrics_table(df, f"Every run of `{name}`", key=f"runs_{name}",
-                                                    structure=ctx.structure(name))])
+    return blocks + _guarded(f"runs of {name}", "The table of runs", lambda: runs_table(ctx, name, df))
+
+
+RUN_ROWS = 1000  # a study's table of runs lists at most this many (a 10^4-run Monte Carlo took 30 s more)
+
+
+def runs_table(ctx: Context, name: str, df: pd.DataFrame) -> list[Block]:
+    """The table of a study's runs: every run, or the first ``RUN_ROWS`` with a note on where the rest are."""
+    if len(df) <= RUN_ROWS:
+        return [metrics_table(df, f"Every run of `{name}`", key=f"runs_{name}", structure=ctx.structure(name))]
+    return [metrics_table(df.iloc[:RUN_ROWS], f"The first {RUN_ROWS} of the {len(df)} runs of `{name}`",
+                          key=f"runs_{name}", structure=ctx.structure(name)),
+            Para(f"The other {len(df) - RUN_ROWS} runs are in the store: `tsm ls --study {name}` lists them all, "
+                 f"with their metrics (`ResultStore.index(study=\"{name}\")` in Python).")]
 
 
 def _guarded(label: str, what: str, build: Callable[[], list[Block]]) -> list[Block]:
-    """``build()``, or a paragraph saying it failed: one broken section must not hide the others."""
+    """``build()``, or a paragraph saying it failed (or was skipped, for lack of stored series): one broken
+    section must not hide the others."""
     try:
-        return build()
+        made = unless_unstored(what, build)
+        return [Para(made)] if isinstance(made, str) else made
     except Exception as exc:
         log.exception("report %s failed", label)
         return [Para(f"**{what} failed to build:** `{type(exc).__name__}: {exc}`"),

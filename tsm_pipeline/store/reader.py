@@ -49,7 +49,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from ..config.schemas import RunConfig
+from ..config.schemas import SERIES_NAMES, RunConfig
 from ..sim.contract import frame
 from ..sim.diagnostics import DIAGNOSTICS
 from ..sim.result import SERIES, SimulationResult
@@ -228,6 +228,7 @@ class StoreReader:
             long = pd.concat(parts, ignore_index=True)
             return long[["run_id", "t", *(c for c in long.columns if c not in ("run_id", "t"))]]
         with self._run_group(run_id) as (g, rec):
+            _require(rec, run_id, ("t", *(series or ())))
             layout = rec["layout"]["series"]
             if "t" not in layout:
                 raise StoreError(f"run {run_id} has no time series (status {rec.get('status')})")
@@ -237,6 +238,7 @@ class StoreReader:
     def diagnostics(self, run_id: str) -> pd.DataFrame:
         """Per-sample diagnostics of a run indexed by t, columns as in ``sim.diagnostics.DIAGNOSTICS``."""
         with self._run_group(run_id) as (g, rec):
+            _require(rec, run_id, ("t", "diagnostics"))
             layout = rec["layout"]
             if not layout["diagnostics"] or "t" not in layout["series"]:
                 raise StoreError(f"run {run_id} has no diagnostics")
@@ -249,7 +251,9 @@ class StoreReader:
         rec = self.record(run_id)
         if rec.get("status") not in COMPLETE:
             raise StoreError(f"run {run_id} has status {rec.get('status')}: no result to rebuild")
-        arrays = self.arrays(run_id)
+        with self._run_group(run_id) as (g, rec):
+            _require(rec, run_id, [s.name for s in SERIES])
+            arrays = _read(g, rec["layout"]["series"], [s.name for s in SERIES])
         missing = [s.name for s in SERIES if s.name not in arrays]
         if missing:
             raise StoreError(f"run {run_id} was recorded without the series {missing}: no result to rebuild")
@@ -276,3 +280,29 @@ def _labelled(arrays: dict[str, np.ndarray], layout: dict[str, dict[str, Any]]) 
     """``arrays`` (with t) as a frame indexed by t, labelled by the layout's columns."""
     t = arrays.pop("t")
     return frame(t, arrays, {name: tuple(layout[name]["columns"]) for name in arrays})
+
+
+class SeriesNotStored(StoreError):
+    """A read asks for series (or diagnostics) that the run's ``recording`` section chose not to store."""
+
+
+def _require(rec: dict[str, Any], run_id: str, names: Sequence[str]) -> None:
+    """Raise ``SeriesNotStored`` if the run (its shard ``record``) lacks some of ``names`` ("diagnostics" for the
+    diagnostics) because of its ``recording`` option; a run at the default recording is not an error here."""
+    layout = rec["layout"]
+    present = set(layout["series"]) | ({"diagnostics"} if layout["diagnostics"] else set())
+    missing = [name for name in dict.fromkeys(names) if name not in present]
+    if not missing:
+        return
+    recording = json.loads(rec.get("config") or "{}").get("recording") or {}
+    series, diagnostics = recording.get("series", "all"), recording.get("diagnostics", True)
+    if series == "all" and diagnostics:
+        return
+    option = f"recording.series = {series!r}" if isinstance(series, str) else f"recording.series = {list(series)}"
+    option += "" if diagnostics else ", recording.diagnostics = false"
+    kept = [name for name in SERIES_NAMES if name in layout["series"]]
+    raise SeriesNotStored(
+        f"run {run_id} does not store {'any time series' if missing == ['t'] else ', '.join(missing)}: it was run "
+        f"with {option}, so only its metrics" + (f" and {', '.join(kept)}" if kept else "")
+        + " were kept. To read them, run it again with a recording section that keeps them (the defaults keep "
+          "everything); that is another run id")
