@@ -18,8 +18,10 @@ from tsm_pipeline.pipeline.checks import study_warnings
 from tsm_pipeline.pipeline.runner import run_planned
 from tsm_pipeline.pipeline.study import Study, StudyError, load_study, replicate_seed
 from tsm_pipeline.report.build import build
-from tsm_pipeline.report.doc import Figure, Table
+from tsm_pipeline.report.data import complete_index
+from tsm_pipeline.report.doc import Figure, Table, render_markdown
 from tsm_pipeline.report.render import FigureJob, render
+from tsm_pipeline.report.tables import metrics_table
 from tsm_pipeline.store import ResultStore
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -198,6 +200,19 @@ def test_the_generated_section_has_parameter_columns_intervals_and_figures(user_
         assert (tmp_path / "out" / "figures" / img).is_file()
     page = (tmp_path / "out" / "index.md").read_text(encoding="utf-8")
     assert "## " in page and not re.search(r"\bnan\b", page, re.IGNORECASE)  # no NaN metric anywhere
+
+
+def test_a_parameter_that_does_not_apply_to_a_row_prints_a_dash_not_nan():
+    # a TSM row has no controller.K_p, a set point no trajectory.center: NaN in the index, "-" in the table
+    idx = complete_index(pd.DataFrame({
+        "run_id": ["a" * 16, "b" * 16, "c" * 16], "study": "s", "case": ["tsm", "osc", "osc"], "status": "ok",
+        "label": ["(3.12)-(3.13)", "osc", "osc"], "controller.kind": ["tsm", "osc", "osc"],
+        "controller.K_p": [np.nan, 3e4, 1e5], "trajectory.kind": ["circle", "circle", "set_point"],
+        "trajectory.center[0]": [0.5, 0.5, np.nan], "trajectory.center[1]": [0.25, 0.25, np.nan]}))
+    table = metrics_table(idx, "runs")
+    assert [row["controller.K_p [1/s^2]"] for row in table.rows] == ["-", "30000", "100000"]
+    assert [row["trajectory.center [m]"] for row in table.rows] == ["(0.5, 0.25)", "(0.5, 0.25)", "-"]
+    assert not re.search(r"\bnan\b", render_markdown([table]), re.IGNORECASE)
 
 
 # --- figures as jobs ----------------------------------------------------------------------------

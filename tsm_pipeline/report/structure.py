@@ -181,11 +181,14 @@ def column_header(column: str) -> str:
 
 
 def value_text(value: Any) -> str:
-    """A parameter value as a table or legend shows it: 1e-05, 0.1, (0.4, 0.36, 0.3), boundary_layer."""
+    """A parameter value as a table or legend shows it: 1e-05, 0.1, (0.4, 0.36, 0.3), boundary_layer; "-" where the
+    parameter does not apply to the run (NaN or missing in the index, e.g. controller.K_p of a TSM run, or every
+    element of a vector such as trajectory.center of a set point)."""
     if isinstance(value, tuple):
-        return "(" + ", ".join(value_text(v) for v in value) + ")"
+        parts = [value_text(v) for v in value]
+        return "-" if parts and all(p == "-" for p in parts) else "(" + ", ".join(parts) + ")"
     if isinstance(value, float | np.floating):
-        return f"{float(value):g}"
+        return "-" if math.isnan(value) else f"{float(value):g}"
     if value is None or value is pd.NA:
         return "-"
     return str(value)

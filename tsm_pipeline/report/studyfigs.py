@@ -217,7 +217,9 @@ def draw_mc_boxes(panels: Sequence[tuple[str, Sequence[Sequence[np.ndarray]]]], 
     box per controller (median, quartiles, 1.5 IQR whiskers) with every sample as a dot; log y where a row
     spans more than two decades; the tolerance dotted on the max |e^e| row."""
     nrow, ncol = len(panels), len(scenarios)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(2.3 * ncol + 0.8, 2.2 * nrow + 0.9), squeeze=False)
+    # tight layout from the start: fig.tight_layout() on a figure made under the report's constrained layout
+    # swaps its layout engine and warns
+    fig, axes = plt.subplots(nrow, ncol, figsize=(2.3 * ncol + 0.8, 2.2 * nrow + 0.9), squeeze=False, layout="tight")
     for r, (header, values) in enumerate(panels):
         log = _log_worthy([v for row in values for v in row])
         for c, scenario in enumerate(scenarios):
@@ -244,5 +246,4 @@ def draw_mc_boxes(panels: Sequence[tuple[str, Sequence[Sequence[np.ndarray]]]], 
                 ax.set_ylabel("\n".join(textwrap.wrap(header, 22)), fontsize=8)
     key = "   ".join(f"{i}: {lab}" for i, lab in enumerate(labels, start=1))
     fig.suptitle(title + "\n" + "\n".join(textwrap.wrap(key, 150)), fontsize=9)
-    fig.tight_layout()
     return fig
