@@ -42,11 +42,10 @@ def _f(x) -> float:
 def step_series(ctx: Context, label: str, metric: str) -> dict[float, float]:
     """dt -> metric of ``label`` in the step_size study (complete runs only; NaN for diverged ones)."""
     df = ctx.study("step_size")
-    df = df[df["label"] == label]
-    out = {}
-    for _, r in df.sort_values("simulation.dt").iterrows():
-        out[float(r["simulation.dt"])] = _f(r[metric]) if r["status"] == "ok" else math.nan
-    return out
+    cols = list(dict.fromkeys(["simulation.dt", "status", metric]))  # only these: the index is hundreds wide
+    rows = df.loc[df["label"] == label, cols].sort_values("simulation.dt", kind="stable")
+    return {float(r["simulation.dt"]): _f(r[metric]) if r["status"] == "ok" else math.nan
+            for r in rows.to_dict("records")}
 
 
 def _steps_of(ctx: Context, *labels: str) -> list[float]:

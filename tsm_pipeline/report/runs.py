@@ -238,11 +238,12 @@ class Context:
     def representative(self, study: str, label: str) -> pd.Series | None:
         """The run of ``label`` in ``study``: a complete one if any, then the lowest seed."""
         df = self.study(study)
-        df = df[df["label"] == label]
-        if not len(df):
+        keys = df.loc[df["label"] == label, ["status", "simulation.seed", "run_id"]]  # sort a narrow frame
+        if not len(keys):
             return None
-        df = df.assign(_bad=~df["status"].isin(["ok", "diverged"])).sort_values(["_bad", "simulation.seed", "run_id"])
-        return df.iloc[0]
+        keys = keys.assign(_bad=~keys["status"].isin(["ok", "diverged"])).sort_values(["_bad", "simulation.seed",
+                                                                                        "run_id"])
+        return df.loc[keys.index[0]]
 
     def ts(self, run_id: str, series: tuple[str, ...] | None = None) -> pd.DataFrame:
         """The run's recorded series (``series``: only these of ``sim.result.SERIES``)."""
