@@ -3,9 +3,10 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 JOBS ?= 2
-# The studies of `make report`: the paper's (Section 4, the step size, the ablations) and the small
-# benchmark. `make report-all` adds the tuning grids, the control-rate study and the 32-sample benchmark.
-MAIN_STUDIES := exp1 exp2 exp3 as_printed ablation_epsilon ablation_objective ablation_noise step_size benchmark
+# The studies of `make report`: the paper's Section 4 experiments, the as-printed variants, the three
+# ablations and the small benchmark. `make report-all` adds the step-size study (dt down to 1e-6 s: half
+# the CPU of the rest together), the tuning grids, the control-rate study and the 32-sample benchmark.
+MAIN_STUDIES := exp1 exp2 exp3 as_printed ablation_epsilon ablation_objective ablation_noise benchmark
 
 .PHONY: report report-all test test-fast bench mutate lint clean
 
@@ -21,12 +22,12 @@ $(VENV)/.test: pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install -q -e ".[test]"
 	touch $@
 
-## report: run the paper's studies, the ablations and the small benchmark into store/results.h5, then build reports/index.html
+## report: run the paper's experiments, the ablations and the small benchmark into store/results.h5, then build reports/index.html
 report: $(VENV)/.main
 	$(BIN)/tsm run $(MAIN_STUDIES:%=experiments/%.yaml) --jobs $(JOBS)
 	$(BIN)/tsm report
 
-## report-all: every study of experiments/ and the full benchmark (1120 runs), then the report
+## report-all: every study of experiments/ (with step_size, tuning, servo_rate) and the full benchmark (1120 runs), then the report
 report-all: $(VENV)/.main
 	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml --jobs $(JOBS)
 	$(BIN)/tsm report
