@@ -19,18 +19,11 @@ def _publish(tmp: Path, final: Path, fill: Callable[[h5py.File], None], fault: s
     writer holds the lock, so nobody else can be writing it). Fault points for the kill tests: ``fault``
     half-way through the bytes and ``<fault>-written`` before the rename.
     """
-    try:
-        with _memory_file() as f:
-            f.attrs["format"] = STORE_FORMAT
-            fill(f)
-            image = _image(f)
-        _write_bytes(tmp, image, fault)
-        _fsync(tmp)
-        _fault(f"{fault}-written")
-        os.replace(tmp, final)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
+    with _memory_file() as f:
+        f.attrs["format"] = STORE_FORMAT
+        fill(f)
+        image = _image(f)
+    _publish_bytes(tmp, final, image, fault)
 
 
 def _publish_bytes(tmp: Path, final: Path, data: bytes, fault: str) -> None:
