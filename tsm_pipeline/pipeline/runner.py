@@ -254,6 +254,7 @@ class LocalExecutor:
         except BrokenProcessPool:
             codes = self._exit_codes(timeout=10.0)  # the dead worker's code, even when a loaded machine reaps it late
             self.close(abandon=True)
+            codes += self._exit_codes()  # and once the pool is shut down (CI saw the code 86 only then)
             if NO_MAIN_GUARD_EXIT in codes:
                 raise RunnerError(
                     "run_planned was called while a worker process imported your script: the spawned workers "
