@@ -144,7 +144,8 @@ def execute_packed(run_id: str, config: dict[str, Any], simulate_fn: Callable | 
 def stored_arrays(cfg: RunConfig, arrays: dict[str, np.ndarray],
                   diagnostics: dict[str, np.ndarray]) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
     """The series and diagnostics a run stores under its ``recording`` section: the chosen series (t with any
-    of them), cast to ``recording.dtype`` except t, and the diagnostics only if ``recording.diagnostics``."""
+    of them) and the diagnostics, cast to ``recording.dtype`` except t. ``execute_run`` computes no
+    diagnostics when ``recording.diagnostics`` is false, so there are none to drop here."""
     rec = cfg.recording
     dtype = np.dtype(rec.dtype)
 
@@ -152,7 +153,7 @@ def stored_arrays(cfg: RunConfig, arrays: dict[str, np.ndarray],
         return arr if name == "t" or arr.dtype == dtype else arr.astype(dtype)
 
     kept = {name: cast(name, arrays[name]) for name in rec.stored_series() if name in arrays}
-    diag = {name: cast(name, arr) for name, arr in diagnostics.items()} if rec.diagnostics else {}
+    diag = {name: cast(name, arr) for name, arr in diagnostics.items()}
     return kept, diag
 
 
