@@ -145,7 +145,8 @@ def stick_probe(horizon: float, rtol: float, atol: float, max_nfev: int) -> tupl
     Returns (first sign change of qd_3 [s], time solve_ivp reached [s], its RHS evaluations).
     """
     controller = CONTROLLERS[1][2]
-    fixed = simulate({"controller": controller, "simulation": {"t_final": horizon, "record_period": STEP}})
+    fixed = simulate({"controller": controller, "simulation": {"t_final": horizon, "record_period": STEP},
+                      **whole_run(horizon)})
     flips = np.nonzero(np.diff(np.sign(fixed.qd[1:, 2])))[0]
     t_flip = float(fixed.t[1 + flips[0]]) if flips.size else float("nan")
     sol = solve_reference(_config(controller, horizon), t_final=horizon, t_eval=[horizon], rtol=rtol, atol=atol,
