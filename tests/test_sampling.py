@@ -252,3 +252,15 @@ def test_the_scorecard_names_the_best_complete_controller_and_its_significance()
     df2 = frame({"a": list(base + [-5.0, 5.0, -4.0, 4.0]), "b": list(base)})
     row = next(r for r in mc.scorecard(df2, pd.Series("P1", index=df2.index), "k").rows if "L2" in r["metric"])
     assert row["significant"] == "no"
+
+
+def test_the_drawn_parameters_keep_the_order_of_the_sample_block():
+    """The report's columns of drawn values follow the spec, whatever the interpreter's string hash (a set of the
+    field names reordered the benchmark's table of runs from one build to the next)."""
+    from tsm_pipeline.report.structure import infer_structure
+
+    fields = ["uncertainty.friction.d2", "uncertainty.friction.d0", "robot.X[1]", "uncertainty.friction.d4",
+              "uncertainty.friction.d1", "robot.X[0]"]
+    df = pd.DataFrame({"case": ["a"] * 4, "replicate": range(4), **{f: [0.1, 0.2, 0.3, 0.4] for f in fields}})
+    structure = infer_structure(df, {"sample": {"fields": dict.fromkeys(fields, [0.0, 1.0])}})
+    assert [list(p.columns) for p in structure.drawn] == [[f] for f in fields]

@@ -144,7 +144,8 @@ def infer_structure(df: pd.DataFrame, spec: dict[str, Any] | None = None) -> Str
     """The structure of one study's index rows (``spec``: its stored specification, for the axes' order)."""
     if not len(df):
         return Structure()
-    drawn = set((spec or {}).get("sample") and spec["sample"]["fields"] or ())  # Monte Carlo draws: not axes
+    # Monte Carlo draws: not axes; in the spec's order (a set's order changes with each interpreter's string hash)
+    drawn = list(dict.fromkeys((spec or {}).get("sample") and spec["sample"]["fields"] or ()))
     config = df[[c for c in config_columns(df) if c not in drawn and split_element(c)[0] not in drawn]]
     varying = config.loc[:, config.nunique(dropna=False) > 1]
     per_case = varying.groupby(df["case"], sort=False)
