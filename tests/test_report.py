@@ -232,3 +232,34 @@ def test_derived_columns_from_the_index_match_the_configurations(store_path):
         if cfg.simulation.dt != RunConfig().simulation.dt:
             assert float(options["simulation.dt"]) == cfg.simulation.dt
         assert "robot.X" not in options and "uncertainty.X_hat" not in options  # the paper's values
+
+
+def test_a_figure_laid_out_once_is_the_image_savefig_lays_out_twice(tmp_path):
+    """style.save lays a figure out once before saving; matplotlib's own savefig (a hidden pass, then the image,
+    the layout engine run before each) is the oracle: the same pixels, for constrained and tight layouts with
+    titles, log axes and a legend outside the axes."""
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    from tsm_pipeline.report.style import report_style, save
+
+    def figure(layout: str):
+        fig, axes = plt.subplots(2, 2, layout=layout)
+        t = np.linspace(0.0, 9.0, 2000)
+        for i, ax in enumerate(axes.flat):
+            ax.semilogy(t, np.exp(-t) * (i + 1) + 1e-9, label=f"run {i}")
+            ax.set_title(f"panel {i}: $\\|e^e\\|$ [m]")
+            ax.set_xlabel("t [s]")
+        fig.suptitle("a suptitle")
+        if layout == "constrained":
+            fig.legend(*axes[0, 0].get_legend_handles_labels(), loc="outside lower center")
+        return fig
+
+    for layout in ("constrained", "tight"):
+        with report_style():
+            save(figure(layout), tmp_path / "once", layout)
+            fig = figure(layout)
+            fig.savefig(tmp_path / f"{layout}_twice.png")
+            plt.close(fig)
+        once, twice = mpimg.imread(tmp_path / "once" / f"{layout}.png"), mpimg.imread(tmp_path / f"{layout}_twice.png")
+        assert once.shape == twice.shape and np.array_equal(once, twice), layout

@@ -49,9 +49,12 @@ SECTIONS: dict[str, Callable[[Context], list[Block]]] = {
 }
 # The parts of each paper study's section generated from its structure (``studies.PARTS``; every other study
 # gets them all): Figs 2-11 are the experiments' time series, and the objective ablation's figure has the
-# X_hat error as its numeric axis.
+# X_hat error as its numeric axis. The benchmarks' Monte Carlo part has a box figure and a table per scenario;
+# their scenarios are a zip whose fields do not determine each other column by column (a set point has no
+# radius), so the structure would draw the same five points once against each trajectory field.
 GENERATED = {"exp1": {"points", "extra"}, "exp2": {"points", "extra"}, "exp3": {"points", "extra"},
-             "as_printed": {"points", "extra"}, "ablation_objective": {"points", "heatmap", "extra"}}
+             "as_printed": {"points", "extra"}, "ablation_objective": {"points", "heatmap", "extra"},
+             "benchmark": {"extra"}, "benchmark_full": {"extra"}}
 
 
 @dataclass

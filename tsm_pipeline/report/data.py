@@ -81,7 +81,8 @@ def complete_index(idx: pd.DataFrame) -> pd.DataFrame:
     (missing where no run has it, e.g. in a store that lists study members but holds no run yet), and
     every run's metric windows (the paper's where a run predates the ``metrics`` section)."""
     missing = [c for c in (*META_FIELDS, *METRIC_COLUMNS) if c not in idx.columns]
-    idx = idx.assign(**dict.fromkeys(missing, np.nan)) if missing else idx
+    if missing:  # one frame of them, not a column at a time (pandas warns of a fragmented frame)
+        idx = pd.concat([idx, pd.DataFrame(np.nan, index=idx.index, columns=missing)], axis=1)
     present = {c: idx[c].fillna(v) for c, v in WINDOW_COLUMNS.items() if c in idx}
     absent = {c: v for c, v in WINDOW_COLUMNS.items() if c not in idx}
     idx = idx.copy().assign(**present) if present else idx  # columns keep their place in the index

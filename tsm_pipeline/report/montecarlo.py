@@ -87,13 +87,17 @@ def scenarios(df: pd.DataFrame, st: Structure) -> tuple[pd.Series, Table | None]
     return keys.map(names), Table(list(dict.fromkeys(columns)), rows, caption, key="scenarios")
 
 
-def _pairs(df: pd.DataFrame, a: str, b: str, metric: str) -> tuple[np.ndarray, np.ndarray]:
-    """``metric`` of controllers ``a`` and ``b`` on the same samples (NaN where a run did not complete)."""
-    def by_sample(label: str) -> pd.Series:
-        rows = df[df["label"] == label]
-        return rows[metric].astype(float).where(rows["status"] == "ok").groupby(rows["replicate"]).first()
+def samples(df: pd.DataFrame, metrics: list[str]) -> dict[str, pd.DataFrame]:
+    """Per controller label: ``metrics`` sample by sample (indexed by replicate), NaN where a run did not complete."""
+    values = df[metrics].astype(float)  # a copy
+    values.loc[(df["status"] != "ok").to_numpy()] = np.nan
+    return {label: values.loc[rows.index].groupby(rows["replicate"]).first()
+            for label, rows in df.groupby("label", sort=False)}
 
-    sa, sb = by_sample(a), by_sample(b)
+
+def _pairs(by: dict[str, pd.DataFrame], a: str, b: str, metric: str) -> tuple[np.ndarray, np.ndarray]:
+    """``metric`` of controllers ``a`` and ``b`` on the same samples (``by``: ``samples`` of one scenario)."""
+    sa, sb = by[a][metric], by[b][metric]
     common = sa.index.intersection(sb.index)
     return sa[common].to_numpy(float), sb[common].to_numpy(float)
 
@@ -137,12 +141,12 @@ def differences_table(df: pd.DataFrame, scen: pd.Series, reference: str, key: st
     heads = {m: metric_header(m, df) for m in HEADLINE}
     rows = []
     for scenario in dict.fromkeys(scen):
-        rows_s = df[scen == scenario]
-        for label in dict.fromkeys(rows_s["label"]):
+        by = samples(df[scen == scenario], list(HEADLINE))
+        for label in by:
             if label == reference:
                 continue
             row = {"scenario": scenario, "difference": f"{label} minus {reference}"}
-            row.update({heads[m]: paired_difference(*_pairs(rows_s, label, reference, m)) for m in HEADLINE})
+            row.update({heads[m]: paired_difference(*_pairs(by, label, reference, m)) for m in HEADLINE})
             rows.append(row)
     return Table(["scenario", "difference", *heads.values()], rows,
                  f"Paired differences against {reference}, sample by sample on the same draws: the mean difference "
@@ -156,9 +160,10 @@ def scorecard(df: pd.DataFrame, scen: pd.Series, key: str) -> Table:
     95 % interval excludes 0)."""
     rows = []
     bad = failed(df)
+    per_scenario = {scenario: df[scen == scenario] for scenario in dict.fromkeys(scen)}
+    by = {scenario: samples(g, list(HEADLINE)) for scenario, g in per_scenario.items()}
     for m in HEADLINE:
-        for scenario in dict.fromkeys(scen):
-            g = df[scen == scenario]
+        for scenario, g in per_scenario.items():
             never = ~bad[g.index].groupby(g["label"], sort=False).any()
             means = g[g["label"].isin(never[never].index)].groupby("label", sort=False)[m].mean().sort_values()
             row = {"metric": metric_header(m, df), "scenario": scenario}
@@ -169,7 +174,7 @@ def scorecard(df: pd.DataFrame, scen: pd.Series, key: str) -> Table:
             row.update({"best": best, "best mean": float(means.iloc[0])})
             if len(means) > 1:
                 second = means.index[1]
-                iv = paired_difference(*_pairs(g, best, second, m))
+                iv = paired_difference(*_pairs(by[scenario], best, second, m))
                 row.update({"runner-up": second, "best minus runner-up": iv,
                             "significant": "yes" if iv.n >= 2 and iv.excludes(0.0) else "no"})
             rows.append(row)
@@ -190,12 +195,13 @@ def verdict(iv: Interval) -> str:
 def claims_table(df: pd.DataFrame, scen: pd.Series, key: str) -> Table | None:
     """The paper's claims whose two controllers the study has, re-stated per scenario over the samples."""
     labels = set(df["label"])
+    claims = [c for c in CLAIMS if c.better in labels and c.worse in labels]
+    metrics = list(dict.fromkeys(c.metric for c in claims))
+    by = {scenario: samples(df[scen == scenario], metrics) for scenario in dict.fromkeys(scen)} if claims else {}
     rows = []
-    for c in CLAIMS:
-        if c.better not in labels or c.worse not in labels:
-            continue
-        for scenario in dict.fromkeys(scen):
-            iv = paired_difference(*_pairs(df[scen == scenario], c.better, c.worse, c.metric))
+    for c in claims:
+        for scenario in by:
+            iv = paired_difference(*_pairs(by[scenario], c.better, c.worse, c.metric))
             rows.append({"claim": c.claim, "where": c.source, "scenario": scenario,
                          "paired difference": f"{c.better} minus {c.worse}, {metric_header(c.metric, df)}: "
                                               + _diff_text(iv), "verdict": verdict(iv), "_interval": iv})
@@ -232,6 +238,8 @@ def montecarlo_blocks(ctx: Context, name: str, df: pd.DataFrame) -> list[Block]:
         return []
     st = ctx.structure(name)
     scen, scen_table = scenarios(df, st)
+    # what the statistics read (row selections then copy these columns only, not the whole configuration)
+    df = df[[c for c in df.columns if c in ("label", "status", "replicate") or c.startswith("metrics.")]]
     labels = list(dict.fromkeys(df["label"]))
     reference = C45 if C45 in labels else labels[0]
     sample = spec["sample"]

@@ -161,8 +161,10 @@ def metric_lines(df: pd.DataFrame, st: Structure, axis: Param, metrics: list[str
     keys = pd.Series(list(zip(*(values for _, values in parts), strict=True)), index=df.index) if parts else \
         pd.Series([()] * len(df), index=df.index)
     floors = {m: FLOOR_OF[m] for m in metrics if FLOOR_OF.get(m) in df and df[FLOOR_OF[m]].notna().any()}
+    df = df[list(dict.fromkeys(["status", *metrics, *floors.values()]))]  # row selections copy only these columns
     lines = []
-    for i, key in enumerate(dict.fromkeys(keys)):
+    unique = list(dict.fromkeys(keys))
+    for i, key in enumerate(unique[:MAX_LINES]):  # the lines drawn; the rest are only counted
         rows = df[keys == key]
         label = ", ".join(str(v) if name == "case" else f"{name} = {v}"
                           for (name, _), v in zip(parts, key, strict=True)) or "all runs"
@@ -179,7 +181,7 @@ def metric_lines(df: pd.DataFrame, st: Structure, axis: Param, metrics: list[str
         for m, col in floors.items():  # the perfect tracker of this line's runs, at each x
             line["floor"][m] = rows[col].groupby(x[rows.index]).mean().reindex(xs).to_numpy(float)
         lines.append(line)
-    return lines[:MAX_LINES], categories, max(len(lines) - MAX_LINES, 0)
+    return lines, categories, len(unique) - len(lines)
 
 
 CASE = Param("case", ("case",), "", False, False)  # the cases as a categorical axis, for replicates at one point
