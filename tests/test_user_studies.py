@@ -78,6 +78,17 @@ def test_validate_warns_when_a_window_ends_before_the_run_and_when_replicates_ar
     assert study_warnings(noisy, noisy.expand()) == []
 
 
+
+@pytest.mark.parametrize(("series", "warned"), [(["q"], True), ("none", True), (["e"], False), ("all", False)])
+def test_validate_warns_when_a_report_timeseries_figure_needs_a_series_the_runs_do_not_store(series, warned):
+    s = Study(name="r", base={**short(0.3), "metrics": {"torque_window": [0, 0.3], "error_window": [0, 0.3]},
+                              "recording": {"series": series}},
+              report=[{"y": "ee_norm", "kind": "timeseries"}, {"y": "metrics.max_abs_ee", "x": "case", "kind": "box"}])
+    warnings = study_warnings(s, s.expand())
+    hit = [w for w in warnings if w.startswith("report[0] draws ee_norm against t from the series ['e']")]
+    assert bool(hit) == warned, warnings
+    assert not any(w.startswith("report[1]") for w in warnings)
+
 # --- seeds and vector elements ------------------------------------------------------------------
 
 
@@ -240,6 +251,53 @@ def test_unchanged_figures_are_taken_from_the_published_folder_and_changed_ones_
     pdf = render(changed, tmp_path / "pdf", pdf=True, processes=1, previous=stage)
     assert sorted(pdf.drawn) == ["a", "b"]  # no PDF there yet: drawn
     assert (tmp_path / "pdf" / "a.pdf").is_file()
+
+
+_KILLED_REPORT = """
+import os, sys, time
+from pathlib import Path
+from tsm_pipeline.report.render import FigureJob, render
+
+def slow(stem):
+    print(os.getpid(), flush=True)  # the drawing process says who it is, then outlasts any test
+    time.sleep(600)
+
+render([FigureJob(stem, slow, (stem,)) for stem in "abcd"], Path(sys.argv[1]), processes=2)
+"""
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f"/proc/{pid}/stat") as f:  # a zombie has exited
+        return f.read().split(") ")[-1][0] != "Z"
+
+
+def test_no_drawing_process_outlives_a_report_killed_with_sigkill(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-c", _KILLED_REPORT, str(tmp_path)], stdout=subprocess.PIPE, text=True)
+    pids = []
+    try:
+        pids = [int(proc.stdout.readline()) for _ in range(2)]  # both drawing processes are drawing
+        os.kill(proc.pid, signal.SIGKILL)  # no clean-up runs in the report's process
+        proc.wait()
+        deadline = time.monotonic() + 30
+        while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not any(_alive(p) for p in pids)
+    finally:
+        for pid in [proc.pid, *pids]:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
 
 
 # --- the shipped examples -----------------------------------------------------------------------

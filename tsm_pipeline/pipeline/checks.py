@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+from ..sim.result import SERIES
+from .reportspec import TIMESERIES_NORMS
 from .study import PlannedRun, Study
+
+_SERIES_OF_COLUMN = {c: s.name for s in SERIES[1:] for c in s.columns}  # e1 -> e, v_peak -> v_peak
 
 
 def study_warnings(study: Study, runs: list[PlannedRun]) -> list[str]:
@@ -22,4 +26,22 @@ def study_warnings(study: Study, runs: list[PlannedRun]) -> list[str]:
             out.append(f"metrics.{name} = [{a:g}, {b:g}] s ends before simulation.t_final = {t_final:g} s in "
                        f"{len(short)} of {len(runs)} runs, so those metrics leave out the last {t_final - b:g} s; "
                        f"set metrics.{name}: [{a:g}, {t_final:g}] if the end of the run matters")
+    out += _unstored_series(study, runs)
+    return out
+
+
+def _unstored_series(study: Study, runs: list[PlannedRun]) -> list[str]:
+    """A ``report:`` timeseries figure whose series some runs' ``recording.series`` leaves out (the report skips it)."""
+    out = []
+    for i, fig in enumerate(study.report):
+        if fig.kind != "timeseries":
+            continue
+        columns = TIMESERIES_NORMS[fig.y][0] if fig.y in TIMESERIES_NORMS else (fig.y,)
+        needed = list(dict.fromkeys(_SERIES_OF_COLUMN[c] for c in columns if c in _SERIES_OF_COLUMN))
+        series = [run.config.recording.series for run in runs]
+        short = [kept for kept in series if kept != "all" and (kept == "none" or not set(needed) <= set(kept))]
+        if needed and short:
+            out.append(f"report[{i}] draws {fig.y} against t from the series {needed}, but recording.series leaves "
+                       f"{'it' if len(needed) == 1 else 'them'} out in {len(short)} of {len(runs)} runs, so the "
+                       f"report skips that figure; add {needed} to recording.series (or drop the figure)")
     return out

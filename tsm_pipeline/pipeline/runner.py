@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import contextlib
-import ctypes
 import math
 import multiprocessing
 import os
@@ -39,6 +38,7 @@ from ..sim.result import SERIES
 from ..sim.simulate import simulate
 from ..store import COMPLETE, ResultStore
 from ..store.writer import pack
+from .lifetime import die_with_parent
 from .progress import Progress, duration
 from .provenance import git_commit, package_version
 from .study import PlannedRun
@@ -184,39 +184,13 @@ def failed_record(run: PlannedRun, error: str, tb: str | None = None) -> dict[st
             "package_version": package_version(), "git_commit": git_commit(), "arrays": {}, "metrics": {}}
 
 
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 NO_MAIN_GUARD_EXIT = 86  # exit code of a spawn worker that re-imported a script calling run_planned unguarded
 
 
 def _worker_init(parent: int) -> None:
     # Ctrl-C reaches the whole process group; the parent decides what happens to running runs.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _die_with_parent(parent)
-
-
-def _die_with_parent(parent: int) -> None:
-    """End this worker when the parent process ``parent`` dies, even by kill -9.
-
-    Linux: the kernel sends SIGKILL (prctl PR_SET_PDEATHSIG), at once and also while the worker is in
-    compiled code. Elsewhere a daemon thread polls the parent pid (it runs between runs only: the
-    compiled loop holds the GIL). A dead worker also closes its copy of the resource tracker's pipe,
-    which is what lets the tracker exit.
-    """
-    try:
-        libc = ctypes.CDLL(None, use_errno=True)
-        armed = libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
-    except (OSError, AttributeError):
-        armed = False
-    if os.getppid() != parent:  # the parent died before the signal was armed
-        os._exit(1)
-    if not armed:
-        threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="tsm-parent-watch").start()
-
-
-def _watch_parent(parent: int) -> None:
-    while os.getppid() == parent:
-        time.sleep(0.5)
-    os._exit(1)
+    die_with_parent(parent)
 
 
 def _ping() -> int:

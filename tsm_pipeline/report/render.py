@@ -7,8 +7,8 @@ text) alone. ``render`` then
 - hashes each job's inputs (the draw function's name, its arguments' bytes, and the source of this
   package's report modules, so a code change redraws everything) and skips a figure whose PNG (and
   PDF, if asked for) exists with the same hash in ``figures/.inputs.json``;
-- draws the others in a process pool (forked after every input was read: no HDF5 file is open) or,
-  for a few figures, in this process.
+- draws the others in a process pool (forked after every input was read: no HDF5 file is open; each
+  process ends with this one, even after kill -9) or, for a few figures, in this process.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.ticker import NullLocator
 
+from ..pipeline.lifetime import die_with_parent
 from .style import report_style, save
 
 MANIFEST = ".inputs.json"
@@ -174,7 +175,8 @@ def render(jobs: list[FigureJob], fig_dir: Path, pdf: bool = False, processes: i
     if workers > 1 and len(todo) >= 4:  # a pool pays off only for a few figures or more
         stats.processes = workers
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method)) as pool:
+        with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
+                                    initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
             stats.drawn = list(pool.map(_draw, todo, [fig_dir] * len(todo), [pdf] * len(todo)))
     else:
         stats.drawn = [_draw(job, fig_dir, pdf) for job in todo]
