@@ -10,10 +10,11 @@ MAIN_STUDIES := exp1 exp2 exp3 as_printed ablation_epsilon ablation_objective ab
 
 .PHONY: report report-all test test-fast bench mutate lint clean
 
-# The venv installs with uv (from PyPI): the same packages as pip, resolved the same way, in a quarter of the
-# time on a fresh machine (23 s instead of 93 s for the main install, measured). Where uv cannot be installed,
-# pip does it all.
-INSTALL = if [ -x $(BIN)/uv ]; then $(BIN)/uv pip install -q --python $(BIN)/python $(1); \
+# The venv installs with uv (from PyPI): the same packages as pip, in half the time on a fresh machine (43 s
+# instead of 93 s for the main install, measured). --compile-bytecode as pip does: without .pyc files (and with
+# PYTHONDONTWRITEBYTECODE set) every interpreter compiled numpy, pandas and matplotlib again, 10 s of imports
+# instead of 4. Where uv cannot be installed, pip does it all.
+INSTALL = if [ -x $(BIN)/uv ]; then $(BIN)/uv pip install -q --compile-bytecode --python $(BIN)/python $(1); \
 	else $(BIN)/python -m pip install -q $(1); fi
 
 $(BIN)/python:
