@@ -3,7 +3,7 @@
     python benchmarks/bench_parallel.py [SPEC ...] [--jobs 1 2]
 
 Runs ``tsm run SPEC ... --jobs N`` in a fresh interpreter into a fresh temporary store for each N
-(default specs: every study in experiments/, the 109 runs of ``make report``), with a warm numba
+(default specs: the studies of ``make report``, MAIN_STUDIES in the Makefile), with a warm numba
 cache (a short warm-up run first), and prints the wall time, runs per second and the speed-up over
 the first N. The target is >= 1.85x for --jobs 2 on 2 cores. The machine is shared: the load
 average is printed before and after each run; measure at a quiet moment.
@@ -22,6 +22,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TSM = Path(sys.executable).with_name("tsm")
+MAIN_STUDIES = re.search(r"^MAIN_STUDIES := (.+)$", (ROOT / "Makefile").read_text(), re.M).group(1).split()
 
 
 def _load() -> str:
@@ -47,8 +48,7 @@ def count_runs(specs: list[str], store: Path) -> int:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("specs", nargs="*", default=sorted(str(p.relative_to(ROOT)) for p in (ROOT / "experiments").glob(
-        "*.yaml") if p.name != "paper_base.yaml"))
+    ap.add_argument("specs", nargs="*", default=[f"experiments/{name}.yaml" for name in MAIN_STUDIES])
     ap.add_argument("--jobs", type=int, nargs="+", default=[1, 2])
     args = ap.parse_args()
     with tempfile.TemporaryDirectory(prefix="bench-parallel-") as tmp:
