@@ -335,9 +335,13 @@ KILL_POINTS = [("commit", 64, 2, 2), ("shard", 64, 2, 2), ("shard-written", 64, 
                ("catalogue", 0, 2, 2), ("catalogue-written", 0, 2, 2), ("catalogue-replaced", 0, 2, 2),
                ("catalogue", 1, 2, 3), ("catalogue-replaced", 1, 2, 3), ("log-pruned", 1, 1, 3)]
 PUBLISHED = {"log-renamed", "catalogue-replaced", "log-pruned"}  # the killed commit is on disk already
+# One point of each file the commit writes stays in the fast loop; every point runs with the slow tests (CI).
+FAST_POINTS = {("shard", 64, 2, 2), ("log-renamed", 64, 1, 2), ("catalogue-replaced", 1, 2, 3)}
 
 
-@pytest.mark.parametrize(("point", "max_log", "hit", "nth"), KILL_POINTS, ids=lambda v: str(v))
+@pytest.mark.parametrize(("point", "max_log", "hit", "nth"),
+                         [p if p in FAST_POINTS else pytest.param(*p, marks=pytest.mark.slow) for p in KILL_POINTS],
+                         ids=lambda v: str(v))
 def test_kill_9_during_a_commit_never_corrupts_committed_runs(tmp_path, point, max_log, hit, nth):
     store = ResultStore(tmp_path / "r.h5")
     fault = f"{point}:{hit}"
@@ -446,6 +450,7 @@ def _same_state(a: ResultStore, b: ResultStore) -> None:
     assert a.study_specs() == b.study_specs() and a.run_ids() == b.run_ids()
 
 
+@pytest.mark.slow
 def test_the_log_gives_the_catalogue_a_full_rewrite_gives(tmp_path):
     """The same commits into a store that rewrites its catalogue at every commit (max_log=0, the format-2
     scheme), one that only appends to its log, and one that compacts every third commit: after each
@@ -478,6 +483,7 @@ def test_the_log_gives_the_catalogue_a_full_rewrite_gives(tmp_path):
     np.testing.assert_array_equal(stores[2].timeseries(ids[2])["q1"].to_numpy(), np.full(200, 2.0))
 
 
+@pytest.mark.slow
 def test_readers_see_whole_commits_while_the_writer_compacts(tmp_path):
     """A reader polling a store that a writer subprocess commits to (compacting every other commit) sees
     only whole batches, and every run it lists resolves to its data."""
