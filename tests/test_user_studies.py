@@ -259,8 +259,8 @@ from pathlib import Path
 from tsm_pipeline.report.render import FigureJob, render
 
 def slow(stem):
-    print(os.getpid(), flush=True)  # the drawing process says who it is, then outlasts any test
-    time.sleep(600)
+    os.write(1, f"{os.getpid()}\\n".encode())  # one write: the two processes' lines cannot interleave (print's can)
+    time.sleep(600)  # then outlast any test
 
 render([FigureJob(stem, slow, (stem,)) for stem in "abcd"], Path(sys.argv[1]), processes=2)
 """
@@ -287,7 +287,13 @@ def test_no_drawing_process_outlives_a_report_killed_with_sigkill(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", _KILLED_REPORT, str(tmp_path)], stdout=subprocess.PIPE, text=True)
     pids = []
     try:
-        pids = [int(proc.stdout.readline()) for _ in range(2)]  # both drawing processes are drawing
+        while len(pids) < 2:  # both drawing processes are drawing (a fresh home may print other lines first)
+            line = proc.stdout.readline()
+            if not line:
+                break
+            if line.strip().isdigit():
+                pids.append(int(line))
+        assert len(pids) == 2, "the report ended before both drawing processes started"
         os.kill(proc.pid, signal.SIGKILL)  # no clean-up runs in the report's process
         proc.wait()
         deadline = time.monotonic() + 30
