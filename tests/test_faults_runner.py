@@ -171,6 +171,9 @@ def comparable(store: ResultStore):
 @pytest.mark.slow
 def test_two_tsm_runs_on_one_store_never_interleave(tmp_path):
     a, b = write_spec(tmp_path, "a"), write_spec(tmp_path, "b")
+    # the first run must still hold the lock when the queued one starts (after the second's start-up): 1 s runs
+    # let it finish first on a fresh clone
+    a.write_text(a.read_text().replace("t_final: 1.0", "t_final: 3.0"))
     b.write_text(b.read_text().replace("t_final: 1.0", "t_final: 0.5"))
     serial = tmp_path / "serial.h5"
     for spec in (a, b):
