@@ -69,8 +69,8 @@ def child(store: str, out: str, studies: list[str], jobs: int | None, pdf: bool)
             return stats
         return wrapper
 
-    if hasattr(build_mod, "Renderer"):  # figures drawn while the sections are built: time the wait at the end
-        build_mod.Renderer.finish = timed(build_mod.Renderer.finish)
+    if hasattr(build_mod, "Drawing"):  # figures drawn while the sections are built: time the wait at the end
+        build_mod.Drawing.finish = timed(build_mod.Drawing.finish)
     else:  # figures drawn after the sections
         build_mod.render = timed(build_mod.render)
     report = build_mod.build(store, out, studies, pdf=pdf, processes=jobs)

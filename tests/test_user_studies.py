@@ -253,6 +253,27 @@ def test_unchanged_figures_are_taken_from_the_published_folder_and_changed_ones_
     assert (tmp_path / "pdf" / "a.pdf").is_file()
 
 
+def test_figures_are_drawn_while_the_sections_go_on_from_the_inputs_they_were_asked_with(tmp_path):
+    """A figure asked for is drawn before the report is finished (the drawing overlaps the sections), and from
+    its inputs as they were when it was asked for: a section that changes an array afterwards changes nothing."""
+    import time
+
+    from tsm_pipeline.report.render import Drawing
+
+    y = np.arange(5.0)
+    with Drawing(tmp_path / "overlap", processes=2) as drawing:
+        drawing.submit(FigureJob("a", draw_line, (y, "a")))
+        y[:] = -1.0  # after the figure was asked for
+        deadline = time.monotonic() + 60
+        while not (tmp_path / "overlap" / "a.png").exists() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert (tmp_path / "overlap" / "a.png").exists(), "not drawn before finish"
+        stats = drawing.finish()
+    assert stats.drawn == ["a"] and stats.processes == 2
+    render([FigureJob("a", draw_line, (np.arange(5.0), "a"))], tmp_path / "oracle", processes=1)
+    assert (tmp_path / "overlap" / "a.png").read_bytes() == (tmp_path / "oracle" / "a.png").read_bytes()
+
+
 _KILLED_REPORT = """
 import os, sys, time
 from pathlib import Path

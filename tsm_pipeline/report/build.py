@@ -22,7 +22,7 @@ from .experiments import experiment_section
 from .findings import summary_section
 from .montecarlo import montecarlo_blocks
 from .output import publish, staging
-from .render import RenderStats, render
+from .render import Drawing, RenderStats
 from .runs import Context
 from .servo import servo_section
 from .stepsize import stepsize_section
@@ -156,14 +156,22 @@ def assemble(source: RunSource, out_dir: str | Path, studies: Sequence[str] | No
              processes: int | None = None, previous: Path | None = None) -> Report:
     """Build the report's blocks and figures from ``source`` (figures are written under out_dir/figures, PDF
     copies if ``pdf``; ``processes`` draw them and unchanged figures are taken from ``previous``, see
-    ``render.render``)."""
+    ``render.Drawing``)."""
     out = Path(out_dir)
-    ctx = Context.from_source(source, out / "figures", list(studies) if studies else None)
+    with Drawing(out / "figures", pdf, processes, previous) as drawing:
+        ctx = Context.from_source(source, out / "figures", list(studies) if studies else None, drawing)
+        blocks, present, missing = _blocks(ctx, source.path, studies)
+        stats = drawing.finish()
+    return Report(blocks, out, present, missing, list(ctx.figures), stats)
+
+
+def _blocks(ctx: Context, store_path: str, studies: Sequence[str] | None) -> tuple[list[Block], list[str], list[str]]:
+    """Every block of the report, its studies present in the store and those missing."""
     in_store = ctx.studies()
     wanted = list(studies) if studies else [*STUDY_NAMES, *(s for s in in_store if s not in STUDY_NAMES)]
     present = [s for s in wanted if s in in_store]
     missing = [s for s in wanted if s not in in_store]
-    blocks = _header(ctx, source.path, present, missing)
+    blocks = _header(ctx, store_path, present, missing)
     toc = [f"[{study_info(s).title}](#{slug(s)})" for s in present]
     if any(s in present for s in ("exp1", "exp2")):
         toc.insert(0, "[Summary: Table 1 and the paper's claims](#summary)")
@@ -172,22 +180,27 @@ def assemble(source: RunSource, out_dir: str | Path, studies: Sequence[str] | No
     if missing:
         toc.append("[Studies not in the store](#missing)")
     blocks += [Heading(2, "Contents", anchor="contents"), Bullets(toc)]
+    parts: dict[str, Callable[[], list[Block]]] = {}  # in page order
     if any(s in present for s in ("exp1", "exp2")):
-        blocks.append(Heading(2, "Summary: Table 1 and the paper's claims", anchor="summary"))
-        blocks += _guarded("summary", "The summary", lambda: summary_section(ctx))
+        parts["summary"] = lambda: [Heading(2, "Summary: Table 1 and the paper's claims", anchor="summary"),
+                                    *_guarded("summary", "The summary", lambda: summary_section(ctx))]
     for name in present:
-        blocks += _section(name, ctx)
+        parts[name] = lambda name=name: _section(name, ctx)
     if any(s in present for s in ("exp1", "exp2", "exp3")):
-        blocks.append(Heading(2, "Theorem 1's hypotheses, tested", anchor="assumptions"))
-        blocks += _guarded("assumptions", "This section", lambda: assumptions_section(ctx))
+        parts["assumptions"] = lambda: [Heading(2, "Theorem 1's hypotheses, tested", anchor="assumptions"),
+                                        *_guarded("assumptions", "This section", lambda: assumptions_section(ctx))]
+    # Built from the last part to the first: the costliest figures (Theorem 1's, the benchmark's Monte Carlo grid,
+    # the as-printed variants) are asked for first, so the drawing processes do not end on them (same pages).
+    built = {key: parts[key]() for key in reversed(parts)}
+    for key in parts:
+        blocks += built[key]
     if missing:
         known = {s.name for s in STUDIES}
         blocks += [Heading(2, "Studies not in the store", anchor="missing"),
                    Para("These studies have no run in the store. Run them, then rebuild the report with `tsm report`:"),
                    Bullets([f"`{s}`: {study_info(s).purpose} — `{study_info(s).command}`" if s in known
                             else f"`{s}`: not a known study and not in the store" for s in missing])]
-    stats = render(ctx.jobs, out / "figures", pdf=pdf, processes=processes, previous=previous)
-    return Report(blocks, out, present, missing, list(ctx.figures), stats)
+    return blocks, present, missing
 
 
 def build(store_path: str | Path, out_dir: str | Path = "reports", studies: Sequence[str] | None = None,

@@ -7,8 +7,9 @@ text) alone. ``render`` then
 - hashes each job's inputs (the draw function's name, its arguments' bytes, and the source of this
   package's report modules, so a code change redraws everything) and skips a figure whose PNG (and
   PDF, if asked for) exists with the same hash in ``figures/.inputs.json``;
-- draws the others in a process pool (forked after every input was read: no HDF5 file is open; each
-  process ends with this one, even after kill -9) or, for a few figures, in this process.
+- draws the others while the sections are still being built (``Drawing``): in a process pool forked at
+  the first figure to draw (the store opens each file per read, so none is open then; each process ends
+  with this one, even after kill -9), or in this process with ``processes=1``.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import pickle
 import shutil
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -145,6 +147,77 @@ def _reuse(stem: str, previous: Path, fig_dir: Path, pdf: bool) -> None:
             shutil.copy2(src, dst)
 
 
+class Drawing:
+    """Draws figures as the sections ask for them, so drawing overlaps the building of the sections.
+
+    ``submit`` each job when it is asked for: a job whose inputs are unchanged since the last build is
+    taken from it, a changed one goes to the pool at once (its inputs are hashed and pickled then, so a
+    later change to them has no effect); ``finish`` waits for the drawing and writes the manifest. Use it
+    as a context manager: leaving it on an error stops the pool. Arguments as for ``render``.
+    """
+
+    def __init__(self, fig_dir: Path, pdf: bool = False, processes: int | None = None,
+                 previous: Path | None = None):
+        fig_dir.mkdir(parents=True, exist_ok=True)
+        self.fig_dir, self.pdf = fig_dir, pdf
+        self.previous = fig_dir if previous is None else previous
+        self.workers = processes or min(os.cpu_count() or 1, 4)
+        self._code = code_digest()
+        self._old = _read_manifest(self.previous)
+        self._digests: dict[str, str] = {}
+        self._here: list[FigureJob] = []  # drawn in this process, by finish
+        self._futures: list[cf.Future] = []
+        self._pool: cf.ProcessPoolExecutor | None = None
+        self.stats = RenderStats()
+
+    def submit(self, job: FigureJob) -> None:
+        """Take ``job`` from the last build if its inputs are unchanged, else start drawing it."""
+        digest = self._digests[job.stem] = job_digest(job, self._code)
+        if self._old.get(job.stem) == digest and _done(self.previous, job.stem, self.pdf):
+            if self.previous != self.fig_dir:
+                _reuse(job.stem, self.previous, self.fig_dir, self.pdf)
+            self.stats.skipped.append(job.stem)
+        elif self.workers > 1:
+            self._futures.append(self._start_pool().submit(_draw_pickled, pickle.dumps(job), self.fig_dir, self.pdf))
+        else:
+            self._here.append(job)
+
+    def _start_pool(self) -> cf.ProcessPoolExecutor:
+        if self._pool is None:
+            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+            self._pool = cf.ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context(method),
+                                                initializer=die_with_parent, initargs=(os.getpid(),))
+            self.stats.processes = self.workers
+        return self._pool
+
+    def finish(self) -> RenderStats:
+        """Wait for every figure, record the input hashes in the manifest; return what was drawn and skipped."""
+        self.stats.drawn = [f.result() for f in self._futures] + [_draw(j, self.fig_dir, self.pdf) for j in self._here]
+        self.close()
+        keep = {stem: digest for stem, digest in {**self._old, **self._digests}.items()
+                if _done(self.fig_dir, stem, self.pdf)}
+        tmp = self.fig_dir / f"{MANIFEST}.tmp"
+        tmp.write_text(json.dumps(keep, indent=0, sort_keys=True), encoding="utf-8")
+        os.replace(tmp, self.fig_dir / MANIFEST)
+        return self.stats
+
+    def close(self) -> None:
+        """Stop the pool (figures not started yet are cancelled)."""
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+            self._pool = None
+
+    def __enter__(self) -> Drawing:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def _draw_pickled(job: bytes, fig_dir: Path, pdf: bool) -> str:
+    return _draw(pickle.loads(job), fig_dir, pdf)
+
+
 def render(jobs: list[FigureJob], fig_dir: Path, pdf: bool = False, processes: int | None = None,
            previous: Path | None = None) -> RenderStats:
     """Draw every job whose inputs changed since the last build; take the others from that build.
@@ -158,30 +231,7 @@ def render(jobs: list[FigureJob], fig_dir: Path, pdf: bool = False, processes: i
     previous : the published ``figures/`` folder of the last build, when ``fig_dir`` is a staging folder (see
         ``output.staging``): an unchanged figure is linked from there instead of drawn. None: ``fig_dir`` itself.
     """
-    fig_dir.mkdir(parents=True, exist_ok=True)
-    previous = fig_dir if previous is None else previous
-    code = code_digest()
-    old = _read_manifest(previous)
-    digests = {job.stem: job_digest(job, code) for job in jobs}
-    todo = []
-    for job in jobs:
-        if old.get(job.stem) != digests[job.stem] or not _done(previous, job.stem, pdf):
-            todo.append(job)
-        elif previous != fig_dir:
-            _reuse(job.stem, previous, fig_dir, pdf)
-    drawn = {job.stem for job in todo}
-    stats = RenderStats(skipped=[job.stem for job in jobs if job.stem not in drawn])
-    workers = min(processes or min(os.cpu_count() or 1, 4), len(todo))
-    if workers > 1 and len(todo) >= 4:  # a pool pays off only for a few figures or more
-        stats.processes = workers
-        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        with cf.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context(method),
-                                    initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
-            stats.drawn = list(pool.map(_draw, todo, [fig_dir] * len(todo), [pdf] * len(todo)))
-    else:
-        stats.drawn = [_draw(job, fig_dir, pdf) for job in todo]
-    keep = {stem: digest for stem, digest in {**old, **digests}.items() if _done(fig_dir, stem, pdf)}
-    tmp = fig_dir / f"{MANIFEST}.tmp"
-    tmp.write_text(json.dumps(keep, indent=0, sort_keys=True), encoding="utf-8")
-    os.replace(tmp, fig_dir / MANIFEST)
-    return stats
+    with Drawing(fig_dir, pdf, processes, previous) as drawing:
+        for job in jobs:
+            drawing.submit(job)
+        return drawing.finish()

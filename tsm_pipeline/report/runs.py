@@ -21,7 +21,7 @@ from ..config.schemas import RunConfig
 from ..store import METRIC_COLUMNS, flatten
 from .catalog import controller_labels, label_order
 from .data import CachedSource, RunSource
-from .render import FigureJob
+from .render import Drawing, FigureJob
 from .structure import Structure, infer_structure
 
 # The "as printed" switches (docs/interpretation.md): (index column, default value) -> short name.
@@ -196,7 +196,7 @@ class Context:
     runs: pd.DataFrame
     fig_dir: Path
     figures: list[str] = field(default_factory=list)  # every figure stem asked for
-    jobs: list[FigureJob] = field(default_factory=list)  # drawn by render.render once the sections are built
+    drawing: Drawing | None = None  # draws each figure asked for while the sections are built (render.Drawing)
     specs: dict[str, dict] = field(default_factory=dict)  # study -> its stored specification, if any
     _structures: dict[str, Structure] = field(default_factory=dict, repr=False)
     _studies: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False)
@@ -209,21 +209,25 @@ class Context:
 
     def figure(self, stem: str, draw: Callable[..., Any], *args: Any, **kwargs: Any) -> str:
         """Ask for the figure ``draw(*args, **kwargs)`` (a module-level function of plain data) as ``stem.png``;
-        return that name. It is drawn later, and only if its inputs changed (``render.render``)."""
+        return that name. It is drawn while the sections go on, and only if its inputs changed (``render.Drawing``).
+        """
         if stem in self.figures:
             raise ValueError(f"two figures of the report are called {stem!r}")
+        if self.drawing is None:
+            raise RuntimeError(f"figure {stem!r}: this Context was made without a drawing (Context.from_source)")
         self.figures.append(stem)
-        self.jobs.append(FigureJob(stem, draw, args, kwargs))
+        self.drawing.submit(FigureJob(stem, draw, args, kwargs))
         return f"{stem}.png"
 
     @classmethod
-    def from_source(cls, source: RunSource, fig_dir: Path, studies: list[str] | None = None) -> Context:
+    def from_source(cls, source: RunSource, fig_dir: Path, studies: list[str] | None = None,
+                    drawing: Drawing | None = None) -> Context:
         cached = source if isinstance(source, CachedSource) else CachedSource(source)
         idx = cached.index()
         if studies is not None:
             idx = idx[idx["study"].isin(studies)]
         runs = pd.concat([idx, derived_columns(idx)], axis=1)
-        return cls(cached, runs.reset_index(drop=True), fig_dir, specs=cached.study_specs())
+        return cls(cached, runs.reset_index(drop=True), fig_dir, specs=cached.study_specs(), drawing=drawing)
 
     def study(self, name: str) -> pd.DataFrame:
         """Rows of one study, in the paper's controller order (computed once; do not modify it in place)."""
