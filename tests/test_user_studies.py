@@ -345,3 +345,24 @@ def test_the_example_studies_validate_and_vary_what_they_say():
     assert all(r.config.recording.stored_series() == () and not r.config.recording.diagnostics for r in mc)
     frame = pd.DataFrame([r.params for r in runs["gain_grid"]])
     assert frame.drop_duplicates().shape == (9, 2)
+
+
+def test_a_zip_whose_fields_are_not_one_to_one_is_described_as_one_zip():
+    """A zip of scenarios (two circles that differ in omega only, a set point without radius or omega) is split
+    into several axes by the structure, which reads columns one by one; the description names the zip of the
+    spec and its number of points instead of listing those axes."""
+    from tsm_pipeline.report.structure import infer_structure
+    from tsm_pipeline.report.studies import describe
+
+    nan = float("nan")
+    df = pd.DataFrame({"case": ["a"] * 3 + ["b"] * 3, "status": "ok",
+                       "trajectory.kind": ["circle", "circle", "setpoint"] * 2,
+                       "trajectory.radius": [0.15, 0.15, nan] * 2, "trajectory.omega": [1.0, 2.0, nan] * 2,
+                       "trajectory.point[0]": [nan, nan, 0.55] * 2, "trajectory.point[1]": [nan, nan, 0.4] * 2})
+    spec = {"zip": [{"trajectory": [{"kind": "circle"}, {"kind": "circle", "omega": 2.0},
+                                    {"kind": "setpoint", "point": [0.55, 0.4]}]}]}
+    st = infer_structure(df, spec)
+    assert len(st.axes) > 1  # what the structure makes of it
+    text = describe("s", df, st, spec)
+    assert "a zip of 3 points over `trajectory`" in text and "axis `trajectory" not in text
+    assert "axis `trajectory" in describe("s", df, st, None)  # without the spec: the axes, as read

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..config.fields import split_element
 from ..pipeline.reportspec import TIMESERIES_NORMS, FigureSpec
 from .catalog import OKABE_ITO
 from .data import group, unless_unstored
@@ -64,7 +65,16 @@ def describe(name: str, df: pd.DataFrame, st: Structure, spec: dict[str, Any] | 
     parts = [f"{len(cases)} case(s) ({', '.join(f'`{c}`' for c in cases)})"]
     if st.case_params:
         parts[-1] += " differing in " + ", ".join(f"`{p.name}`" for p in st.case_params)
+    zips = _zip_groups(st, spec)
     for p in st.axes:
+        paths = zips.get(p.name)
+        if paths is not None:  # one zip whose fields are several axes: said once, at its first axis
+            if p is next(a for a in st.axes if zips.get(a.name) is paths):
+                cols = [c for a in st.axes if zips.get(a.name) is paths for c in a.columns]
+                n = int(df.groupby("case", sort=False)[cols].apply(lambda g: len(g.drop_duplicates())).max())
+                parts.append(f"a zip of {n} points over {', '.join(f'`{path}`' for path in paths)} (varied "
+                             "together, though not one to one field by field)")
+            continue
         n = p.values(df).map(value_text).nunique()
         what = "logarithmic" if p.log else ("numeric" if p.numeric else "categorical")
         with_ = f", varied with {', '.join(f'`{c}`' for c in p.companions)}" if p.companions else ""
@@ -85,6 +95,25 @@ def describe(name: str, df: pd.DataFrame, st: Structure, spec: dict[str, Any] | 
             + ("" if st.axes else " It has no axis within a case" + (", so its figure compares the cases."
                                                                             if st.replicated and len(cases) > 1
                                                                             else ", so it has no figure against one.")))
+
+
+def _zip_groups(st: Structure, spec: dict[str, Any] | None) -> dict[str, list[str]]:
+    """Axis name -> the paths of the spec's zip that varies it, for each zip that covers two axes or more.
+
+    The structure splits a zip into axes wherever its fields do not determine each other column by column
+    (the benchmark's five scenarios: a set point has no radius, two circles differ only in omega); the
+    description names the zip instead.
+    """
+    def varies(path: str, column: str) -> bool:
+        return column == path or column.startswith(path + ".") or split_element(column)[0] == path
+
+    out: dict[str, list[str]] = {}
+    for zipped in (spec or {}).get("zip", []):
+        paths = list(zipped)
+        axes = [a.name for a in st.axes if any(varies(path, c) for path in paths for c in (*a.columns, *a.companions))]
+        if len(axes) > 1:
+            out.update(dict.fromkeys(axes, paths))
+    return out
 
 
 # --- replicate statistics --------------------------------------------------------------------
