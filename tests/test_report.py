@@ -237,7 +237,7 @@ def test_derived_columns_from_the_index_match_the_configurations(store_path):
 def test_a_figure_laid_out_once_is_the_image_savefig_lays_out_twice(tmp_path):
     """style.save lays a figure out once before saving; matplotlib's own savefig (a hidden pass, then the image,
     the layout engine run before each) is the oracle: the same pixels, for constrained and tight layouts with
-    titles, log axes and a legend outside the axes."""
+    titles, log axes and a legend outside the axes; only the PNG's compression differs (faster, larger file)."""
     import matplotlib.image as mpimg
     import matplotlib.pyplot as plt
 
@@ -263,3 +263,4 @@ def test_a_figure_laid_out_once_is_the_image_savefig_lays_out_twice(tmp_path):
             plt.close(fig)
         once, twice = mpimg.imread(tmp_path / "once" / f"{layout}.png"), mpimg.imread(tmp_path / f"{layout}_twice.png")
         assert once.shape == twice.shape and np.array_equal(once, twice), layout
+        assert (tmp_path / "once" / f"{layout}.png").stat().st_size > (tmp_path / f"{layout}_twice.png").stat().st_size

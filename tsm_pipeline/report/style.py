@@ -40,6 +40,9 @@ RC = {
 WIDE = (7.2, 3.6)
 TALL = (6.4, 5.0)
 GRID = (9.6, 6.4)
+# zlib level of the PNGs: the same pixels as PIL's default 6 in 60 % of its encoding time, files 7 % larger
+# (measured on the paper's 30 figures: 1.36 s vs 0.79 s of CPU, 3.35 vs 3.60 MB)
+PNG_COMPRESSION = 3
 
 
 @contextmanager
@@ -53,7 +56,7 @@ def save(fig, figures_dir: Path, stem: str, pdf: bool = False) -> str:
     """Write ``stem.png`` (and ``stem.pdf`` if asked) under ``figures_dir``; return the PNG's name."""
     figures_dir.mkdir(parents=True, exist_ok=True)
     freeze_layout(fig)
-    fig.savefig(figures_dir / f"{stem}.png")
+    fig.savefig(figures_dir / f"{stem}.png", pil_kwargs={"compress_level": PNG_COMPRESSION})
     if pdf:
         fig.savefig(figures_dir / f"{stem}.pdf")
     plt.close(fig)
