@@ -197,6 +197,20 @@ def test_table_round_trip_with_constants_missing_values_and_promotion(tmp_path):
     assert df["k"].tolist() == ["same"] * 5 and df["n"].tolist() == [4] * 5 and df["n"].dtype == np.int64
 
 
+def test_a_column_kind_decided_per_type_is_the_kind_of_every_value():
+    """Table.append decides a column's kind once per type of value (table._kinds); the oracle is the kind of
+    each value alone (table._kind), on every mix of the types a catalogue row holds."""
+    from itertools import combinations
+
+    from tsm_pipeline.store.table import _kind, _kinds
+
+    values = [None, pd.NA, True, np.bool_(False), 3, -(2**63), 2**63, np.int64(7), np.int32(-2), 1.5,
+              np.float32(2.5), float("nan"), "x", [1, 2], {"a": 1}]
+    for k in (1, 2, 3):
+        for mix in combinations(values, k):
+            assert _kinds(list(mix) * 2) == {_kind(v) for v in mix} - {None}, mix
+
+
 def test_a_run_is_invisible_until_its_commit(tmp_path):
     store = ResultStore(tmp_path / "r.h5")
     commit(store, [fake_record(0)])

@@ -18,6 +18,7 @@ import json
 import os
 import socket
 import time
+from collections.abc import Collection
 from pathlib import Path
 from typing import Any
 
@@ -122,15 +123,14 @@ class Snapshot:
     def runs_table(self) -> Table:
         base = self.base_runs
         if self.replaced and base.n:
-            keep = ~np.isin(np.asarray(base.column("run_id"), object), list(self.replaced))
+            keep = _not_in(base.column("run_id"), self.replaced)
             base = base.take(np.flatnonzero(keep))
         return base.append(list(self.added.values()))
 
     def members_table(self) -> Table:
         base = self.base_members
         if base.n and (self.studies or self.dropped):
-            keep = (~np.isin(np.asarray(base.column("study"), object), list(self.studies))
-                    & ~np.isin(np.asarray(base.column("run_id"), object), list(self.dropped)))
+            keep = _not_in(base.column("study"), self.studies) & _not_in(base.column("run_id"), self.dropped)
             base = base.take(np.flatnonzero(keep))
         return base.append([{"run_id": rid, "study": study, "case": case, "replicate": rep}
                             for study, (g, rows) in self.studies.items() for rid, case, rep in rows
@@ -153,6 +153,12 @@ class Snapshot:
         out = {rid: shard for rid, shard in self._base_shard.items() if rid not in self.replaced}
         out.update({rid: row["shard"] for rid, row in self.added.items()})
         return out
+
+
+def _not_in(values: list[Any], names: Collection[str]) -> np.ndarray:
+    """Boolean mask: which ``values`` are not in ``names`` (a hash lookup each: np.isin on object arrays sorts
+    them, 0.2 s for a base of 8000 run ids)."""
+    return np.fromiter((v not in names for v in values), bool, len(values))
 
 
 # --- reading --------------------------------------------------------------------------------------

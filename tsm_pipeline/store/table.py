@@ -30,6 +30,19 @@ def _kind(value: Any) -> str | None:
     return "str"
 
 
+def _kinds(values: list[Any]) -> set[str]:
+    """``{_kind(v) for v in values} - {None}``, decided once per type of value (an integer's kind also depends on
+    its size, so integers are looked at one by one): the catalogue appends ~10^6 values at 10^4 runs."""
+    kinds: set[str] = set()
+    for tp in set(map(type, values)):
+        if issubclass(tp, (int, np.integer)) and not issubclass(tp, (bool, np.bool_)):
+            kinds.update(_kind(v) for v in values if type(v) is tp)
+        else:
+            kinds.add(_kind(next(v for v in values if type(v) is tp)))
+    kinds.discard(None)
+    return kinds
+
+
 class _Column:
     """One typed column. f8: NaN is missing; i8: ``valid`` mask; b1: int8 with -1 missing; str: None."""
 
@@ -137,7 +150,7 @@ class Table:
         out = {}
         for name in names:
             values = [row.get(name) for row in rows]
-            kinds = {kd for kd in map(_kind, values) if kd is not None}
+            kinds = _kinds(values)
             old = self.columns.get(name)
             if old is None and not kinds:
                 kinds = {"f8"}
