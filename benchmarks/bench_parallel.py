@@ -10,9 +10,9 @@ rounds is the figure (the same run's wall time scatters by 5-10 % on these share
 The target is >= 1.85x for --jobs 2 on 2 cores.
 
 It first measures the machine's own ceiling for that figure: the same compiled simulation (experiment 1's
-(3.12)-(3.13) run) in one process, then in two processes at once, nothing else shared. Two processes that
+(3.12)-(3.13) run) in one process, then in two processes at once, best of 3 each. Two processes that
 share nothing but the machine slow each other down (memory, caches, the hypervisor), so ``2 x alone / both``
-bounds what any runner can reach there. The load average is printed before and after each run; measure at
+is about the most any runner can reach there. The load average is printed before and after each run; measure at
 a quiet moment.
 """
 
@@ -59,8 +59,9 @@ print(time.perf_counter() - t0)
 """
 
 
-def ceiling(repeats: int = 4) -> tuple[float, float, float]:
-    """(one process alone [s], the slower of two at once [s], 2 x alone / both): the machine's two-process scaling."""
+def ceiling(repeats: int = 4, trials: int = 3) -> tuple[float, float, float]:
+    """(one process alone [s], the slower of two at once [s], 2 x alone / both): the machine's two-process scaling,
+    each time the best of ``trials`` (a single trial scattered from 1.5x to 1.9x within minutes)."""
     def start():
         return subprocess.Popen([sys.executable, "-c", PROBE, str(repeats)], cwd=ROOT, stdout=subprocess.PIPE,
                                 text=True)
@@ -71,8 +72,8 @@ def ceiling(repeats: int = 4) -> tuple[float, float, float]:
             raise RuntimeError("the scaling probe failed")
         return float(out)
 
-    alone = seconds(start())
-    both = max(seconds(p) for p in [start(), start()])
+    alone = min(seconds(start()) for _ in range(trials))
+    both = min(max(seconds(p) for p in [start(), start()]) for _ in range(trials))
     return alone, both, 2 * alone / both
 
 
@@ -94,7 +95,8 @@ def main() -> None:
         n = count_runs(args.specs, Path(tmp) / "count.h5")
         before = _load()
         alone, both, ceil = ceiling()
-        print(f"# machine ceiling: one simulation process {alone:.2f} s, the slower of two at once {both:.2f} s: "
+        print(f"# machine ceiling (best of 3 each): one simulation process {alone:.2f} s, the slower of two at once "
+              f"{both:.2f} s: "
               f"two processes reach {ceil:.2f}x (load average before {before}, after {_load()})")
         print(f"# bench_parallel: tsm run {' '.join(args.specs)} ({n} runs), fresh store each time")
         ups: dict[int, list[float]] = {jobs: [] for jobs in args.jobs[1:]}
