@@ -6,7 +6,7 @@ Runs ``tsm run SPEC ... --jobs N`` in a fresh interpreter into a fresh temporary
 (default specs: the studies of ``make report``, MAIN_STUDIES in the Makefile), with a warm numba
 cache (a short warm-up run first), and prints the wall time, runs per second and the speed-up over
 the first N. With ``--rounds R`` the N alternate in order from round to round and the median speed-up of the
-rounds is the figure (the same run's wall time scatters by 5-10 % on these shared machines).
+rounds is the figure (the same run's wall time scattered by up to 40 % within an hour on these shared machines).
 The target is >= 1.85x for --jobs 2 on 2 cores.
 
 It first measures the machine's own ceiling for that figure: the same compiled simulation (experiment 1's
