@@ -65,12 +65,13 @@ def describe(name: str, df: pd.DataFrame, st: Structure, spec: dict[str, Any] | 
     parts = [f"{len(cases)} case(s) ({', '.join(f'`{c}`' for c in cases)})"]
     if st.case_params:
         parts[-1] += " differing in " + ", ".join(f"`{p.name}`" for p in st.case_params)
-    zips = _zip_groups(st, spec)
+    zips, said = _zip_groups(st, spec), set()
     for p in st.axes:
         paths = zips.get(p.name)
         if paths is not None:  # one zip whose fields are several axes: said once, at its first axis
-            if p is next(a for a in st.axes if zips.get(a.name) is paths):
-                cols = [c for a in st.axes if zips.get(a.name) is paths for c in a.columns]
+            if paths not in said:
+                said.add(paths)
+                cols = [c for a in st.axes if zips.get(a.name) == paths for c in a.columns]
                 n = int(df.groupby("case", sort=False)[cols].apply(lambda g: len(g.drop_duplicates())).max())
                 parts.append(f"a zip of {n} points over {', '.join(f'`{path}`' for path in paths)} (varied "
                              "together, though not one to one field by field)")
@@ -97,7 +98,7 @@ def describe(name: str, df: pd.DataFrame, st: Structure, spec: dict[str, Any] | 
                                                                             else ", so it has no figure against one.")))
 
 
-def _zip_groups(st: Structure, spec: dict[str, Any] | None) -> dict[str, list[str]]:
+def _zip_groups(st: Structure, spec: dict[str, Any] | None) -> dict[str, tuple[str, ...]]:
     """Axis name -> the paths of the spec's zip that varies it, for each zip that covers two axes or more.
 
     The structure splits a zip into axes wherever its fields do not determine each other column by column
@@ -107,9 +108,9 @@ def _zip_groups(st: Structure, spec: dict[str, Any] | None) -> dict[str, list[st
     def varies(path: str, column: str) -> bool:
         return column == path or column.startswith(path + ".") or split_element(column)[0] == path
 
-    out: dict[str, list[str]] = {}
+    out: dict[str, tuple[str, ...]] = {}
     for zipped in (spec or {}).get("zip", []):
-        paths = list(zipped)
+        paths = tuple(zipped)
         axes = [a.name for a in st.axes if any(varies(path, c) for path in paths for c in (*a.columns, *a.companions))]
         if len(axes) > 1:
             out.update(dict.fromkeys(axes, paths))
