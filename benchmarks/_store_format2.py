@@ -15,9 +15,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from tsm_pipeline.sim.contract import Series, by_name, width
-from tsm_pipeline.sim.diagnostics import DIAGNOSTICS
-from tsm_pipeline.sim.floor import FLOOR_METRICS
+from tsm_pipeline.sim.contract import DIAGNOSTICS, FLOOR_METRICS, Series, by_name, width
 from tsm_pipeline.sim.metrics import METRICS
 from tsm_pipeline.sim.result import SERIES
 from tsm_pipeline.store.base import _fsync

@@ -34,7 +34,7 @@ import numpy as np
 from tsm_pipeline import ResultStore
 from tsm_pipeline.config.identity import run_id
 from tsm_pipeline.config.schemas import RunConfig
-from tsm_pipeline.sim.floor import FLOOR_METRICS
+from tsm_pipeline.sim.contract import FLOOR_METRICS
 from tsm_pipeline.sim.metrics import METRICS as RUN_METRICS
 from tsm_pipeline.store import Table, flatten
 from tsm_pipeline.store.catalogue import Snapshot, compact

@@ -1,6 +1,6 @@
 """The package's layering, read from its import statements (docs/architecture.md).
 
-    model, control, sim.loop  the compiled numerical core: numpy, numba and math only
+    model, control, sim.loop  the compiled numerical core: numpy, numba and math only (and _jit_cache)
     config                    schemas and run identity
     sim                       compiling a config, the loop, the result and what is computed from it
     pipeline, store           studies and the runner; the HDF5 store
@@ -22,7 +22,9 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "tsm_pipeline"
 CORE = ("model", "control", "sim.loop")
 CORE_EXTERNAL = {"numpy", "numba", "math", "__future__", "collections"}  # collections: namedtuple records
-BELOW_PIPELINE = ("model", "control", "config", "sim", "paper", "_version")
+# model.jit imports _jit_cache before it defines the decorators: it only chooses where numba caches the kernels
+CORE_INTERNAL = (*CORE, "_jit_cache")
+BELOW_PIPELINE = ("model", "control", "config", "sim", "paper", "_version", "defaults")
 ABOVE = ("pipeline", "store", "report", "cli")
 
 
@@ -87,7 +89,7 @@ def test_the_tree_has_the_documented_subpackages():
 def test_the_numerical_core_imports_only_numpy_numba_math_and_itself(module):
     for target, internal, line in _imports(MODULES[module]):
         if internal:
-            assert _in(target, CORE), f"{module}:{line} imports tsm_pipeline.{target}, outside the core"
+            assert _in(target, CORE_INTERNAL), f"{module}:{line} imports tsm_pipeline.{target}, outside the core"
         else:
             assert target.split(".")[0] in CORE_EXTERNAL, f"{module}:{line} imports {target}"
 

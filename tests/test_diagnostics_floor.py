@@ -8,8 +8,8 @@ from tsm_pipeline.model import dynamics as dyn
 from tsm_pipeline.model import kinematics as kin
 from tsm_pipeline.model.trajectories import desired
 from tsm_pipeline.sim.compile import as_config, model_params, true_regressor
-from tsm_pipeline.sim.diagnostics import hypothesis_table
 from tsm_pipeline.sim.floor import torque_floor
+from tsm_pipeline.sim.hypotheses import hypothesis_table
 
 
 def short(t_final: float) -> dict:

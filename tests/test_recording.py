@@ -19,7 +19,7 @@ from tsm_pipeline.config.schemas import SERIES_NAMES, RunConfig
 from tsm_pipeline.pipeline.cost import run_bytes
 from tsm_pipeline.pipeline.runner import execute_run
 from tsm_pipeline.report.build import build_report
-from tsm_pipeline.sim.diagnostics import DIAGNOSTICS
+from tsm_pipeline.sim.contract import DIAGNOSTICS
 from tsm_pipeline.sim.result import SERIES
 from tsm_pipeline.store import SeriesNotStored
 

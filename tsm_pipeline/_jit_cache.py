@@ -15,7 +15,7 @@ Here every kernel of the package is cached under
   stale is loaded; clones with the same core share one directory, as the locator below keys entries
   by their path inside the package, not on disk.
 
-``tsm_pipeline/__init__.py`` imports this module before anything that defines a kernel. If numba's
+``model/jit.py`` (the decorators every kernel is defined with) imports this module first. If numba's
 cache internals change, the fallback is numba's own ``NUMBA_CACHE_DIR`` set to the same directory
 (still one per core version, but keyed by each clone's path).
 """

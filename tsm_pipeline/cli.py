@@ -20,14 +20,15 @@ import signal
 import sys
 import textwrap
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import yaml
+from .defaults import DEFAULT_REPORTS, DEFAULT_STORE
 
-from .pipeline.checks import study_warnings
-from .pipeline.cost import MAX_BYTES, MAX_SECONDS, estimate
-from .pipeline.study import PlannedRun, StudyError, expand_specs
-from .store import DEFAULT_STORE, ResultStore, StoreError
+if TYPE_CHECKING:
+    from .pipeline.study import PlannedRun
+    from .store import ResultStore
+
+# Each command imports what it needs when it runs, so that `tsm --help` and a usage error answer at once.
 
 EXIT_OK, EXIT_FAILED_RUNS, EXIT_USAGE, EXIT_INTERRUPTED = 0, 1, 2, 128 + signal.SIGINT
 EXIT_BROKEN_PIPE = 128 + signal.SIGPIPE
@@ -82,6 +83,8 @@ def _unknown(what: str, names: list[str], known, where: str, plural: str = "") -
 
 def open_store(path: str, missing_ok: bool = False) -> ResultStore:
     """The store at ``path``; a missing one is an error with the closest existing store paths."""
+    from .store import ResultStore
+
     store = ResultStore(path)
     if store.exists() or store.path.is_symlink() or missing_ok:
         return store
@@ -105,6 +108,8 @@ def _err(text: str) -> None:
 
 
 def _expand(specs):
+    from .pipeline.study import expand_specs
+
     return expand_specs(specs, on_skip=lambda path: print(f"{path}: a shared base file (no name:), not a study; "
                                                           "skipped", file=sys.stderr))
 
@@ -113,6 +118,8 @@ def _one_sample(study, k: int) -> list[PlannedRun]:
     """Sample ``k`` of a study with a ``sample:`` block, expanded alone (CLIError for a study without one)."""
     if study.sample is None:
         raise CLIError(f"--sample {k}: study {study.name!r} ({study.source}) has no sample: block")
+    from .pipeline.study import StudyError
+
     try:
         return study.expand(samples=[k])
     except StudyError as exc:
@@ -124,6 +131,8 @@ def _params(run: PlannedRun) -> str:
 
 
 def cmd_validate(args) -> int:
+    from .pipeline.checks import study_warnings
+
     studies, runs = _expand(args.specs)
     total = 0
     for study in studies:
@@ -141,7 +150,9 @@ def cmd_validate(args) -> int:
 
 
 def cmd_run(args) -> int:
-    from .pipeline.runner import describe, plan_statuses, run_planned
+    from .pipeline.cost import MAX_BYTES, MAX_SECONDS, estimate
+    from .pipeline.runner import RunnerError, describe, plan_statuses, run_planned
+    from .store import ResultStore
 
     if args.jobs < 1:
         raise CLIError("--jobs must be at least 1")
@@ -188,9 +199,12 @@ def cmd_run(args) -> int:
     rerun = sum(v == "rerun" for v in plan.values())
     if rerun and not _confirm(f"--force would replace {rerun} complete runs in {store.path}", args.yes):
         return EXIT_OK
-    summary = run_planned(runs, store, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-                          force=args.force, retry_failed=args.retry_failed, wait=args.wait, floor=not args.no_floor,
-                          commit_every=args.commit_every, members=members)
+    try:
+        summary = run_planned(runs, store, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+                              force=args.force, retry_failed=args.retry_failed, wait=args.wait,
+                              floor=not args.no_floor, commit_every=args.commit_every, members=members)
+    except RunnerError as exc:
+        raise CLIError(str(exc)) from exc
     print(describe(summary), file=sys.stderr)
     again = "tsm run " + " ".join(shlex.quote(str(s)) for s in args.specs)
     if str(store.path) != str(DEFAULT_STORE):
@@ -329,6 +343,8 @@ def resolve_run(store: ResultStore, prefix: str) -> str:
 
 
 def cmd_show(args) -> int:
+    import yaml
+
     store = open_store(args.store)
     rid = resolve_run(store, args.run_id)
     rec = store.record(rid)
@@ -571,7 +587,8 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Build the report from stored runs (tsm_pipeline.report.build_report).")
     p.add_argument("studies", nargs="*", metavar="STUDY", help="studies to report (default: all)")
     store_opt(p)
-    p.add_argument("--out", default="reports", metavar="DIR", help="output folder (default reports/)")
+    p.add_argument("--out", default=str(DEFAULT_REPORTS), metavar="DIR",
+                   help=f"output folder (default {DEFAULT_REPORTS}/)")
     p.add_argument("--pdf", action="store_true", help="also write a PDF copy of every figure")
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
                    help="processes that draw the figures (default: the CPUs, at most 4); unchanged figures are "
@@ -617,7 +634,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help(sys.stderr)
         return EXIT_USAGE
     debug = "--debug" in argv
-    from .pipeline.runner import RunnerError
+    from .pipeline.study import StudyError
+    from .store import StoreError
 
     for sig in (signal.SIGTERM, signal.SIGHUP):  # unwind like Ctrl-C: `finally` blocks stop what was started
         signal.signal(sig, _stop)
@@ -634,7 +652,7 @@ def main(argv: list[str] | None = None) -> int:
     except Stopped as exc:
         print(f"stopped by {exc}", file=sys.stderr)
         return 128 + exc.signum
-    except (CLIError, StudyError, StoreError, RunnerError) as exc:
+    except (CLIError, StudyError, StoreError) as exc:
         if debug:
             raise
         _err(f"tsm {args.command}: error: {exc}")

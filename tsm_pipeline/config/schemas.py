@@ -534,7 +534,7 @@ class Recording(Spec):
         "v_peak, cum, v_cmd): 'all', 'none' (or []), or a list. t, their time axis, is stored with any series or "
         "with the diagnostics, listed or not")
     diagnostics: bool = Field(True, description="store the per-sample diagnostics of Theorem 1's hypotheses "
-                              "(sim.diagnostics.DIAGNOSTICS, 13 series on the grid of t)")
+                              "(sim.contract.DIAGNOSTICS, 13 series on the grid of t)")
     dtype: Literal["float64", "float32"] = Field(
         "float64", description="storage type of the stored series and diagnostics (t stays float64: float32 would "
         "move samples across the metric windows' edges); float32 halves their size and keeps ~7 significant digits")

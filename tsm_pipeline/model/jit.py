@@ -17,6 +17,8 @@ NUMBA_DISABLE_JIT=1 the functions run as plain Python.
 
 from numba import njit
 
+from .. import _jit_cache  # noqa: F401  (before the first kernel: it chooses where the kernels are cached)
+
 kernel = njit(cache=True, error_model="numpy", inline="always")
 leaf = njit(cache=True, error_model="numpy")
 entry = njit(cache=True, error_model="numpy")

@@ -19,7 +19,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from ..config.schemas import RunConfig
-from ..sim.diagnostics import DIAGNOSTICS
+from ..sim.contract import DIAGNOSTICS
 from ..sim.result import SERIES
 
 SECONDS_PER_STEP = 2e-6

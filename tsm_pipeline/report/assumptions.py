@@ -5,7 +5,7 @@ from __future__ import annotations
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..sim.diagnostics import HYPOTHESES, hypothesis_table
+from ..sim.hypotheses import HYPOTHESES, hypothesis_table
 from .catalog import C312, C325, C329, EW, FLOOR_COLOR, HW, OKABE_ITO, TOL, TRACK_TOL, controller_color
 from .doc import Block, Figure, Para, Table, fmt_pct
 from .runs import Context

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..defaults import DEFAULT_REPORTS
 from ..pipeline.provenance import git_commit, package_version
 from .ablations import epsilon_section, noise_section, objective_section
 from .asprinted import asprinted_section
@@ -203,7 +204,7 @@ def _blocks(ctx: Context, store_path: str, studies: Sequence[str] | None) -> tup
     return blocks, present, missing
 
 
-def build(store_path: str | Path, out_dir: str | Path = "reports", studies: Sequence[str] | None = None,
+def build(store_path: str | Path, out_dir: str | Path = DEFAULT_REPORTS, studies: Sequence[str] | None = None,
           source: RunSource | None = None, pdf: bool = False, processes: int | None = None) -> Report:
     """Assemble the report and write index.html and index.md; return the Report (see ``build_report``)."""
     out = Path(out_dir)
@@ -226,7 +227,7 @@ def copy_interpretation(out: Path) -> None:
     (out / INTERPRETATION_FILE).write_text(text, encoding="utf-8")
 
 
-def build_report(store_path: str | Path, out_dir: str | Path = "reports", studies: Sequence[str] | None = None,
+def build_report(store_path: str | Path, out_dir: str | Path = DEFAULT_REPORTS, studies: Sequence[str] | None = None,
                  source: RunSource | None = None, pdf: bool = False, processes: int | None = None) -> Path:
     """Build the report of a result store.
 

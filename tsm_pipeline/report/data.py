@@ -6,9 +6,9 @@ report reads
 - ``index()``: ``ResultStore.index()``, one row per run and study membership: ``run_id``, ``study``,
   ``case``, ``status``, ``reason``, ..., the flattened configuration (``controller.kind``,
   ``simulation.dt``, ...) and ``metrics.<name>`` for every metric of the recorded-data contract
-  (``sim.metrics.METRICS``, ``sim.floor.FLOOR_METRICS``; NaN where a run has none);
+  (``sim.metrics.METRICS``, ``sim.contract.FLOOR_METRICS``; NaN where a run has none);
 - ``timeseries(run_id)``: ``ResultStore.timeseries()``, the columns of ``SimulationResult.to_frame()``;
-- ``diagnostics(run_id)``: indexed by t, the names of ``sim.diagnostics.DIAGNOSTICS``;
+- ``diagnostics(run_id)``: indexed by t, the names of ``sim.contract.DIAGNOSTICS``;
 
 plus ``study_specs()``, each study's specification as ``tsm run`` stored it (its description and
 ``report:`` block), and ``config(run_id)``, read only to recompute what a run lacks (its diagnostics) or what depends
@@ -29,8 +29,7 @@ import numpy as np
 import pandas as pd
 
 from ..config.schemas import Metrics, RunConfig
-from ..sim.diagnostics import assumption_diagnostics
-from ..sim.floor import FLOOR_TORQUE, floor_key, torque_floor
+from ..sim.contract import FLOOR_TORQUE, floor_key
 from ..sim.result import SERIES
 from ..store import META_FIELDS, METRIC_COLUMNS, ResultStore, SeriesNotStored, StoreError, flatten
 
@@ -91,6 +90,8 @@ def complete_index(idx: pd.DataFrame) -> pd.DataFrame:
 
 def diagnostics_from_series(cfg: RunConfig, ts: pd.DataFrame) -> pd.DataFrame:
     """Theorem 1's diagnostics recomputed from the recorded motion (pure post-processing, no simulation)."""
+    from ..sim.diagnostics import assumption_diagnostics  # here: a report that needs none imports no numba
+
     t = ts.index.to_numpy(float)
     diag = assumption_diagnostics(cfg, t, group(ts, "q"), group(ts, "qd"))
     return pd.DataFrame(diag, index=pd.Index(t, name="t"))
@@ -110,8 +111,14 @@ def floor_series(cfg: RunConfig, cache_dir: Path | None = None) -> pd.DataFrame:
     if key not in _FLOORS:
         if len(_FLOORS) > 32:
             _FLOORS.clear()
-        _FLOORS[key] = _disk_cached(key, cache_dir, lambda: torque_floor(cfg).to_frame())
+        _FLOORS[key] = _disk_cached(key, cache_dir, lambda: _compute_floor(cfg))
     return _FLOORS[key]
+
+
+def _compute_floor(cfg: RunConfig) -> pd.DataFrame:
+    from ..sim.floor import torque_floor  # here: a report whose floors are cached imports no numba
+
+    return torque_floor(cfg).to_frame()
 
 
 def _disk_cached(key: str, cache_dir: Path | None, compute) -> pd.DataFrame:

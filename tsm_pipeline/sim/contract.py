@@ -1,18 +1,23 @@
 """The recorded-data contract: how a run's series and scalars are named, labelled and measured.
 
-The result (``result.SERIES``), the metrics (``metrics.METRICS``), the torque floor
-(``floor.FLOOR_METRICS``) and the diagnostics (``diagnostics.DIAGNOSTICS``) each declare their
-names once with these types; the store writes every dataset with those names, column labels and
-units as HDF5 attributes, and the report reads the same names back. Nothing renames them.
+The result (``result.SERIES``), the metrics (``metrics.METRICS``), the torque floor (``FLOOR_TORQUE``,
+``FLOOR_METRICS`` below) and the diagnostics (``DIAGNOSTICS`` below) each declare their names once with
+these types; the store writes every dataset with those names, column labels and units as HDF5 attributes,
+and the report reads the same names back. Nothing renames them. The floor's and the diagnostics'
+declarations live here, not beside their kernels, so the store and the report read them without
+importing numba and the compiled core.
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 import pandas as pd
+
+from ..config.schemas import RunConfig
 
 
 @dataclass(frozen=True)
@@ -67,3 +72,52 @@ def frame(t: np.ndarray, arrays: Mapping[str, np.ndarray], columns: Mapping[str,
         else:
             cols.update({label: arr[:, i] for i, label in enumerate(labels[: arr.shape[1]])})
     return pd.DataFrame(cols, index=pd.Index(np.asarray(t, float), name="t"))
+
+
+# --- the diagnostics (``diagnostics.assumption_diagnostics`` computes them) ------------------------------------
+
+
+def _diag(name: str, unit: str, description: str) -> Series:
+    return Series(name, (name,), (unit,), description)
+
+
+_J = "m/rad (e^e rows), 1/rad^2 (e^a row)"  # J maps qd to e-dot = (e^e-dot [m/s], e^a-dot [1/(rad s)])
+_DJ = "m/rad^2 (e^e rows), 1/rad^3 (e^a row)"
+_JMJ = "1/(kg rad^2) (e^e block; mixed units)"
+
+# The per-sample diagnostics ``assumption_diagnostics`` returns, on the recording grid.
+DIAGNOSTICS = (
+    _diag("norm_J", _J, "||J||_F of the true task Jacobian"),
+    _diag("norm_J_bound", _J, "c3 + c4 ||q - q_rest||, its bound in (2.15)"),
+    _diag("norm_dJ", _DJ, "||dJ/dq||_F of the true task Jacobian"),
+    _diag("norm_dJ_bound", _DJ, "c5 + c6 ||q - q_rest||, its bound in (2.15)"),
+    _diag("norm_Minv", "1/(kg m^2)", "||M^-1||_F of the true plant"),
+    _diag("Lambda_max", "1/(kg m^2)", "Lambda_max, its bound in (2.13)"),
+    _diag("lambda_min", _JMJ, "lambda_min(J_hat M^-1 J_hat^T)"),
+    _diag("a", _JMJ, "a, its lower bound in (3.3)"),
+    _diag("norm_J_err", _J, "||J_hat - J||_F"),
+    _diag("norm_J_err_bound", _J, "a delta / (Lambda_max ||J||_F), its bound in (3.4), delta = 1 - 1/c"),
+    _diag("norm_D", "N m", "||D|| of the true friction (2.3)"),
+    _diag("alpha0", "N m", "alpha_0 of (2.4), its bound in (2.2)"),
+    _diag("det_J", "m^2/rad^4", "det J of the true extended Jacobian (0: singular)"),
+)
+
+
+# --- the perfect tracker's outputs (``floor.torque_floor`` computes them) -------------------------------------
+
+FLOOR_TORQUE = Series("tau", ("tau1", "tau2", "tau3"), ("N m",) * 3, "torque tau* of a perfect tracker, Eq. (2.1)")
+
+# Metrics of the floor, stored beside a run's metrics (the floor depends on the run's robot and trajectory).
+FLOOR_METRICS = (
+    Quantity("floor_torque_norm_integral", "N m s", "the torque_norm_integral of tau*"),
+    Quantity("floor_torque_norm_l2", "N m s^1/2", "the torque_norm_l2 of tau*"),
+    Quantity("floor_peak_torque", "N m", "max ||tau*|| over the run"),
+)
+
+
+def floor_key(config: RunConfig | dict) -> str:
+    """What the floor depends on (robot, friction, objective, trajectory, recording grid), as a cache key."""
+    d = (config if isinstance(config, RunConfig) else RunConfig.model_validate(config)).model_dump(mode="json")
+    sim = d["simulation"]
+    return json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],
+                       sim["t_final"], sim["record_period"]], sort_keys=True)

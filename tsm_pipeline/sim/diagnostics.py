@@ -25,33 +25,6 @@ from ..model.dynamics import friction_terms, mass_entries, solve_spd3, trig3
 from ..model.jit import entry, kernel
 from ..model.kinematics import extended_jacobian_dq_into, extended_kinematics, frobenius_rows, link_trig, tail_sums
 from .compile import bounds_params, model_params
-from .contract import Series
-
-
-def _diag(name: str, unit: str, description: str) -> Series:
-    return Series(name, (name,), (unit,), description)
-
-
-_J = "m/rad (e^e rows), 1/rad^2 (e^a row)"  # J maps qd to e-dot = (e^e-dot [m/s], e^a-dot [1/(rad s)])
-_DJ = "m/rad^2 (e^e rows), 1/rad^3 (e^a row)"
-_JMJ = "1/(kg rad^2) (e^e block; mixed units)"
-
-# The per-sample diagnostics ``assumption_diagnostics`` returns, on the recording grid.
-DIAGNOSTICS = (
-    _diag("norm_J", _J, "||J||_F of the true task Jacobian"),
-    _diag("norm_J_bound", _J, "c3 + c4 ||q - q_rest||, its bound in (2.15)"),
-    _diag("norm_dJ", _DJ, "||dJ/dq||_F of the true task Jacobian"),
-    _diag("norm_dJ_bound", _DJ, "c5 + c6 ||q - q_rest||, its bound in (2.15)"),
-    _diag("norm_Minv", "1/(kg m^2)", "||M^-1||_F of the true plant"),
-    _diag("Lambda_max", "1/(kg m^2)", "Lambda_max, its bound in (2.13)"),
-    _diag("lambda_min", _JMJ, "lambda_min(J_hat M^-1 J_hat^T)"),
-    _diag("a", _JMJ, "a, its lower bound in (3.3)"),
-    _diag("norm_J_err", _J, "||J_hat - J||_F"),
-    _diag("norm_J_err_bound", _J, "a delta / (Lambda_max ||J||_F), its bound in (3.4), delta = 1 - 1/c"),
-    _diag("norm_D", "N m", "||D|| of the true friction (2.3)"),
-    _diag("alpha0", "N m", "alpha_0 of (2.4), its bound in (2.2)"),
-    _diag("det_J", "m^2/rad^4", "det J of the true extended Jacobian (0: singular)"),
-)
 
 
 @kernel
@@ -131,7 +104,7 @@ def _along_motion(q, qd, m, with_obj, J, J_hat, norm_dJ, Minv, norm_D, det_J, la
 
 
 def assumption_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict[str, np.ndarray]:
-    """Per-sample diagnostics, each (N,), keyed by the names of ``DIAGNOSTICS`` (in its order)."""
+    """Per-sample diagnostics, each (N,), keyed by the names of ``contract.DIAGNOSTICS`` (in its order)."""
     m = model_params(cfg)
     b = bounds_params(cfg)
     ctl = cfg.controller
@@ -165,28 +138,3 @@ def assumption_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.
         + dbar[3] * np.exp(-dbar[4] * nqd**2),
         "det_J": det_J,
     }
-
-
-# (quantity, bound, sense): sense "le" means the hypothesis is quantity <= bound.
-HYPOTHESES = [
-    ("norm_J", "norm_J_bound", "le", "(2.15) ||J||_F <= c3 + c4 ||q - q_rest||"),
-    ("norm_dJ", "norm_dJ_bound", "le", "(2.15) ||dJ/dq||_F <= c5 + c6 ||q - q_rest||"),
-    ("norm_Minv", "Lambda_max", "le", "(2.13) ||M^-1||_F <= Lambda_max"),
-    ("lambda_min", "a", "ge", "(3.3) lambda_min(J_hat M^-1 J_hat^T) >= a"),
-    ("norm_J_err", "norm_J_err_bound", "le", "(3.4) ||J_hat - J||_F <= a delta / (Lambda_max ||J||_F)"),
-    ("norm_D", "alpha0", "le", "(2.2) ||D|| <= alpha_0"),
-]
-
-
-def hypothesis_table(t: np.ndarray, diag: dict[str, np.ndarray]) -> list[dict]:
-    """For each hypothesis: holds (all samples), worst margin (bound - quantity, signed so < 0 is a violation), when."""
-    rows = []
-    for qty, bnd, sense, label in HYPOTHESES:
-        margin = diag[bnd] - diag[qty] if sense == "le" else diag[qty] - diag[bnd]
-        k = int(np.argmin(margin))
-        rows.append({
-            "hypothesis": label, "holds": bool(margin.min() >= 0), "worst_margin": float(margin[k]),
-            "worst_relative": float(margin[k] / max(abs(diag[bnd][k]), 1e-300)), "at_t": float(t[k]),
-            "fraction_violated": float(np.mean(margin < 0)),
-        })
-    return rows

@@ -12,7 +12,6 @@ with e^a = 0; it is not a lower bound over all joint motions that track p_d.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,16 +26,7 @@ from ..model.vec3 import ZERO3, axpy3, norm3
 from ..paper import TORQUE_WINDOW
 from . import metrics as mx
 from .compile import as_config, model_params
-from .contract import Quantity, Series, frame
-
-FLOOR_TORQUE = Series("tau", ("tau1", "tau2", "tau3"), ("N m",) * 3, "torque tau* of a perfect tracker, Eq. (2.1)")
-
-# Metrics of the floor, stored beside a run's metrics (the floor depends on the run's robot and trajectory).
-FLOOR_METRICS = (
-    Quantity("floor_torque_norm_integral", "N m s", "the torque_norm_integral of tau*"),
-    Quantity("floor_torque_norm_l2", "N m s^1/2", "the torque_norm_l2 of tau*"),
-    Quantity("floor_peak_torque", "N m", "max ||tau*|| over the run"),
-)
+from .contract import FLOOR_TORQUE, frame
 
 
 @dataclass(frozen=True)
@@ -143,16 +133,8 @@ def torque_floor(config: RunConfig | dict) -> TorqueFloor:
     return TorqueFloor(t=t, **out)
 
 
-def floor_key(config: RunConfig | dict) -> str:
-    """What the floor depends on (robot, friction, objective, trajectory, recording grid), as a cache key."""
-    d = as_config(config).model_dump(mode="json")
-    sim = d["simulation"]
-    return json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],
-                       sim["t_final"], sim["record_period"]], sort_keys=True)
-
-
 def floor_metrics(config: RunConfig | dict, window=TORQUE_WINDOW) -> dict[str, float]:
-    """The ``FLOOR_METRICS`` of a run: both torque-norm readings of tau* over ``window`` and the peak of ||tau*||."""
+    """``contract.FLOOR_METRICS`` of a run: both torque-norm readings of tau* over ``window``, the peak of ||tau*||."""
     fl = torque_floor(config)
     l1, l2 = fl.norms(window)
     return {"floor_torque_norm_integral": l1, "floor_torque_norm_l2": l2,

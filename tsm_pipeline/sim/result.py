@@ -10,7 +10,6 @@ import pandas as pd
 
 from . import metrics as mx
 from .contract import Series, frame
-from .diagnostics import assumption_diagnostics
 
 if TYPE_CHECKING:
     from ..config.schemas import RunConfig
@@ -124,5 +123,7 @@ class SimulationResult:
     def diagnostics(self) -> dict[str, np.ndarray]:
         """Theorem 1's assumptions along the motion (see ``diagnostics.assumption_diagnostics``)."""
         if "diag" not in self._cache:
+            from .diagnostics import assumption_diagnostics  # here: reading results imports no numba
+
             self._cache["diag"] = assumption_diagnostics(self.config, self.t, self.q, self.qd)
         return self._cache["diag"]

@@ -12,13 +12,14 @@ from pathlib import Path
 
 import h5py
 
+from ..defaults import DEFAULT_STORE
+
 # 2: datasets carry the recorded-data contract's columns/units/description attributes, metrics are
 # scalar datasets, and the baseline's epsilon is controller.epsilon_R (issue 8). Run ids did not change.
 # 3: a run is a JSON record plus one 2-D block per part (series, diagnostics) and dtype; the catalogue is
 # a base file plus an append-only log of commits, and runs are found by the index's shard column (no
 # ExternalLinks) (issue 13). Run ids did not change.
 STORE_FORMAT = 3
-DEFAULT_STORE = Path("store/results.h5")
 COMPLETE = ("ok", "diverged")
 
 

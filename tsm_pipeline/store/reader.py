@@ -18,7 +18,7 @@ Layout of a store at ``store/results.h5`` (store format 3)::
                                    provenance, ``metrics`` (name -> value) and ``layout``
         /runs/<run_id>/series      (components, samples) block of the time series t, q, qd, v, e, e_hat, s,
                                    A, v_peak, cum, v_cmd (sim.result.SERIES) that the run recorded
-        /runs/<run_id>/diagnostics the same for the diagnostics (sim.diagnostics.DIAGNOSTICS), on the t grid
+        /runs/<run_id>/diagnostics the same for the diagnostics (sim.contract.DIAGNOSTICS), on the t grid
     store/results.h5.lock          fcntl.flock lock of the single writer
 
 A block is gzip-compressed (level 1, shuffle) and holds the arrays of one dtype (float64, or float32
@@ -50,8 +50,7 @@ import numpy as np
 import pandas as pd
 
 from ..config.schemas import SERIES_NAMES, RunConfig
-from ..sim.contract import frame
-from ..sim.diagnostics import DIAGNOSTICS
+from ..sim.contract import DIAGNOSTICS, frame
 from ..sim.result import SERIES, SimulationResult
 from .base import COMPLETE, DEFAULT_STORE, StoreError, _open_catalogue
 from .catalogue import Snapshot, read_snapshot, state_key
@@ -236,7 +235,7 @@ class StoreReader:
             return _labelled(_read(g, layout, names), layout)
 
     def diagnostics(self, run_id: str) -> pd.DataFrame:
-        """Per-sample diagnostics of a run indexed by t, columns as in ``sim.diagnostics.DIAGNOSTICS``."""
+        """Per-sample diagnostics of a run indexed by t, columns as in ``sim.contract.DIAGNOSTICS``."""
         with self._run_group(run_id) as (g, rec):
             _require(rec, run_id, ("t", "diagnostics"))
             layout = rec["layout"]

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from ..sim.floor import FLOOR_METRICS
+from ..sim.contract import FLOOR_METRICS
 from ..sim.metrics import METRICS
 
 # --- typed columnar tables ---------------------------------------------------------------------

@@ -14,9 +14,7 @@ from typing import Any
 import h5py
 import numpy as np
 
-from ..sim.contract import by_name, width
-from ..sim.diagnostics import DIAGNOSTICS
-from ..sim.floor import FLOOR_METRICS
+from ..sim.contract import DIAGNOSTICS, FLOOR_METRICS, by_name, width
 from ..sim.metrics import METRICS
 from ..sim.result import SERIES
 from .base import StoreError, StoreWriteError, _fault, _fsync
@@ -332,8 +330,8 @@ def _check_contract(rec: dict[str, Any]) -> None:
         unknown = sorted(set(names[part]) - set(known))
         if unknown:
             raise ValueError(f"run {rec['run_id']}: {part} {unknown} are not declared by the recorded-data contract "
-                             f"(sim.result.SERIES, sim.diagnostics.DIAGNOSTICS, sim.metrics.METRICS, "
-                             f"sim.floor.FLOOR_METRICS); declare them there with their units")
+                             f"(sim.result.SERIES, sim.contract.DIAGNOSTICS, sim.metrics.METRICS, "
+                             f"sim.contract.FLOOR_METRICS); declare them there with their units")
 
 
 _TEXT = ("canonical", "status", "reason", "error", "traceback", "started", "finished", "host", "package_version",
