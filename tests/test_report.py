@@ -237,7 +237,8 @@ def test_derived_columns_from_the_index_match_the_configurations(store_path):
 def test_a_figure_laid_out_once_is_the_image_savefig_lays_out_twice(tmp_path):
     """style.save lays a figure out once before saving; matplotlib's own savefig (a hidden pass, then the image,
     the layout engine run before each) is the oracle: the same pixels, for constrained and tight layouts with
-    titles, log axes and a legend outside the axes; only the PNG's compression differs (faster, larger file)."""
+    titles, log axes and a legend outside the axes; only the PNG's compression differs (faster, larger file). The
+    second figure saved reuses the first one's mathtext parses (``style.share_mathtext``): the same pixels too."""
     import matplotlib.image as mpimg
     import matplotlib.pyplot as plt
 
@@ -264,3 +265,26 @@ def test_a_figure_laid_out_once_is_the_image_savefig_lays_out_twice(tmp_path):
         once, twice = mpimg.imread(tmp_path / "once" / f"{layout}.png"), mpimg.imread(tmp_path / f"{layout}_twice.png")
         assert once.shape == twice.shape and np.array_equal(once, twice), layout
         assert (tmp_path / "once" / f"{layout}.png").stat().st_size > (tmp_path / f"{layout}_twice.png").stat().st_size
+
+
+def test_the_mathtext_of_one_figure_is_not_parsed_again_for_the_next(tmp_path):
+    """Every figure a process saves shares one mathtext parser and its cache: a second figure with the same
+    log-axis tick labels and symbols parses nothing (matplotlib alone gives each figure's renderer a new parser)."""
+    import matplotlib.pyplot as plt
+    from matplotlib.mathtext import MathTextParser
+
+    from tsm_pipeline.report.style import report_style, save
+
+    def figure():
+        fig, ax = plt.subplots()
+        ax.semilogy(np.linspace(0.0, 9.0, 100), np.logspace(0, -6, 100))
+        ax.set_title("$\\|e^e\\|$ and $|e^a|$ [m]")
+        return fig
+
+    cache = MathTextParser._parse_cached
+    with report_style():
+        save(figure(), tmp_path, "first")
+        before = cache.cache_info()
+        save(figure(), tmp_path, "second")
+    after = cache.cache_info()
+    assert after.misses == before.misses and after.hits > before.hits

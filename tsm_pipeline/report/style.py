@@ -55,6 +55,9 @@ def report_style():
 def save(fig, figures_dir: Path, stem: str, pdf: bool = False) -> str:
     """Write ``stem.png`` (and ``stem.pdf`` if asked) under ``figures_dir``; return the PNG's name."""
     figures_dir.mkdir(parents=True, exist_ok=True)
+    if plt.rcParams["savefig.dpi"] != "figure":
+        fig.set_dpi(plt.rcParams["savefig.dpi"])  # text is measured at the saved resolution, as savefig would
+    share_mathtext(fig)
     freeze_layout(fig)
     fig.savefig(figures_dir / f"{stem}.png", pil_kwargs={"compress_level": PNG_COMPRESSION})
     if pdf:
@@ -63,8 +66,25 @@ def save(fig, figures_dir: Path, stem: str, pdf: bool = False) -> str:
     return f"{stem}.png"
 
 
+_mathtext_parser = None  # the parser of the first figure this process saves, given to every later one
+
+
+def share_mathtext(fig) -> None:
+    """Give ``fig``'s renderer the mathtext parser of the first figure saved in this process.
+
+    matplotlib caches parsed mathtext per parser and gives each figure's renderer a parser of its own, so every
+    figure parsed the same log-axis tick labels and symbols again. Same pixels (a test); about 5 % less drawing
+    CPU for the paper's report. Call it at the dpi the figure is saved at: savefig then keeps this renderer.
+    """
+    global _mathtext_parser
+    renderer = fig.canvas.get_renderer()
+    if _mathtext_parser is None:
+        _mathtext_parser = renderer.mathtext_parser
+    renderer.mathtext_parser = _mathtext_parser
+
+
 def freeze_layout(fig) -> None:
-    """Lay ``fig`` out once, at the resolution it is saved at, and keep that layout.
+    """Lay ``fig`` out once, at its current resolution (``save`` sets the saved one first), and keep that layout.
 
     With a layout engine, ``savefig`` draws the figure twice (a hidden pass, then the image) and runs the engine
     before each; without one it draws once. Same pixels (a test), 9 % less drawing time for the paper's report.
@@ -72,8 +92,6 @@ def freeze_layout(fig) -> None:
     engine = fig.get_layout_engine()
     if engine is None:
         return
-    if plt.rcParams["savefig.dpi"] != "figure":
-        fig.set_dpi(plt.rcParams["savefig.dpi"])  # text is measured at the saved resolution, as savefig would
     engine.execute(fig)
     with plt.rc_context({"figure.constrained_layout.use": False, "figure.autolayout": False}):
         fig.set_layout_engine(None)  # None with both rc switches off: no engine at all, so no hidden pass
