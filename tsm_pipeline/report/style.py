@@ -73,10 +73,12 @@ def share_mathtext(fig) -> None:
     """Give ``fig``'s renderer the mathtext parser of the first figure saved in this process.
 
     matplotlib caches parsed mathtext per parser and gives each figure's renderer a parser of its own, so every
-    figure parsed the same log-axis tick labels and symbols again. Same pixels (a test); about 5 % less drawing
+    figure parsed the same log-axis tick labels and symbols again. Same pixels (a test); 5-10 % less drawing
     CPU for the paper's report. Call it at the dpi the figure is saved at: savefig then keeps this renderer.
     """
     global _mathtext_parser
+    if not hasattr(fig.canvas, "get_renderer"):  # not an Agg canvas (a backend chosen before ours): nothing to share
+        return
     renderer = fig.canvas.get_renderer()
     if _mathtext_parser is None:
         _mathtext_parser = renderer.mathtext_parser
