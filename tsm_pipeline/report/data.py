@@ -104,8 +104,8 @@ def floor_series(cfg: RunConfig, cache_dir: Path | None = None) -> pd.DataFrame:
     """Perfect-tracking torque tau*(t) of a run's robot and trajectory (inverse dynamics, not a simulation).
 
     Cached on what it depends on (``floor_key``: robot, friction, objective, trajectory, recording grid),
-    in memory and, with ``cache_dir``, on disk (``floor-<sha256 of the key>.npz``): it takes seconds to
-    compute and every rebuild of a report needs it again.
+    in memory and, with ``cache_dir``, on disk (``floor-<sha256 of the key>.npz``): computing the first one
+    imports numba and loads the compiled floor (about 1 s), and every rebuild of a report needs them again.
     """
     key = floor_key(cfg)
     if key not in _FLOORS:
