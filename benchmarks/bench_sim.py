@@ -48,7 +48,8 @@ from _controllers import CONTROLLERS, whole_run  # noqa: E402
 from _kernels import plant_steps  # noqa: E402
 
 from tsm_pipeline import _jit_cache, simulate  # noqa: E402
-from tsm_pipeline.sim.compile import as_config, compile_config  # noqa: E402
+from tsm_pipeline.config.schemas import as_config  # noqa: E402
+from tsm_pipeline.sim.compile import compile_config  # noqa: E402
 from tsm_pipeline.sim.reference import solve_reference  # noqa: E402
 
 FULL = 9.0  # s, the paper's scenario

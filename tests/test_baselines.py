@@ -14,7 +14,7 @@ import pytest
 from conftest import CK, Q0, X_N, Y_N
 
 from tsm_pipeline import simulate
-from tsm_pipeline.config.schemas import RunConfig
+from tsm_pipeline.config.schemas import RunConfig, as_config
 from tsm_pipeline.control.jt_pd import jt_pd_law
 from tsm_pipeline.control.osc import osc_law
 from tsm_pipeline.control.redundancy import (
@@ -28,7 +28,7 @@ from tsm_pipeline.model import dynamics as dyn
 from tsm_pipeline.model import kinematics as kin
 from tsm_pipeline.model.kinematics import link_trig, tail_sums
 from tsm_pipeline.model.records import JT_PD, OSC, vec
-from tsm_pipeline.sim.compile import as_config, compile_config
+from tsm_pipeline.sim.compile import compile_config
 
 X_HAT = np.array([0.5, 0.28, 0.35])  # Section 4's estimate
 NO_FRICTION = {"d0": 0.0, "d1": 0.0, "d2": 0.0, "d3": 0.0, "d4": 0.0}

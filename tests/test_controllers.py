@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from conftest import CK, Q0, X_N, Y_N
 
+from tsm_pipeline.config.schemas import as_config
 from tsm_pipeline.control.differentiator import differentiate
 from tsm_pipeline.control.tsm import Seen, sig, tsm_law
 from tsm_pipeline.control.zergeroglu import reference_motion
@@ -11,7 +12,7 @@ from tsm_pipeline.model import kinematics as kin
 from tsm_pipeline.model.kinematics import link_trig, tail_sums
 from tsm_pipeline.model.records import vec
 from tsm_pipeline.model.trajectories import desired_motion
-from tsm_pipeline.sim.compile import as_config, compile_config
+from tsm_pipeline.sim.compile import compile_config
 
 
 def test_sig_is_signed_power():

@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 
 from tsm_pipeline import simulate
+from tsm_pipeline.config.schemas import as_config
 from tsm_pipeline.model import dynamics as dyn
 from tsm_pipeline.model import kinematics as kin
 from tsm_pipeline.model.trajectories import desired
-from tsm_pipeline.sim.compile import as_config, model_params, true_regressor
+from tsm_pipeline.sim.compile import model_params, true_regressor
 from tsm_pipeline.sim.floor import torque_floor
 from tsm_pipeline.sim.hypotheses import hypothesis_table
 

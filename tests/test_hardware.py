@@ -5,8 +5,9 @@ import pytest
 
 from tsm_pipeline import simulate
 from tsm_pipeline.config.identity import run_id
+from tsm_pipeline.config.schemas import as_config
 from tsm_pipeline.model.trajectories import desired_motion
-from tsm_pipeline.sim.compile import as_config, compile_config
+from tsm_pipeline.sim.compile import compile_config
 from tsm_pipeline.sim.loop import _quantum
 
 SERVO = {"simulation": {"t_final": 0.05, "dt": 1e-4, "control_period": 1e-3, "record_period": 1e-3},

@@ -7,12 +7,13 @@ import pytest
 from conftest import Q0
 from test_controllers import _tsm_inputs, _tsm_law
 
+from tsm_pipeline.config.schemas import as_config
 from tsm_pipeline.control.tsm import implicit_unit_scale
 from tsm_pipeline.control.zergeroglu import reference_motion, zergeroglu_controller
 from tsm_pipeline.model.kinematics import link_trig, tail_sums
 from tsm_pipeline.model.records import vec
 from tsm_pipeline.model.trajectories import desired_motion
-from tsm_pipeline.sim.compile import as_config, compile_config, nominal_input_gain
+from tsm_pipeline.sim.compile import compile_config, nominal_input_gain
 
 ALPHA, D, H = 2.0, 0.7, 1e-3  # gain alpha > |d|, constant disturbance d, sampling period h [s]
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 from fractions import Fraction
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
@@ -611,3 +611,8 @@ class RunConfig(Spec):
             if not lo <= x <= hi:
                 raise ValueError(f"robot.X[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")
         return self
+
+
+def as_config(config: RunConfig | dict[str, Any]) -> RunConfig:
+    """A RunConfig from a RunConfig or a plain dict (validated)."""
+    return config if isinstance(config, RunConfig) else RunConfig.model_validate(config)

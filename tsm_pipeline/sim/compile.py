@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from ..config.schemas import (
@@ -40,11 +38,6 @@ from ..model.records import (
     Zerg,
     vec,
 )
-
-
-def as_config(config: RunConfig | dict[str, Any]) -> RunConfig:
-    """A RunConfig from a RunConfig or a plain dict (validated)."""
-    return config if isinstance(config, RunConfig) else RunConfig.model_validate(config)
 
 
 def true_regressor(cfg: RunConfig) -> np.ndarray:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from ..config.schemas import RunConfig
+from ..config.schemas import RunConfig, as_config
 
 
 @dataclass(frozen=True)
@@ -117,7 +117,7 @@ FLOOR_METRICS = (
 
 def floor_key(config: RunConfig | dict) -> str:
     """What the floor depends on (robot, friction, objective, trajectory, recording grid), as a cache key."""
-    d = (config if isinstance(config, RunConfig) else RunConfig.model_validate(config)).model_dump(mode="json")
+    d = as_config(config).model_dump(mode="json")
     sim = d["simulation"]
     return json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],
                        sim["t_final"], sim["record_period"]], sort_keys=True)

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..config.schemas import RunConfig
+from ..config.schemas import RunConfig, as_config
 from ..model.dynamics import torque
 from ..model.jit import entry, kernel
 from ..model.kinematics import extended_jacobian_dq_into, extended_kinematics, link_trig, tail_sums
@@ -25,7 +25,7 @@ from ..model.trajectories import desired_motion
 from ..model.vec3 import ZERO3, axpy3, norm3
 from ..paper import TORQUE_WINDOW
 from . import metrics as mx
-from .compile import as_config, model_params
+from .compile import model_params
 from .contract import FLOOR_TORQUE, frame
 
 

@@ -34,7 +34,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from ..config.schemas import RunConfig
+from ..config.schemas import RunConfig, as_config
 from ..control.differentiator import levant_step
 from ..control.jt_pd import jt_pd_controller
 from ..control.osc import osc_controller
@@ -46,7 +46,7 @@ from ..model.kinematics import extended_kinematics, link_trig
 from ..model.records import OSC, TSM, ZERGEROGLU, Run, vec
 from ..model.trajectories import desired_motion
 from ..model.vec3 import norm3
-from .compile import as_config, compile_config
+from .compile import compile_config
 
 
 @dataclass(frozen=True)

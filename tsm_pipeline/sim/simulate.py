@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from ..config.schemas import NoNoise, RunConfig, WhiteNoise
+from ..config.schemas import NoNoise, RunConfig, WhiteNoise, as_config
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Noise, Recording
-from .compile import as_config, compile_config, task_dims
+from .compile import compile_config, task_dims
 from .loop import simulate_loop
 from .noise import noise_paths
 from .result import SimulationResult
