@@ -10,7 +10,8 @@ from typing import Any
 
 from ._version import __version__ as __version__
 
-__all__ = ["ResultStore", "RunConfig", "SimulationResult", "Study", "__version__", "load_study", "run_id", "simulate"]
+__all__ = ["ResultStore", "RunConfig", "SimulationResult", "Study", "__version__", "load_study", "row_units", "run_id",
+           "simulate"]
 
 
 def __getattr__(name: str) -> Any:
@@ -25,6 +26,8 @@ def __getattr__(name: str) -> Any:
         from .pipeline.study import Study as value
     elif name == "load_study":
         from .pipeline.study import load_study as value
+    elif name == "row_units":
+        from .config.fields import row_units as value
     elif name == "run_id":
         from .config.identity import run_id as value
     elif name == "simulate":

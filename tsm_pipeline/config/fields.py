@@ -2,24 +2,29 @@
 
 The index flattens a configuration (``store.flatten``): sections joined by dots, vector elements
 written ``name[i]``, union branches not named. ``fields_at`` finds the schema field of such a name
-(in every branch that has it), ``unit_of`` its unit from the description, so studies and tables
-speak the index's language.
+(in every branch that has it); ``unit_of``, ``row_units`` and ``column_unit`` read its unit, which
+the schemas declare as data (``config.units``), per union branch and option: ``controller.K_p`` is
+1/s^2 in a row of osc and N/m in a row of jt_pd. So studies and tables speak the index's language.
 """
 
 from __future__ import annotations
 
+import functools
+import itertools
 import re
 import types
 import typing
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
+import pandas as pd
 from pydantic import BaseModel
 from pydantic.fields import FieldInfo
 
 from .schemas import RunConfig
 
 _ELEMENT = re.compile(r"^(?P<base>.+)\[(?P<index>\d+)\]$")
-_UNIT = re.compile(r"\[([^\[\],]+)\]")  # a bracket without a comma: "[m/s]", not "[a, b]" or "[1, 9]"
 
 
 def split_element(path: str) -> tuple[str, int | None]:
@@ -68,10 +73,119 @@ def is_vector(info: FieldInfo) -> bool:
     return any(typing.get_origin(arg) is tuple for arg in (annotation, *typing.get_args(annotation)))
 
 
-def unit_of(path: str) -> str:
-    """The unit of the field at ``path`` as its description states it (``"m/s"``), or ``""`` if none does."""
-    for info in fields_at(path):
-        m = _UNIT.search(info.description or "")
-        if m:
-            return m[1].strip()
-    return ""
+# --- units (declared in the schemas by ``config.units.field``) ------------------------------------
+
+Condition = tuple[tuple[str, Any], ...]  # (index column, value) pairs a row must match
+
+
+@dataclass(frozen=True)
+class _Variant:
+    """The unit of a field in the rows that match ``when``; ``qualifier`` says which rows in a header."""
+
+    when: Condition
+    unit: str
+    qualifier: str
+
+
+def _kind_of(model: type[BaseModel]) -> str | None:
+    info = model.model_fields.get("kind")
+    return info.default if info is not None and isinstance(info.default, str) else None
+
+
+def _element_unit(unit: Any, index: int | None) -> str:
+    if not isinstance(unit, list | tuple):
+        return unit
+    if index is not None:
+        return unit[index] if index < len(unit) else ""
+    runs = [(u, len(list(g))) for u, g in itertools.groupby(unit)]
+    return runs[0][0] if len(runs) == 1 else ", ".join(f"{n} x {u}" if n > 1 else u for u, n in runs)
+
+
+@functools.cache
+def _variants(path: str) -> tuple[_Variant, ...]:
+    """Every unit the field at ``path`` can have, with the index values that select it (union kinds, options)."""
+    base, index = split_element(path)
+    parts = base.split(".")
+    branches: list[tuple[type[BaseModel], Condition]] = [(RunConfig, ())]
+    out: list[_Variant] = []
+    for depth, name in enumerate(parts):
+        prefix = ".".join(parts[:depth])
+        nxt = []
+        for model, when in branches:
+            info = model.model_fields.get(name)
+            if info is None:
+                continue
+            kind = _kind_of(model)
+            if kind is not None and depth > 0:
+                when = (*when, (f"{prefix}.kind", kind))
+            if depth == len(parts) - 1:
+                extra = info.json_schema_extra if isinstance(info.json_schema_extra, dict) else {}
+                if extra.get("unit") is None:
+                    continue
+                qualifier = " ".join(str(v) for _, v in when)
+                out.append(_Variant(when, _element_unit(extra["unit"], index), qualifier))
+                for sibling, units in (extra.get("unit_when") or {}).items():
+                    col = f"{prefix}.{sibling}" if prefix else sibling
+                    for value, unit in units.items():
+                        named = " ".join(filter(None, (qualifier, f"{sibling} {value}")))
+                        out.append(_Variant((*when, (col, value)), unit, named))
+            else:
+                nxt += [(m, when) for m in models_of(info.annotation)]
+        branches = nxt
+    return tuple(out)
+
+
+def _unit_where(variants: tuple[_Variant, ...], row: Mapping[str, Any]) -> str:
+    """The unit of the most specific variant whose conditions ``row`` meets ("" if none does)."""
+    best, unit = -1, ""
+    for v in variants:
+        if len(v.when) > best and all(row.get(col) == value for col, value in v.when):
+            best, unit = len(v.when), v.unit
+    return unit
+
+
+def _join(variants: list[_Variant]) -> str:
+    """One unit, or each unit with the rows it belongs to: '1/s^2 (osc), N/m (jt_pd)'."""
+    units = list(dict.fromkeys(v.unit for v in variants))
+    if len(units) <= 1:
+        return units[0] if units else ""
+    return ", ".join(f"{u} ({'; '.join(v.qualifier for v in variants if v.unit == u) or 'default'})" for u in units)
+
+
+def unit_of(path: str, row: Mapping[str, Any] | None = None) -> str:
+    """The unit of the field at the index column ``path`` (``"m/s"``; ``"1"``: dimensionless; ``""``: none declared).
+
+    With ``row`` (index values of one run: ``controller.kind``, the options) the unit of that run's branch;
+    without, the unit every branch shares, or each unit with the branch it belongs to.
+    """
+    variants = _variants(path)
+    return _unit_where(variants, row) if row is not None else _join(list(variants))
+
+
+def _condition_columns(variants: tuple[_Variant, ...]) -> list[str]:
+    return list(dict.fromkeys(col for v in variants for col, _ in v.when))
+
+
+def row_units(df: pd.DataFrame, column: str) -> pd.Series:
+    """The unit of ``column`` in every row of the index ``df`` (the unit travels with the row)."""
+    variants = _variants(column)
+    conds = [c for c in _condition_columns(variants) if c in df]
+    if not conds:
+        return pd.Series(_unit_where(variants, {}), index=df.index, dtype=object)
+    keys = df[conds].astype(object).where(df[conds].notna(), None)
+    lookup = {k: _unit_where(variants, dict(zip(conds, k, strict=True)))
+              for k in keys.drop_duplicates().itertuples(index=False, name=None)}
+    return pd.Series([lookup[k] for k in keys.itertuples(index=False, name=None)], index=df.index, dtype=object)
+
+
+def column_unit(df: pd.DataFrame | None, column: str) -> str:
+    """The unit of ``column`` over the rows of ``df`` that hold a value: one unit, or each unit with its rows
+    ('1/s^2 (osc), N/m (jt_pd)'); without ``df``, over every branch of the schema."""
+    held = df[df[column].notna()] if df is not None and column in df else None
+    if held is None or not len(held):
+        return unit_of(column)
+    units = list(dict.fromkeys(row_units(held, column)))
+    if len(units) == 1:
+        return units[0]
+    variants = _variants(column)
+    return ", ".join(f"{u} ({'; '.join(dict.fromkeys(v.qualifier for v in variants if v.unit == u))})" for u in units)

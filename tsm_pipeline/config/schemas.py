@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
 
 from .. import paper
+from .units import DJ_UNIT, J_UNIT, JMJ_UNIT, Y_UNITS, field
 
 SCHEMA_VERSION = 1
 
@@ -50,9 +51,9 @@ class RegressorDynamics(Spec):
     """M and G through the paper's parameters Y_1..Y_9, Eqs (4.2), (4.4)."""
 
     kind: Literal["regressor"] = "regressor"
-    Y: tuple[float, float, float, float, float, float, float, float, float] = Field(
+    Y: tuple[float, float, float, float, float, float, float, float, float] = field(
         (7.7, 2.4, 0.4, 2.6, 1.3, 1.2, 128.0, 64.0, 16.0),
-        description="Y_1..Y_9: Y_1..Y_6 in kg m^2, Y_7..Y_9 in N m (Section 4 nominal values)",
+        description="Y_1..Y_9 (Section 4 nominal values)", unit=Y_UNITS,
     )
 
 
@@ -60,24 +61,25 @@ class PhysicalDynamics(Spec):
     """M and G of a planar 3R arm in a vertical plane from physical link parameters."""
 
     kind: Literal["physical"] = "physical"
-    masses: tuple[Pos, Pos, Pos] = Field(description="link masses m_i [kg]")
-    com: Vec3 = Field(description="distance from joint i to the centre of mass of link i [m]")
-    inertias: tuple[Annotated[float, Field(ge=0)], ...] = Field(
-        description="link inertias about the centre of mass, normal to the plane [kg m^2]"
+    masses: tuple[Pos, Pos, Pos] = field(description="link masses m_i", unit="kg")
+    com: Vec3 = field(description="distance from joint i to the centre of mass of link i", unit="m")
+    inertias: tuple[Annotated[float, Field(ge=0)], ...] = field(
+        description="link inertias about the centre of mass, normal to the plane", unit="kg m^2"
     )
-    gravity: float = Field(9.81, ge=0, description="gravitational acceleration along -y [m/s^2]")
+    gravity: float = field(9.81, ge=0, description="gravitational acceleration along -y", unit="m/s^2")
 
 
 class Robot(Spec):
     """The planar 3R arm of Fig. 1: true kinematics, dynamics and initial state."""
 
-    X: tuple[Pos, ...] = Field((0.4, 0.36, 0.3), description="true link lengths X [m]")
+    X: tuple[Pos, ...] = field((0.4, 0.36, 0.3), description="true link lengths X", unit="m")
     dynamics: Annotated[
         Annotated[RegressorDynamics, Tag("regressor")] | Annotated[PhysicalDynamics, Tag("physical")],
         kind_of("regressor"),
     ] = RegressorDynamics()
-    q0: tuple[float, ...] = Field((-math.pi / 2, math.pi / 2, 0.0), description="initial joint positions q(0) [rad]")
-    qd0: tuple[float, ...] = Field((0.0, 0.0, 0.0), description="initial joint velocities [rad/s]")
+    q0: tuple[float, ...] = field((-math.pi / 2, math.pi / 2, 0.0), description="initial joint positions q(0)",
+                                  unit="rad")
+    qd0: tuple[float, ...] = field((0.0, 0.0, 0.0), description="initial joint velocities", unit="rad/s")
 
     @model_validator(mode="after")
     def _three_joints(self) -> Robot:
@@ -98,36 +100,38 @@ class Robot(Spec):
 class Friction(Spec):
     """True friction and disturbance D of Eq. (2.3)."""
 
-    d0: float = Field(2.0, ge=0, description="position stiffness at velocity reversal [N m/rad]")
-    d1: float = Field(2.0, ge=0, description="viscous coefficient [N m s/rad]")
-    d2: float = Field(5.0, ge=0, description="Coulomb coefficient [N m]")
-    d3: float = Field(2.0, ge=0, description="Stribeck coefficient [N m]")
-    d4: float = Field(0.2, ge=0, description="Stribeck velocity constant [s^2/rad^2]")
+    d0: float = field(2.0, ge=0, description="position stiffness at velocity reversal", unit="N m/rad")
+    d1: float = field(2.0, ge=0, description="viscous coefficient", unit="N m s/rad")
+    d2: float = field(5.0, ge=0, description="Coulomb coefficient", unit="N m")
+    d3: float = field(2.0, ge=0, description="Stribeck coefficient", unit="N m")
+    d4: float = field(0.2, ge=0, description="Stribeck velocity constant", unit="s^2/rad^2")
 
 
 class FrictionBounds(Spec):
     """The controller's estimates of the friction constants in alpha_0, Eq. (2.4)."""
 
-    d0_upper: float = Field(2.0, ge=0, description="upper estimate of d0 [N m/rad]")
-    d1_upper: float = Field(2.0, ge=0, description="upper estimate of d1 [N m s/rad]")
-    d2_upper: float = Field(7.0, ge=0, description="upper estimate of d2 [N m]")
-    d3_upper: float = Field(3.0, ge=0, description="upper estimate of d3 [N m]")
-    d4_lower: float = Field(
-        0.0, ge=0, description="LOWER estimate of d4 [s^2/rad^2] (the paper's 'd4 bar = 0', docs/interpretation.md)"
+    d0_upper: float = field(2.0, ge=0, description="upper estimate of d0", unit="N m/rad")
+    d1_upper: float = field(2.0, ge=0, description="upper estimate of d1", unit="N m s/rad")
+    d2_upper: float = field(7.0, ge=0, description="upper estimate of d2", unit="N m")
+    d3_upper: float = field(3.0, ge=0, description="upper estimate of d3", unit="N m")
+    d4_lower: float = field(
+        0.0, ge=0, description="LOWER estimate of d4 (the paper's 'd4 bar = 0', docs/interpretation.md)",
+        unit="s^2/rad^2",
     )
 
 
 class ModelBounds(Spec):
     """Known bounds of Theorem 1: (2.13), (2.15), (3.3). Section 4 calls them rough and conservative."""
 
-    a: float = Field(0.2, gt=0, description="estimate of lambda_min(J_hat M^-1 J_hat^T), Eq. (3.3) (a = a_e)")
-    Lambda_max: float = Field(6.0, gt=0, description="bound on ||M^-1||_F, Eq. (2.13) [1/(kg m^2)]")
-    c1: float = Field(10.0, ge=0, description="||C qd|| <= c1 ||qd||^2, Eq. (2.13) [kg m^2]")
-    c2: float = Field(240.0, ge=0, description="||G|| <= c2, Eq. (2.13) [N m]")
-    c3: float = Field(0.07, ge=0, description="||J||_F <= c3 + c4 ||q - q_rest||, Eq. (2.15)")
-    c4: float = Field(0.0007, ge=0, description="see c3 [1/rad]")
-    c5: float = Field(0.00022, ge=0, description="||dJ/dq||_F <= c5 + c6 ||q - q_rest||, Eq. (2.15)")
-    c6: float = Field(0.000022, ge=0, description="see c5 [1/rad]")
+    a: float = field(0.2, gt=0, description="estimate of lambda_min(J_hat M^-1 J_hat^T), Eq. (3.3) (a = a_e)",
+                     unit=JMJ_UNIT)
+    Lambda_max: float = field(6.0, gt=0, description="bound on ||M^-1||_F, Eq. (2.13)", unit="1/(kg m^2)")
+    c1: float = field(10.0, ge=0, description="||C qd|| <= c1 ||qd||^2, Eq. (2.13)", unit="kg m^2")
+    c2: float = field(240.0, ge=0, description="||G|| <= c2, Eq. (2.13)", unit="N m")
+    c3: float = field(0.07, ge=0, description="||J||_F <= c3 + c4 ||q - q_rest||, Eq. (2.15)", unit=J_UNIT)
+    c4: float = field(0.0007, ge=0, description="see c3", unit=DJ_UNIT)  # [J] per rad
+    c5: float = field(0.00022, ge=0, description="||dJ/dq||_F <= c5 + c6 ||q - q_rest||, Eq. (2.15)", unit=DJ_UNIT)
+    c6: float = field(0.000022, ge=0, description="see c5", unit="m/rad^3 (e^e rows), 1/rad^4 (e^a row)")
     friction: FrictionBounds = FrictionBounds()
 
 
@@ -139,21 +143,23 @@ class WienerNoise(Spec):
     """Experiment 3 as read in docs/interpretation.md: eta_{k+1} = eta_k + scale sqrt(t_k) sqrt(h) xi_k."""
 
     kind: Literal["wiener"] = "wiener"
-    scale: float = Field(1e-3, ge=0, description="the 1e-3 of d eta = 1e-3 sqrt(t) X(t) dt [unit/s]")
+    scale: float = field(1e-3, ge=0, description="the 1e-3 of d eta = 1e-3 sqrt(t) X(t) dt",
+                         unit="rad/s (q), m/s (e^e)")
 
 
 class LiteralNoise(Spec):
     """Experiment 3 as printed: eta_{k+1} = eta_k + scale sqrt(t_k) h xi_k (practically no noise)."""
 
     kind: Literal["literal"] = "literal"
-    scale: float = Field(1e-3, ge=0, description="the 1e-3 of d eta = 1e-3 sqrt(t) X(t) dt [unit/s^1.5]")
+    scale: float = field(1e-3, ge=0, description="the 1e-3 of d eta = 1e-3 sqrt(t) X(t) dt",
+                         unit="rad/s^1.5 (q), m/s^1.5 (e^e)")
 
 
 class WhiteNoise(Spec):
     """White Gaussian measurement noise, independent at each control step."""
 
     kind: Literal["white"] = "white"
-    std: float = Field(ge=0, description="standard deviation on each channel [rad for q, m or task units for e]")
+    std: float = field(ge=0, description="standard deviation on each channel", unit="rad (q), m (e^e), 1/rad (e^a)")
 
 
 Noise = Annotated[
@@ -168,17 +174,18 @@ Noise = Annotated[
 class Uncertainty(Spec):
     """What the controllers do not know exactly: kinematics, dynamics, friction, measurements."""
 
-    X_hat: tuple[Pos, ...] = Field((0.5, 0.28, 0.35), description="estimated link lengths X_hat [m] (Section 4)")
-    X_lower: tuple[Pos, ...] = Field(
-        (0.3, 0.25, 0.25), description="lower bounds X_l of Eq. (2.6) [m] (not given by the paper)"
+    X_hat: tuple[Pos, ...] = field((0.5, 0.28, 0.35), description="estimated link lengths X_hat (Section 4)", unit="m")
+    X_lower: tuple[Pos, ...] = field(
+        (0.3, 0.25, 0.25), description="lower bounds X_l of Eq. (2.6) (not given by the paper)", unit="m"
     )
-    X_upper: tuple[Pos, ...] = Field(
-        (0.55, 0.45, 0.4), description="upper bounds X_u of Eq. (2.6) [m] (not given by the paper)"
+    X_upper: tuple[Pos, ...] = field(
+        (0.55, 0.45, 0.4), description="upper bounds X_u of Eq. (2.6) (not given by the paper)", unit="m"
     )
-    Y_hat: tuple[float, ...] | None = Field(
+    Y_hat: tuple[float, ...] | None = field(
         None,
         description="best guess (Y_1..Y_9, d0, d1) of the model-based controllers: (4.5), and osc and jt_pd "
         "(Y_1..Y_9 only); null means exact (Y_hat = Y, as in experiment 2)",
+        unit=(*Y_UNITS, "N m/rad", "N m s/rad"),
     )
     friction: Friction = Friction()
     bounds: ModelBounds = ModelBounds()
@@ -203,9 +210,10 @@ class Uncertainty(Spec):
 class Objective(Spec):
     """Objective A(q) = c_A/2 <q - q_rest, K_A (q - q_rest)> of Eq. (2.9) and the null-space row."""
 
-    c_A: float = Field(1.0, gt=0, description="c_A [1/rad^2]")
-    K_A: tuple[Pos, ...] = Field((0.05, 0.05, 0.05), description="diagonal of K_A")
-    q_rest: tuple[float, ...] | None = Field(None, description="rest posture [rad]; null means q(0), as in Section 4")
+    c_A: float = field(1.0, gt=0, description="c_A", unit="1/rad^2")
+    K_A: tuple[Pos, ...] = field((0.05, 0.05, 0.05), description="diagonal of K_A", unit="1")
+    q_rest: tuple[float, ...] | None = field(None, description="rest posture; null means q(0), as in Section 4",
+                                             unit="rad")
     null_space: Literal["normalized", "unnormalized"] = Field(
         "normalized", description="N of (2.8): unit vector (default) or the plain cross product of the rows of j"
     )
@@ -214,10 +222,10 @@ class Objective(Spec):
 class Differentiator(Spec):
     """Levant differentiators (3.27)-(3.28), Section 4 values."""
 
-    lambda0_q: float = Field(1.1, gt=0, description="lambda-hat_0^q")
-    lambda1_q: float = Field(1.4, gt=0, description="lambda-hat_1^q")
-    lambda0_e: float = Field(1.1, gt=0, description="lambda-hat_0^e")
-    lambda1_e: float = Field(1.4, gt=0, description="lambda-hat_1^e")
+    lambda0_q: float = field(1.1, gt=0, description="lambda-hat_0^q", unit="1")
+    lambda1_q: float = field(1.4, gt=0, description="lambda-hat_1^q", unit="1")
+    lambda0_e: float = field(1.1, gt=0, description="lambda-hat_0^e", unit="1")
+    lambda1_e: float = field(1.4, gt=0, description="lambda-hat_1^e", unit="1")
     init: Literal["exact", "zero"] = Field(
         "exact", description="exact: y0 = q(0), y1 = qd(0), z0 = e(0), z1 = e-dot(0) (Section 4); zero: y1 = z1 = 0"
     )
@@ -253,12 +261,13 @@ class TSMController(Spec):
         description="s/||s|| everywhere (3.12), s/epsilon inside ||s|| < epsilon (3.23), or implicit: the implicit "
         "Euler step of (3.12) (Acary & Brogliato 2010), the layer of (3.23) with epsilon_k = h b (c/a)(V + W + c')",
     )
-    epsilon: float = Field(0.1, gt=0, description="boundary-layer width of (3.23), in units of s [m/s]")
-    b_nominal: Annotated[float, Field(gt=0)] | Literal["a", "model"] = Field(
+    epsilon: float = field(0.1, gt=0, description="boundary-layer width of (3.23), in units of s", unit="m/s")
+    b_nominal: Annotated[float, Field(gt=0)] | Literal["a", "model"] = field(
         "model",
         description="nominal gain b of the s-dynamics (input matrix b I) used by switching: implicit: 'model' = "
         "lambda_max(J_hat M_hat^-1 J_hat^T) at q(0) times (d+1)^(d+1)/d^d for a delay of d periods (default), "
-        "'a' = the bound a of (3.3), or a number [1/(kg m^2)]; docs/servo.md",
+        "'a' = the bound a of (3.3), or a number; docs/servo.md",
+        unit="1/(kg m^2)",
     )
     velocities: Literal["exact", "differentiator"] = Field(
         "exact", description="qd and e-dot measured exactly, or estimated by (3.27)-(3.28) from q and e"
@@ -269,11 +278,12 @@ class TSMController(Spec):
         description="W of (3.9) from the constants c3..c6 (paper), or from ||J_hat||_F and ||dJ_hat/dq||_F "
         "evaluated online with the estimated kinematics",
     )
-    c: float = Field(1.46, gt=1, description="gain c > 1/(1 - delta), Theorem 1 (c = c_e)")
-    c_prime: float = Field(0.5, gt=0, description="gain c' > 0 (c' = c'_e)")
-    lambda_0: float = Field(51.0, gt=0, description="lambda_0 of (3.10) (scalar diagonal) [1/s^2 m^(1-alpha1)]")
-    lambda_1: float = Field(46.0, gt=0, description="lambda_1 of (3.10) (scalar diagonal)")
-    alpha_1: str = Field("3/5", description="alpha_1 = a/b with a, b positive odd integers, a < b < 2a")
+    c: float = field(1.46, gt=1, description="gain c > 1/(1 - delta), Theorem 1 (c = c_e)", unit="1")
+    c_prime: float = field(0.5, gt=0, description="gain c' > 0 (c' = c'_e), added to V of (3.12)", unit="m/s^2")
+    lambda_0: float = field(51.0, gt=0, description="lambda_0 of (3.10) (scalar diagonal)", unit="1/s^2 m^(1-alpha1)")
+    lambda_1: float = field(46.0, gt=0, description="lambda_1 of (3.10) (scalar diagonal)",
+                            unit="m^(1-alpha2) s^(alpha2-2)")
+    alpha_1: str = field("3/5", description="alpha_1 = a/b with a, b positive odd integers, a < b < 2a", unit="1")
 
     @field_validator("alpha_1", mode="before")
     @classmethod
@@ -306,12 +316,13 @@ class ZergerogluController(Spec):
     """Robust baseline of Zergeroglu et al. / Ozbay et al., Eq. (4.5), with Section 4 gains."""
 
     kind: Literal["zergeroglu"] = "zergeroglu"
-    K: float = Field(245.0, gt=0, description="gain K [N m s/rad]")
-    alpha: float = Field(374.5, gt=0, description="gain alpha of the reference velocity [1/s]")
-    k_null: float = Field(10.0, ge=0, description="null-space gain (the printed 10) [1/s]")
-    Delta: float = Field(10.0, gt=0, description="robust term bound Delta of v_R [N m]")
-    epsilon_R: float = Field(
-        0.01, gt=0, description="epsilon of the robust term v_R of (4.5) [N m]; not the TSM's boundary layer epsilon"
+    K: float = field(245.0, gt=0, description="gain K", unit="N m s/rad")
+    alpha: float = field(374.5, gt=0, description="gain alpha of the reference velocity", unit="1/s")
+    k_null: float = field(10.0, ge=0, description="null-space gain (the printed 10)", unit="1/s")
+    Delta: float = field(10.0, gt=0, description="robust term bound Delta of v_R", unit="N m")
+    epsilon_R: float = field(
+        0.01, gt=0, description="epsilon of the robust term v_R of (4.5); not the TSM's boundary layer epsilon",
+        unit="N m",
     )
     robust_term: Literal["smooth", "implicit"] = Field(
         "smooth",
@@ -346,14 +357,12 @@ class OSCController(Spec):
     """
 
     kind: Literal["osc"] = "osc"
-    K_p: float = Field(30000.0, gt=0, description="task stiffness K_p (isotropic) [1/s^2]")
-    K_d: float = Field(100.0, gt=0, description="task damping K_d (isotropic) [1/s]")
-    K_dn: float = Field(
-        20.0, ge=0, description="null-space joint damping K_dn [1/s]; with null_space torque [N m s/rad]"
-    )
-    k_A: float = Field(
-        2000.0, ge=0, description="null-space gain k_A on grad A of (2.9) [rad^2/s^2]; with null_space torque [N m rad]"
-    )
+    K_p: float = field(30000.0, gt=0, description="task stiffness K_p (isotropic)", unit="1/s^2")
+    K_d: float = field(100.0, gt=0, description="task damping K_d (isotropic)", unit="1/s")
+    K_dn: float = field(20.0, ge=0, description="null-space joint damping K_dn", unit="1/s",
+                        unit_when={"null_space": {"torque": "N m s/rad"}})
+    k_A: float = field(2000.0, ge=0, description="null-space gain k_A on grad A of (2.9)", unit="rad^2/s^2",
+                       unit_when={"null_space": {"torque": "N m rad"}})
     null_space: Literal["acceleration", "torque"] = Field(
         "acceleration",
         description="xi enters through M_hat as a joint acceleration (Nakanishi et al.'s law), "
@@ -362,7 +371,8 @@ class OSCController(Spec):
     pseudo_inverse: Literal["exact", "damped"] = Field(
         "exact", description="J_hat# = J_hat^T (J_hat J_hat^T)^-1 (exact), or J_hat^T (J_hat J_hat^T + mu^2 I)^-1"
     )
-    mu: float = Field(0.01, gt=0, description="damping mu of the damped pseudo-inverse [m] (pseudo_inverse damped)")
+    mu: float = field(0.01, gt=0, description="damping mu of the damped pseudo-inverse (pseudo_inverse damped)",
+                      unit="m")
     velocities: Literal["exact", "differentiator"] = Field(
         "exact", description="qd and e-dot measured exactly, or estimated by (3.27)-(3.28) from q and e (as the TSM)"
     )
@@ -379,14 +389,15 @@ class JtPdController(Spec):
     """
 
     kind: Literal["jt_pd"] = "jt_pd"
-    K_p: float = Field(100000.0, gt=0, description="task stiffness K_p (isotropic) [N/m]")
-    K_v: float = Field(300.0, gt=0, description="task damping K_v (isotropic) [N s/m]")
-    K_q: float = Field(10.0, ge=0, description="joint damping K_q [N m s/rad]")
-    k_N: float = Field(1000.0, ge=0, description="null-space posture gain k_N on grad A of (2.9) [N m rad]")
+    K_p: float = field(100000.0, gt=0, description="task stiffness K_p (isotropic)", unit="N/m")
+    K_v: float = field(300.0, gt=0, description="task damping K_v (isotropic)", unit="N s/m")
+    K_q: float = field(10.0, ge=0, description="joint damping K_q", unit="N m s/rad")
+    k_N: float = field(1000.0, ge=0, description="null-space posture gain k_N on grad A of (2.9)", unit="N m rad")
     pseudo_inverse: Literal["exact", "damped"] = Field(
         "exact", description="J_hat# of the feed-forward and the projector: exact, or damped with mu"
     )
-    mu: float = Field(0.01, gt=0, description="damping mu of the damped pseudo-inverse [m] (pseudo_inverse damped)")
+    mu: float = field(0.01, gt=0, description="damping mu of the damped pseudo-inverse (pseudo_inverse damped)",
+                      unit="m")
     velocities: Literal["exact", "differentiator"] = Field(
         "exact", description="qd and e-dot measured exactly, or estimated by (3.27)-(3.28) from q and e (as the TSM)"
     )
@@ -411,26 +422,26 @@ class Circle(Spec):
     """The paper's circle, Eq. (4.6): p_d = center + radius (cos(omega t + phase), sin(omega t + phase))."""
 
     kind: Literal["circle"] = "circle"
-    center: Vec2 = Field((0.4, 0.4), description="centre [m]")
-    radius: float = Field(0.15, gt=0, description="radius [m]")
-    omega: float = Field(1.0, description="angular rate [rad/s]")
-    phase: float = Field(0.0, description="phase at t = 0 [rad]")
+    center: Vec2 = field((0.4, 0.4), description="centre", unit="m")
+    radius: float = field(0.15, gt=0, description="radius", unit="m")
+    omega: float = field(1.0, description="angular rate", unit="rad/s")
+    phase: float = field(0.0, description="phase at t = 0", unit="rad")
 
 
 class SetPoint(Spec):
     """A constant end-effector target."""
 
     kind: Literal["setpoint"] = "setpoint"
-    point: Vec2 = Field(description="target [m]")
+    point: Vec2 = field(description="target", unit="m")
 
 
 class Lemniscate(Spec):
     """Lemniscate of Gerono: p_d = center + (a sin(omega t), a/2 sin(2 omega t))."""
 
     kind: Literal["lemniscate"] = "lemniscate"
-    center: Vec2 = Field((0.4, 0.4), description="centre [m]")
-    a: float = Field(0.15, gt=0, description="half width [m]")
-    omega: float = Field(1.0, description="rate [rad/s]")
+    center: Vec2 = field((0.4, 0.4), description="centre", unit="m")
+    a: float = field(0.15, gt=0, description="half width", unit="m")
+    omega: float = field(1.0, description="rate", unit="rad/s")
 
 
 Trajectory = Annotated[
@@ -442,13 +453,13 @@ Trajectory = Annotated[
 class Simulation(Spec):
     """Time grid and safeguards. Defaults of docs/interpretation.md: control period = integration step = 1e-5 s."""
 
-    t_final: float = Field(9.0, gt=0, description="horizon [s] (Section 4: t in [0, 9])")
-    dt: float = Field(1e-5, gt=0, description="RK4 integration step [s]; must divide control_period")
-    control_period: float = Field(1e-5, gt=0, description="zero-order-hold period of the control [s]")
-    record_period: float = Field(1e-3, gt=0, description="sampling period of the recorded time series [s]")
+    t_final: float = field(9.0, gt=0, description="horizon (Section 4: t in [0, 9])", unit="s")
+    dt: float = field(1e-5, gt=0, description="RK4 integration step; must divide control_period", unit="s")
+    control_period: float = field(1e-5, gt=0, description="zero-order-hold period of the control", unit="s")
+    record_period: float = field(1e-3, gt=0, description="sampling period of the recorded time series", unit="s")
     seed: int = Field(0, ge=0, description="seed of the measurement noise")
-    max_joint_speed: float = Field(
-        1e3, gt=0, description="a run whose |qd_i| exceeds this is stopped as diverged [rad/s]"
+    max_joint_speed: float = field(
+        1e3, gt=0, description="a run whose |qd_i| exceeds this is stopped as diverged", unit="rad/s"
     )
 
     @model_validator(mode="after")
@@ -486,18 +497,18 @@ class Hardware(Spec):
     and computation delay. The control period (``simulation.control_period``) stays decoupled from the
     RK4 plant step (``simulation.dt``)."""
 
-    encoder_resolution: Annotated[float, Field(gt=0)] | None = Field(
-        None, description="joint encoder resolution [rad]: q is read as the nearest multiple; null = exact"
+    encoder_resolution: Annotated[float, Field(gt=0)] | None = field(
+        None, description="joint encoder resolution: q is read as the nearest multiple; null = exact", unit="rad"
     )
-    task_sensor_resolution: Annotated[float, Field(gt=0)] | None = Field(
-        None, description="task-space sensor resolution [m]: the end-effector position f_e(q) is read as the "
-        "nearest multiple (e^e = read position - p_d); null = exact"
+    task_sensor_resolution: Annotated[float, Field(gt=0)] | None = field(
+        None, description="task-space sensor resolution: the end-effector position f_e(q) is read as the "
+        "nearest multiple (e^e = read position - p_d); null = exact", unit="m"
     )
-    torque_limit: tuple[Pos, Pos, Pos] | None = Field(
-        None, description="saturation of the applied torque per joint [N m]; null = none"
+    torque_limit: tuple[Pos, Pos, Pos] | None = field(
+        None, description="saturation of the applied torque per joint; null = none", unit="N m"
     )
-    delay: int = Field(
-        0, ge=0, description="computation delay [control periods]: the torque computed from the sample at t_k "
+    delay: int = field(
+        0, ge=0, unit="control periods", description="computation delay: the torque computed from the sample at t_k "
         "is applied from t_(k+delay); zero torque is applied before t_delay"
     )
 
@@ -508,12 +519,12 @@ class Metrics(Spec):
     Post-processing only: these fields change the stored metrics, never the simulated motion.
     """
 
-    torque_window: Vec2 = Field(paper.TORQUE_WINDOW, description="[a, b] of both torque-norm readings [s] "
-                                "(Section 4: [1, 9])")
-    error_window: Vec2 = Field(paper.ERROR_WINDOW, description="[a, b] of max |e^e|, max |e^a|, the chattering "
-                               "index and mean A [s] (Section 4's figures: [5, 9])")
-    settling_threshold: float = Field(paper.TRACKING_TOLERANCE, gt=0, description="||e^e|| below which a run has "
-                                      "settled [m] (Section 4: 1e-3)")
+    torque_window: Vec2 = field(paper.TORQUE_WINDOW, description="[a, b] of both torque-norm readings "
+                                "(Section 4: [1, 9])", unit="s")
+    error_window: Vec2 = field(paper.ERROR_WINDOW, description="[a, b] of max |e^e|, max |e^a|, the chattering "
+                               "index and mean A (Section 4's figures: [5, 9])", unit="s")
+    settling_threshold: float = field(paper.TRACKING_TOLERANCE, gt=0, description="||e^e|| below which a run has "
+                                      "settled (Section 4: 1e-3)", unit="m")
 
 
 # The names of ``sim.result.SERIES`` in their order (config sits above sim; tests/test_recording.py checks

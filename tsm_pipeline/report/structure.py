@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..config.fields import split_element, unit_of
+from ..config.fields import column_unit, split_element
 from ..config.schemas import RunConfig
 from .data import METRIC_COLUMNS
 
@@ -115,7 +115,7 @@ def _param(columns: list[str], df: pd.DataFrame) -> Param:
         companions = tuple(dict.fromkeys(_vector_of(c, df) for c in columns[1:]))
     numeric = len(shown) == 1 and _numeric(df[first])
     log = bool(numeric and is_log_spaced(df[first].dropna().to_numpy(float)))
-    return Param(name, shown, unit_of(name), numeric, log, companions)
+    return Param(name, shown, column_unit(df, first if len(shown) == 1 else name), numeric, log, companions)
 
 
 def _vector_of(column: str, df: pd.DataFrame) -> str:
@@ -175,9 +175,10 @@ def infer_structure(df: pd.DataFrame, spec: dict[str, Any] | None = None) -> Str
                      [_param(cols, df) for cols in draws if cols])
 
 
-def column_header(column: str) -> str:
-    """An index column with its unit, as a table header: 'simulation.control_period [s]'."""
-    unit = unit_of(column)
+def column_header(column: str, df: pd.DataFrame | None = None) -> str:
+    """An index column with its unit, as a table header: 'simulation.control_period [s]'; the unit of the rows of
+    ``df`` that hold it, each unit with its rows where they differ: 'controller.K_p [1/s^2 (osc), N/m (jt_pd)]'."""
+    unit = column_unit(df, column)
     return f"{column} [{unit}]" if unit else column
 
 

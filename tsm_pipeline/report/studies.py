@@ -314,7 +314,7 @@ def extra_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure, i: in
     if spec.kind == "line":
         axis = Param.of_column(df, spec.x)
         lines, categories, _ = metric_lines(df, st, axis, [spec.y], by=[by] if by else [])
-        png = ctx.figure(stem, draw_metric_lines, [(spec.y, "", y_label)], lines, column_header(spec.x), spec.logx,
+        png = ctx.figure(stem, draw_metric_lines, [(spec.y, "", y_label)], lines, column_header(spec.x, df), spec.logx,
                          categories, title, {spec.y: spec.logy})
         text = f"mean of `{spec.y}` at each `{spec.x}`" + (f", one line per `{spec.by}`" if by else "") + \
             (f". {ERROR_BARS}" if st.replicated else ".")
@@ -322,7 +322,7 @@ def extra_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure, i: in
         x, categories = _positions(Param.of_column(df, spec.x), ok[spec.x])
         groups = [{"label": value_text(v), "color": color(j), "x": x[g.index].to_numpy(), "y": g[spec.y].to_numpy()}
                   for j, (v, g) in enumerate(ok.groupby(spec.by, sort=False) if by else [("all runs", ok)])]
-        png = ctx.figure(stem, draw_scatter, groups, column_header(spec.x), y_label, spec.logx, spec.logy, title,
+        png = ctx.figure(stem, draw_scatter, groups, column_header(spec.x, df), y_label, spec.logx, spec.logy, title,
                          categories)
         text = f"`{spec.y}` against `{spec.x}`, every completed run" + (f", coloured by `{spec.by}`." if by else ".")
     elif spec.kind == "heatmap":
@@ -334,13 +334,13 @@ def extra_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure, i: in
             grid = g.groupby([ys[g.index], xs[g.index]])[spec.z].mean()
             maps.append((value_text(case), {spec.z: np.array([[grid.get((yv, xv), np.nan) for xv in x_ticks]
                                                               for yv in y_ticks], float)}))
-        png = ctx.figure(stem, draw_heatmaps, maps, [(spec.z, label_of(spec.z, df))], column_header(spec.x), x_ticks,
-                         column_header(spec.y), y_ticks, title)
+        png = ctx.figure(stem, draw_heatmaps, maps, [(spec.z, label_of(spec.z, df))], column_header(spec.x, df),
+                         x_ticks, column_header(spec.y, df), y_ticks, title)
         text = f"mean of `{spec.z}` over `{spec.x}` and `{spec.y}`" + (f", a row per `{spec.by}`." if by else ".")
     elif spec.kind == "box":
         key = spec.x or "case"
         groups = [(value_text(v), g[spec.y].to_numpy(float)) for v, g in ok.groupby(key, sort=False)]
-        png = ctx.figure(stem, draw_box, groups, column_header(key), y_label, spec.logy, title)
+        png = ctx.figure(stem, draw_box, groups, column_header(key, df), y_label, spec.logy, title)
         text = f"`{spec.y}` of the completed runs per `{key}`: median, quartiles, whiskers at 1.5 IQR, every run a dot."
     else:  # timeseries
         png, text = _series_figure(ctx, stem, df, st, spec, by, title)
@@ -370,7 +370,7 @@ def _series_figure(ctx: Context, stem: str, df: pd.DataFrame, st: Structure, spe
 
 def label_of(column: str, df: pd.DataFrame) -> str:
     """An index column as an axis label: a metric with its window and unit, a field with its unit."""
-    return metric_header(column, df) if column in UNITS else column_header(column)
+    return metric_header(column, df) if column in UNITS else column_header(column, df)
 
 
 def _stem(text: str) -> str:

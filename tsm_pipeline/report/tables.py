@@ -74,7 +74,7 @@ def param_cells(params: Sequence[Param], df: pd.DataFrame) -> tuple[list[str], l
     """Column headers and, per row of ``df``, the text of each varied parameter (zip companions beside it)."""
     headers, values = [], {}
     for p in params:
-        shown = [(p.header, p.values(df)), *((column_header(c), column_values(df, c)) for c in p.companions)]
+        shown = [(p.header, p.values(df)), *((column_header(c, df), column_values(df, c)) for c in p.companions)]
         for header, vals in shown:
             headers.append(header)
             values[header] = vals.map(value_text)

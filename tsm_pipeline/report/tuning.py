@@ -17,6 +17,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
+from ..config.fields import unit_of
 from ..config.schemas import JtPdController, OSCController
 from ..paper import TRACKING_TOLERANCE
 from .catalog import EW, TOL, TW
@@ -29,7 +30,7 @@ TORQUE, ERROR = "metrics.torque_norm_l2", "metrics.max_abs_ee"
 
 @dataclass(frozen=True)
 class TuningGrid:
-    """A tuning study: the controller it tunes, its two gain columns (index names) and their units.
+    """A tuning study: the controller it tunes and its two gain columns (index names; their units are the schema's).
 
     ``ships_defaults``: the schema's defaults must be this grid's selection (the experiments/ grids);
     the finer benchmarks/ grids only say where their selection lies.
@@ -38,12 +39,17 @@ class TuningGrid:
     study: str
     controller: type[OSCController] | type[JtPdController]
     gains: tuple[str, str]
-    units: tuple[str, str]
     ships_defaults: bool = True
 
+    @property
+    def units(self) -> tuple[str, str]:
+        """The gains' units in this controller's rows (``config.units``: K_p is 1/s^2 for osc, N/m for jt_pd)."""
+        row = {"controller.kind": self.controller.model_fields["kind"].default}
+        return unit_of(self.gains[0], row), unit_of(self.gains[1], row)
 
-_OSC = (OSCController, ("controller.K_p", "controller.K_d"), ("1/s^2", "1/s"))
-_JT_PD = (JtPdController, ("controller.K_p", "controller.K_v"), ("N/m", "N s/m"))
+
+_OSC = (OSCController, ("controller.K_p", "controller.K_d"))
+_JT_PD = (JtPdController, ("controller.K_p", "controller.K_v"))
 GRIDS = (
     TuningGrid("tuning_osc", *_OSC),
     TuningGrid("tuning_jt_pd", *_JT_PD),

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from ..config.schemas import RunConfig, as_config
+from ..config.units import DJ_UNIT, J_UNIT, JMJ_UNIT
 
 
 @dataclass(frozen=True)
@@ -81,9 +82,7 @@ def _diag(name: str, unit: str, description: str) -> Series:
     return Series(name, (name,), (unit,), description)
 
 
-_J = "m/rad (e^e rows), 1/rad^2 (e^a row)"  # J maps qd to e-dot = (e^e-dot [m/s], e^a-dot [1/(rad s)])
-_DJ = "m/rad^2 (e^e rows), 1/rad^3 (e^a row)"
-_JMJ = "1/(kg rad^2) (e^e block; mixed units)"
+_J, _DJ, _JMJ = J_UNIT, DJ_UNIT, JMJ_UNIT  # declared with the bounds c3, c5, a that bound them
 
 # The per-sample diagnostics ``assumption_diagnostics`` returns, on the recording grid.
 DIAGNOSTICS = (
