@@ -6,7 +6,7 @@ JOBS ?= 2
 # The studies of `make report`: the paper's Section 4 experiments, the as-printed variants, the three
 # ablations and the small benchmark. `make report-all` adds the step-size study (dt down to 1e-6 s: half
 # the CPU of the rest together), the tuning grids, the control-rate study and the 32-sample benchmark.
-MAIN_STUDIES := exp1 exp2 exp3 as_printed ablation_epsilon ablation_objective ablation_noise benchmark
+MAIN_STUDIES := exp1 exp2 exp3 as_printed ablation_epsilon ablation_objective ablation_noise benchmark benchmark_limited
 
 .PHONY: report report-all test test-fast bench mutate lint clean
 
@@ -36,7 +36,7 @@ report: $(VENV)/.main
 
 ## report-all: every study of experiments/ (with step_size, tuning, servo_rate) and the full benchmark (1120 runs), then the report
 report-all: $(VENV)/.main
-	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml --jobs $(JOBS)
+	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml benchmarks/benchmark_limited_full.yaml --jobs $(JOBS)
 	$(BIN)/tsm report
 
 ## test: lint and run the whole test suite, slow tests included (what CI runs)

@@ -16,10 +16,22 @@ from tsm_pipeline.report.tuning import GRIDS, select_gains
 GAINS = ("controller.K_p", "controller.K_d")
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = [g for g in GRIDS if g.ships_defaults]
+SELECTING = [g for g in GRIDS if g.ships_defaults or g.used_by]  # grids whose selection some study must run
 
 
 def _spec(study: str) -> Path:
-    return ROOT / ("experiments" if study in {g.study for g in SHIPPED} else "benchmarks") / f"{study}.yaml"
+    path = ROOT / "experiments" / f"{study}.yaml"
+    return path if path.exists() else ROOT / "benchmarks" / f"{study}.yaml"
+
+
+def _target_gains(grid) -> dict[str, float]:
+    """The gains the grid must select: the schema's defaults, or those of the case ``grid.used_by`` runs."""
+    if grid.used_by is None:
+        controller = grid.controller()
+    else:
+        study, case = grid.used_by
+        controller = next(r.config.controller for r in load_study(_spec(study)).expand() if r.case == case)
+    return {g: float(getattr(controller, g.split(".")[-1])) for g in grid.gains}
 
 
 def _grid(rows: list[tuple]) -> pd.DataFrame:
@@ -78,9 +90,10 @@ def test_the_tuning_study_varies_exactly_its_two_gains_around_the_defaults(grid)
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("grid", SHIPPED, ids=[g.study for g in SHIPPED])
-def test_the_schema_defaults_are_the_gains_the_shipped_grid_selects(grid):
-    """Run the shipped grid (16 runs of 9 s) and apply select_gains: it must return the schema's defaults."""
+@pytest.mark.parametrize("grid", SELECTING, ids=[g.study for g in SELECTING])
+def test_the_gains_in_use_are_the_gains_the_shipped_grid_selects(grid):
+    """Run the shipped grid (16 runs of 9 s) and apply select_gains: it must return the schema's defaults, or,
+    for a grid under a torque limit, the gains of the limited benchmark's case (``used_by``)."""
     rows = []
     for run in load_study(_spec(grid.study)).expand():
         r = simulate(run.config)
@@ -90,9 +103,8 @@ def test_the_schema_defaults_are_the_gains_the_shipped_grid_selects(grid):
                                                                    for g in grid.gains},
                      "metrics.torque_norm_l2": m["torque_norm_l2"], "metrics.max_abs_ee": m["max_abs_ee"]})
     sel = select_gains(pd.DataFrame(rows), grid.gains)
-    default = grid.controller()
     assert sel.feasible
-    assert sel.gains == {g: float(getattr(default, g.split(".")[-1])) for g in grid.gains}
+    assert sel.gains == _target_gains(grid)
 
 
 def test_the_report_section_marks_the_selection_of_a_stored_grid(tmp_path):
@@ -124,3 +136,28 @@ def test_the_report_section_marks_the_selection_of_a_stored_grid(tmp_path):
     assert len(table.rows) == 4 and len(chosen) == 1
     assert (chosen[0]["K_p"], chosen[0]["K_d"]) == (expected.gains["controller.K_p"], expected.gains["controller.K_d"])
     assert (tmp_path / "reports" / "figures" / "tuning_osc_grid.png").stat().st_size > 1000
+
+
+@pytest.mark.parametrize("grid", [g for g in GRIDS if g.used_by], ids=lambda g: g.study)
+def test_a_limited_grid_is_its_unlimited_twin_with_the_torque_limit(grid):
+    """Fair tuning under actuators: the same setting as the unlimited grid, the limit of the limited benchmark."""
+    from tsm_pipeline.config.schemas import Hardware
+
+    twin = {r.config.model_copy(update={"controller": grid.controller()}) for r in
+            load_study(_spec(grid.study.removesuffix("_limited"))).expand()}
+    study, _ = grid.used_by
+    limit = {r.config.hardware for r in load_study(_spec(study)).expand()}
+    runs = load_study(_spec(grid.study)).expand()
+    assert len(limit) == 1 and next(iter(limit)).torque_limit is not None
+    assert {r.config.hardware for r in runs} == limit
+    assert {r.config.model_copy(update={"controller": grid.controller(), "hardware": Hardware()}) for r in runs} == twin
+
+
+def test_the_limited_benchmark_draws_the_benchmarks_samples():
+    """Its scorecard sits beside the benchmark's: the circle's draws are the same, sample by sample."""
+    def draws(study):
+        return {(r.case, r.replicate): r.config.uncertainty for r in load_study(_spec(study)).expand()
+                if r.config.trajectory.kind == "circle" and r.config.robot.dynamics.Y[2] == 0.4}
+    free, limited = draws("benchmark"), draws("benchmark_limited")
+    assert {k for k in limited if k[0] in {c for c, _ in free}} <= set(free)
+    assert all(limited[k] == free[k] for k in limited if k in free) and len(set(limited) & set(free)) == 14

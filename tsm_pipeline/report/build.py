@@ -55,7 +55,8 @@ SECTIONS: dict[str, Callable[[Context], list[Block]]] = {
 # radius), so the structure would draw the same five points once against each trajectory field.
 GENERATED = {"exp1": {"points", "extra"}, "exp2": {"points", "extra"}, "exp3": {"points", "extra"},
              "as_printed": {"points", "extra"}, "ablation_objective": {"points", "heatmap", "extra"},
-             "benchmark": {"extra"}, "benchmark_full": {"extra"}}
+             "benchmark": {"extra"}, "benchmark_full": {"extra"}, "benchmark_limited": {"extra"},
+             "benchmark_limited_full": {"extra"}}
 
 
 @dataclass

@@ -121,6 +121,12 @@ STUDIES = (
               "its gains K_p, K_d on a grid at the nominal X_hat: least L2 torque with max |e^e| within tolerance"),
     StudyInfo("tuning_jt_pd", "Tuning the baseline jt_pd (approximate-Jacobian transpose control)",
               "its gains K_p, K_v on a grid at the nominal X_hat: least L2 torque with max |e^e| within tolerance"),
+    StudyInfo("tuning_osc_limited", "Tuning osc under a torque limit",
+              "its gains K_p, K_d on the grid of tuning_osc with the applied torque saturated per joint: the gains "
+              "of osc in the limited benchmark"),
+    StudyInfo("tuning_jt_pd_limited", "Tuning jt_pd under a torque limit",
+              "its gains K_p, K_v on the grid of tuning_jt_pd with the applied torque saturated per joint: the gains "
+              "of jt_pd in the limited benchmark"),
     StudyInfo("servo_rate", "A real servo loop: control rate, discretisations and hardware effects",
               f"whether 'chattering-free' and 'tracks to {paper.TRACKING_TOLERANCE:g} m' survive a 1-10 kHz torque "
               "loop, and which "

@@ -32,14 +32,17 @@ TORQUE, ERROR = "metrics.torque_norm_l2", "metrics.max_abs_ee"
 class TuningGrid:
     """A tuning study: the controller it tunes and its two gain columns (index names; their units are the schema's).
 
-    ``ships_defaults``: the schema's defaults must be this grid's selection (the experiments/ grids);
-    the finer benchmarks/ grids only say where their selection lies.
+    ``ships_defaults``: the schema's defaults must be this grid's selection (the experiments/ grids without a
+    torque limit); ``used_by`` (study, case): that case's gains must be it instead (the grids under a torque
+    limit select the gains of the limited benchmark's baselines); otherwise (the finer benchmarks/ grids) the
+    section only says where the selection lies.
     """
 
     study: str
     controller: type[OSCController] | type[JtPdController]
     gains: tuple[str, str]
     ships_defaults: bool = True
+    used_by: tuple[str, str] | None = None
 
     @property
     def units(self) -> tuple[str, str]:
@@ -53,6 +56,9 @@ _JT_PD = (JtPdController, ("controller.K_p", "controller.K_v"))
 GRIDS = (
     TuningGrid("tuning_osc", *_OSC),
     TuningGrid("tuning_jt_pd", *_JT_PD),
+    # issue 20: the same grids under hardware.torque_limit select the limited benchmark's gains
+    TuningGrid("tuning_osc_limited", *_OSC, ships_defaults=False, used_by=("benchmark_limited", "osc")),
+    TuningGrid("tuning_jt_pd_limited", *_JT_PD, ships_defaults=False, used_by=("benchmark_limited", "jt_pd")),
     TuningGrid("tuning_fine_osc", *_OSC, ships_defaults=False),  # benchmarks/
     TuningGrid("tuning_fine_jt_pd", *_JT_PD, ships_defaults=False),
 )
@@ -125,6 +131,20 @@ def _grid_figure(ctx: Context, df: pd.DataFrame, grid: TuningGrid, sel: Selectio
         return save(fig, ctx.fig_dir, stem)
 
 
+def _used_by_verdict(ctx: Context, grid: TuningGrid, sel: Selection) -> str:
+    """Whether the case that should run this grid's selection (``grid.used_by``) does, read from its stored runs."""
+    study, case = grid.used_by
+    runs = ctx.study(study)
+    runs = runs[runs["case"] == case] if len(runs) else runs
+    if not len(runs):
+        return f"The case `{case}` of `{study}` runs these gains (`{study}` is not in this store)."
+    used = {g: sorted(set(runs[g].astype(float))) for g in grid.gains}
+    if all(v == [sel.gains[g]] for g, v in used.items()):
+        return f"The case `{case}` of `{study}` runs these gains."
+    text = ", ".join(f"{g.split('.')[-1]} = {'/'.join(f'{x:g}' for x in v)}" for g, v in used.items())
+    return f"**The case `{case}` of `{study}` runs {text}, not these gains: update it or re-tune.**"
+
+
 def tuning_section(ctx: Context, study: str) -> list[Block]:
     """The grid's torque map, the selected gains against the schema's defaults, and every run of the grid."""
     grid = next(g for g in GRIDS if g.study == study)
@@ -141,7 +161,9 @@ def tuning_section(ctx: Context, study: str) -> list[Block]:
             f"no run reached {TOL} m, so the best reachable max |e^e| over {EW} s")
     same = all(math.isclose(shipped[n], sel.gains[g]) for n, g in zip(names, grid.gains, strict=True))
     defaults_text = ", ".join(f"{n} = {v:g}" for n, v in shipped.items())
-    if same:
+    if grid.used_by is not None:
+        verdict = _used_by_verdict(ctx, grid, sel)
+    elif same:
         verdict = "These are the schema's defaults, which every study that names the controller without gains uses."
     elif grid.ships_defaults:
         verdict = f"**The schema's defaults ({defaults_text}) are not these gains: re-tune or update them.**"
