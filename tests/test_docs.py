@@ -67,6 +67,42 @@ def test_the_tutorial_runs_as_written(tmp_path, monkeypatch):
     page = (tmp_path / "my_report" / "index.html").read_text(encoding="utf-8")
     assert 'id="my-study"' in page and (tmp_path / "my_report" / "interpretation.md").is_file()
     assert "controller.epsilon" in page and "95 % Student-t" in page
+    _the_tutorial_answers_its_question(ResultStore(tmp_path / "my.h5").index())
+
+
+def _the_tutorial_answers_its_question(idx) -> None:
+    """Section 6 of the tutorial: every run settles before its windows open and tracks within 1e-3 m; epsilon
+    moves the error (about linearly) and the chattering, lambda_0 the settling time; the torque norm does not
+    move; the seeds differ."""
+    assert (idx["status"] == "ok").all() and len(idx) == 12
+    assert (idx["metrics.max_abs_ee"] <= 1e-3).all()
+    assert (idx["metrics.settling_time"] < idx["metrics.torque_window[0]"]).all()
+    m = idx.groupby(["controller.lambda_0", "controller.epsilon"])[
+        ["metrics.max_abs_ee", "metrics.chattering_index", "metrics.settling_time", "metrics.torque_norm_l2"]].mean()
+    for lam in (51.0, 102.0):
+        fine, wide = m.loc[(lam, 0.03)], m.loc[(lam, 0.3)]
+        assert 5 < wide["metrics.max_abs_ee"] / fine["metrics.max_abs_ee"] < 30
+        assert wide["metrics.chattering_index"] < 0.5 * fine["metrics.chattering_index"]
+    assert (m.loc[102.0, "metrics.settling_time"] < 0.5 * m.loc[51.0, "metrics.settling_time"]).all()
+    assert m["metrics.torque_norm_l2"].max() / m["metrics.torque_norm_l2"].min() < 1.001
+    assert idx.groupby(["controller.lambda_0", "controller.epsilon"])["metrics.max_abs_ee"].nunique().min() == 3
+
+
+def test_the_tutorials_study_settles_and_epsilon_moves_its_error():
+    """The fast twin of the tutorial's claims: two of its runs in-process (epsilon 0.03 and 0.3 at lambda_0 = 51)."""
+    import yaml
+
+    from tsm_pipeline import simulate
+
+    spec = yaml.safe_load(next(text for lang, _, text in blocks(TUTORIAL) if lang == "yaml"))
+    runs = {eps: simulate({**spec["base"], "controller": {**spec["base"]["controller"], "epsilon": eps}})
+            for eps in (0.03, 0.3)}
+    m = {eps: r.metrics() for eps, r in runs.items()}
+    assert all(r.status == "ok" for r in runs.values())
+    assert all(x["max_abs_ee"] <= 1e-3 and x["settling_time"] < spec["base"]["metrics"]["torque_window"][0]
+               for x in m.values())
+    assert m[0.3]["max_abs_ee"] > 5 * m[0.03]["max_abs_ee"]
+    assert m[0.3]["chattering_index"] < 0.5 * m[0.03]["chattering_index"]
 
 
 def test_the_tutorials_error_example_is_what_validate_says(tmp_path):
