@@ -198,6 +198,41 @@ def test_baselines_use_the_estimated_dynamics():
         np.testing.assert_allclose(getattr(_records({"kind": kind}, Y_hat=y_hat)[0], field).Y_hat, 1.1 * Y_N)
 
 
+@pytest.mark.parametrize("kind", ["osc", "jt_pd"])
+def test_each_baseline_controller_sees_only_the_estimated_model(kind, rng):
+    """The wrappers osc_controller and jt_pd_controller hand X_hat and Y_hat to the laws: their torque is the
+    numpy law on X_hat and Y_hat, it moves with X_hat and Y_hat, and it does not move with the true X and Y
+    (what the controller sees comes in ``seen``; issue 20, a planted fault that survived the suite)."""
+    from tsm_pipeline.control.jt_pd import jt_pd_controller
+    from tsm_pipeline.control.osc import osc_controller
+    from tsm_pipeline.control.tsm import Seen
+
+    def torque(unc, robot=None, seen=None, pt=None):
+        run = compile_config(as_config({"controller": {"kind": kind}, "uncertainty": unc, "robot": robot or {}}))
+        trig = link_trig(vec(seen.q))
+        if kind == "osc":
+            return np.array(osc_controller(trig, seen, pt[2], run.model, run.osc))
+        return np.array(jt_pd_controller(trig, seen, pt, run.model, run.jtpd))
+
+    x_hat, y_hat = (0.45, 0.3, 0.33), tuple(0.9 * np.array([*Y_N, 2.0, 2.0]))
+    for _ in range(5):
+        q, qd = _random_state(rng)
+        e, ed = rng.normal(0, 0.05, 2), rng.normal(0, 0.1, 2)
+        pt = tuple(vec(rng.normal(0, 0.2, 2)) for _ in range(3))
+        seen = Seen(vec(q), vec(qd), (*e, 0.0), (*ed, 0.0))
+        v = torque({"X_hat": x_hat, "Y_hat": y_hat}, seen=seen, pt=pt)
+        gains = {"osc": (3e4, 100.0, 20.0, 2000.0), "jt_pd": (1e5, 300.0, 10.0, 1000.0)}[kind]
+        expected = (_osc_numpy(q, qd, e, ed, np.array(pt[2]), np.array(x_hat), 0.9 * Y_N, *gains) if kind == "osc"
+                    else _jt_pd_numpy(q, qd, e, ed, tuple(map(np.array, pt)), np.array(x_hat), 0.9 * Y_N, *gains))
+        np.testing.assert_allclose(v, expected, rtol=1e-6, atol=1e-6)
+        true_moved = torque({"X_hat": x_hat, "Y_hat": y_hat}, {"X": (0.42, 0.34, 0.31),
+                                                              "dynamics": {"Y": tuple(1.2 * Y_N)}}, seen, pt)
+        np.testing.assert_array_equal(true_moved, v)
+        assert np.abs(torque({"X_hat": (0.5, 0.28, 0.35), "Y_hat": y_hat}, seen=seen, pt=pt) - v).max() > 1e-3
+        assert np.abs(torque({"X_hat": x_hat, "Y_hat": tuple(1.1 * np.array([*Y_N, 2.0, 2.0]))}, seen=seen,
+                             pt=pt) - v).max() > 1e-3
+
+
 # --- closed loops -------------------------------------------------------------------------------
 
 
