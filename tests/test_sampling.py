@@ -93,6 +93,24 @@ def test_relative_perturbs_the_true_value_of_an_exact_estimate_and_the_configure
         assert np.allclose(r.config.uncertainty.Y_hat, 0.9 + 0.2 * u, rtol=1e-14)
 
 
+@pytest.mark.parametrize("paired", [True, False])
+def test_a_relative_estimate_of_a_drawn_truth_is_within_r_of_the_drawn_value(paired):
+    """relative: 0.15 on an exact Y_hat, with the payload Y_9 and the friction d1 drawn in the same block: every
+    estimated element lies within 15 % of the truth of its own run, drawn, and the bound is reached (not the 53 %
+    of an estimate around the nominal value)."""
+    fields = {"uncertainty.Y_hat": {"relative": 0.15}, "robot.dynamics.Y[8]": {"uniform": [8.0, 32.0]},
+              "uncertainty.friction.d1": {"uniform": [0.5, 6.0]}}
+    runs = study(fields, n=150, paired=paired, cases={"a": {}, "b": {"controller": {"kind": "zergeroglu"}}}).expand()
+    error = []
+    for r in runs:
+        c = r.config
+        truth = np.array([*c.robot.dynamics.Y, c.uncertainty.friction.d0, c.uncertainty.friction.d1])
+        error.append(np.abs(np.asarray(c.uncertainty.Y_hat) / truth - 1))
+    error = np.array(error)
+    assert error.max() <= 0.15 * (1 + 1e-12)
+    assert (error.max(axis=0) > 0.14).all()  # each element's bound is reached, so the draws are not all at the truth
+
+
 def test_the_normal_is_truncated_to_the_admissible_range():
     """Inverse CDF of N(mu, sigma) truncated at d2 >= 0, against scipy.stats.truncnorm at the same uniforms."""
     runs = study({"uncertainty.friction.d2": {"normal": [0.2, 1.0]}}, n=40).expand()
@@ -165,6 +183,10 @@ def test_the_shipped_benchmark_is_paired_and_its_full_version_extends_it():
     assert full.sample.n == 32 and full.size == 1120
     first = [r.run_id for r in full.expand(samples=[0, 1])]
     assert len(small) == len(set(first)) == 70 and [r.run_id for r in small] == first
+    # the ids of the stored runs: Y_hat's truth (Y_1..Y_9, d0, d1) holds nothing the block draws (d2)
+    assert hashlib.sha256(" ".join(r.run_id for r in small).encode()).hexdigest()[:16] == "7b9e5038764b167f"
+    example = load_study(ROOT / "examples" / "monte_carlo_metrics.yaml").expand()
+    assert hashlib.sha256(" ".join(r.run_id for r in example).encode()).hexdigest()[:16] == "e9d7c139a2b9bc7c"
 
 
 # --- running one sample ------------------------------------------------------------------------

@@ -16,7 +16,8 @@ Distributions, per element of a vector field:
   paths of the run's configuration (``uncertainty.X_lower``, read element by element);
 - ``relative: r``: the element's value in the run's configuration times U(1 - r, 1 + r), with 0 < r < 1;
   an exact estimate (``uncertainty.Y_hat: null``) stands for the true value it replaces,
-  (Y_1..Y_9, d0, d1) of ``robot.dynamics.Y`` and ``uncertainty.friction``;
+  (Y_1..Y_9, d0, d1) of ``robot.dynamics.Y`` and ``uncertainty.friction``, as drawn in the same sample
+  when the block draws them too (so the estimate's error against the truth is r);
 - ``normal: [mu, sigma]``: N(mu, sigma^2) truncated to the field's admissible range (``ge=0``,
   ``gt=0``, and [X_lower, X_upper] of (2.6) for ``uncertainty.X_hat`` and ``robot.X``).
 
@@ -26,12 +27,18 @@ validation error naming the field and the distribution, and the normal is trunca
 Draws: sample ``k`` of field ``F`` is the inverse CDF of its distribution at the uniforms
 ``default_rng(SeedSequence([seed, k], spawn_key=(key(F), *stream))).random(size)``, where ``key(F)``
 is the first 4 bytes of sha256('tsm-sample-field:F'), so adding, removing or changing another field
-leaves a field's draws as they were. With ``paired: true`` the stream is empty (every case and point
+leaves a field's uniforms as they were. With ``paired: true`` the stream is empty (every case and point
 sees the same draws); with ``paired: false`` it holds a key of the case and the point.
+
+Order: the values are computed in two passes. First every other field, around and within the run's configuration
+before sampling; then the relative estimates of an exact Y_hat, around the true values with the first pass's
+draws in place. Nothing else reads a draw (a bound given as a path may not be drawn), so a field's value changes
+with another field only when it is a relative estimate of a truth the block draws, which is the point.
 """
 
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
 import math
@@ -276,17 +283,48 @@ def draw(path: str, dist: Distribution, dump: dict[str, Any], u: np.ndarray) -> 
     return lo + u * (hi - lo)
 
 
+def estimates_truth(path: str, dist: Distribution, dump: dict[str, Any]) -> bool:
+    """True for ``relative: r`` on an exact (null) ``uncertainty.Y_hat``: its reference is the true
+    (Y_1..Y_9, d0, d1) it stands for, which other fields of the same block may draw."""
+    return dist.relative is not None and path == "uncertainty.Y_hat" and value_at(dump, path) is None
+
+
+def with_values(dump: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
+    """A copy of ``dump`` with ``{dotted path or element: value}`` set (the path exists in ``dump``)."""
+    out = copy.deepcopy(dump)
+    for path, value in values.items():
+        base, index = split_element(path)
+        *sections, name = base.split(".")
+        node = out
+        for part in sections:
+            node = node[part]
+        if index is None:
+            node[name] = value
+        else:
+            node[name] = [*node[name][:index], value, *node[name][index + 1:]]
+    return out
+
+
 def draw_run(sample: Sample, seed: int, sample_no: int, dump: dict[str, Any],
              stream: tuple[int, ...] = ()) -> dict[str, Any]:
     """{path: drawn value} of sample ``sample_no`` for the run whose configuration before sampling is ``dump``
-    (a vector field gets a list, a number or an element a float)."""
+    (a vector field gets a list, a number or an element a float), in the order of the block.
+
+    Two passes: first every field from ``dump``; then each relative estimate of an exact ``uncertainty.Y_hat``
+    (``estimates_truth``) around the true values with the first pass's draws in place, so that its error against
+    the drawn truth is the r of the spec. The uniforms of a field depend on its path alone, so the order changes
+    no draw of a field that reads no drawn one.
+    """
+    later = [path for path, dist in sample.fields.items() if estimates_truth(path, dist, dump)]
     out: dict[str, Any] = {}
-    for path, dist in sample.fields.items():
-        ref = true_value(dump, path)
+    for path in (*(p for p in sample.fields if p not in later), *later):
+        dist = sample.fields[path]
+        config = with_values(dump, out) if path in later else dump
+        ref = true_value(config, path)
         if ref is None:
             raise SampleError(f"sample.fields.{path}: {dist.text()}: the field is null in this run (it has no "
                               "length or value to draw around); set it in base or in the case")
         vector = isinstance(ref, list)
-        x = draw(path, dist, dump, uniforms(seed, sample_no, path, len(ref) if vector else 1, stream))
+        x = draw(path, dist, config, uniforms(seed, sample_no, path, len(ref) if vector else 1, stream))
         out[path] = [float(v) for v in x] if vector else float(x[0])
-    return out
+    return {path: out[path] for path in sample.fields}
