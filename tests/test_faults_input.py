@@ -128,6 +128,10 @@ BAD_SPECS = {
                                         "the valid keys here are: Delta, K, alpha"),
     "typo in an included file": ("name: x\ninclude: typo_base.yaml\n", "simulation.t_finall: Extra inputs are not "
                                  "permitted (got 1.0); did you mean 't_final'?"),
+    "a delay of the whole run": ("name: x\nbase: {simulation: {t_final: 0.05, control_period: 1.0e-3}, hardware: "
+                                 "{delay: 50}, metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n",
+                                 "hardware.delay = 50 control periods (0.05 s) is not shorter than the run, "
+                                 "simulation.t_final = 0.05 s = 50 periods"),
     # the cost guard: a valid spec that would run for hours and fill the disk needs --yes
     "a horizon of 1e5 s": ("name: x\nbase: {simulation: {t_final: 1.0e+5}}\n",
                            "more than the 1 h or 5 GB that run without asking"),
@@ -198,6 +202,20 @@ def test_a_non_finite_number_fails_validate_and_names_the_field(project, capsys)
     assert rc == 2
     assert "trajectory.circle.center[0]: Input should be a finite number (got nan)" in err
     assert "controller.tsm.lambda_0: Input should be a finite number (got inf)" in err
+
+
+def test_validate_warns_when_a_metric_window_starts_before_the_first_applied_torque(project, capsys):
+    spec = project / "experiments" / "late.yaml"
+    spec.write_text("name: late\nbase: {simulation: {t_final: 0.05, control_period: 1.0e-3}, "
+                    "metrics: {torque_window: [0.005, 0.05], error_window: [0.02, 0.05]}}\n"
+                    "grid: {hardware.delay: [1, 10, 49]}\n")
+    rc, err = run_cli(["validate", str(spec)], capsys)
+    assert rc == 0
+    assert ("warning: late: hardware.delay = 49 control periods applies no torque before t = 0.049 s, later than the "
+            "start of metrics.torque_window = [0.005, 0.05] s in 2 of 3 runs, so the torque norms include zero torque "
+            "from 0.005 s to 0.049 s; start metrics.torque_window at 0.049 s or later") in err
+    assert "metrics.error_window = [0.02, 0.05] s in 1 of 3 runs, so the error metrics include the arm's motion " \
+           "without control from 0.02 s to 0.049 s" in err
 
 
 def test_yaml_errors_give_line_and_column_with_a_caret(project, capsys):

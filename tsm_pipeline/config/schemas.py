@@ -612,6 +612,20 @@ class RunConfig(Spec):
         return self
 
     @model_validator(mode="after")
+    def _delay(self) -> RunConfig:
+        # zero torque is applied before t_delay: a delay of the whole run applies no command, and the run would
+        # end "ok" with the arm falling under gravity (tsm validate warns when a metric window starts before t_delay)
+        sim, delay = self.simulation, self.hardware.delay
+        if delay >= sim.n_steps:
+            raise ValueError(
+                f"hardware.delay = {delay} control periods ({delay * sim.control_period:g} s) is not shorter than "
+                f"the run, simulation.t_final = {sim.t_final:g} s = {sim.n_steps} periods of "
+                f"simulation.control_period = {sim.control_period:g} s: no computed torque would ever be applied "
+                f"(the torque is zero before t_delay); set hardware.delay below {sim.n_steps}, or lengthen "
+                "simulation.t_final")
+        return self
+
+    @model_validator(mode="after")
     def _lengths(self) -> RunConfig:
         for name in ("K_A", "q_rest"):
             value = getattr(self.objective, name)

@@ -26,7 +26,27 @@ def study_warnings(study: Study, runs: list[PlannedRun]) -> list[str]:
             out.append(f"metrics.{name} = [{a:g}, {b:g}] s ends before simulation.t_final = {t_final:g} s in "
                        f"{len(short)} of {len(runs)} runs, so those metrics leave out the last {t_final - b:g} s; "
                        f"set metrics.{name}: [{a:g}, {t_final:g}] if the end of the run matters")
+    out += _late_first_command(runs)
     out += _unstored_series(study, runs)
+    return out
+
+
+def _late_first_command(runs: list[PlannedRun]) -> list[str]:
+    """Metric windows that start before the first applied command (hardware.delay: zero torque before t_delay)."""
+    out = []
+    for name in ("torque_window", "error_window"):
+        late = [run for run in runs if run.config.hardware.delay * run.config.simulation.control_period
+                > getattr(run.config.metrics, name)[0] + 1e-12]
+        if late:
+            cfg = max(late, key=lambda run: run.config.hardware.delay * run.config.simulation.control_period).config
+            t_delay = cfg.hardware.delay * cfg.simulation.control_period
+            a, b = getattr(cfg.metrics, name)
+            measured = ("the torque norms include zero torque" if name == "torque_window" else
+                        "the error metrics include the arm's motion without control")
+            out.append(f"hardware.delay = {cfg.hardware.delay} control periods applies no torque before t = "
+                       f"{t_delay:g} s, later than the start of metrics.{name} = [{a:g}, {b:g}] s in {len(late)} of "
+                       f"{len(runs)} runs, so {measured} from {a:g} s to {t_delay:g} s; start metrics.{name} at "
+                       f"{t_delay:g} s or later if that is not meant, or shorten the delay")
     return out
 
 
