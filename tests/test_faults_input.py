@@ -8,6 +8,7 @@ and `tsm run`. The messages are printed with ``-s`` (the table in the issue-5 no
 from __future__ import annotations
 
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -371,6 +372,23 @@ def test_a_store_folder_that_cannot_be_created_is_a_clear_error(tmp_path, capsys
     rc, err = run_cli(["run", str(spec), "--store", str(blocker / "results.h5"), "--no-floor"], capsys)
     print(f"\n[store under a file] {err.strip()}")
     assert rc == 2 and "cannot create the store lock file" in err and "unexpected" not in err
+
+
+# --- bad arguments of the Python API ------------------------------------------------------------
+
+
+@pytest.mark.parametrize("series, message", [
+    (("tau",), "timeseries: unknown series 'tau'; the series are t, q, qd, v, e, e_hat, s, A, v_peak, cum, v_cmd"),
+    (("e", "ee"), "unknown series 'ee' (did you mean 'e' for 'ee'?)"),
+    (("q", "e1"), "unknown series 'e1' ('e1' is a column of the series 'e')"),
+])
+def test_timeseries_of_an_unknown_series_names_the_series(series, message, project):
+    store = ResultStore(project / "store" / "results.h5")
+    rid = fake_record(0)["run_id"]
+    for ids in (rid, [rid]):  # one run, and the long form of several
+        with pytest.raises(ValueError, match=re.escape(message)):
+            store.timeseries(ids, series=series)
+    assert list(store.timeseries(rid, series="v_peak").columns) == ["v_peak"]  # one name, not its letters
 
 
 # --- bad command lines: unknown names get the closest ones, the store is left alone -------------

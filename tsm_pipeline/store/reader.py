@@ -39,6 +39,7 @@ See docs/pipeline.md.
 from __future__ import annotations
 
 import contextlib
+import difflib
 import json
 import os
 from collections.abc import Sequence
@@ -218,8 +219,10 @@ class StoreReader:
         only the series the run recorded).
         A list of ids: one frame with a row per (run, sample), columns run_id, t, then those columns
         (a run without some series, e.g. a two-column e_hat, has NaN there), ready for ``groupby("run_id")``.
-        ``series`` reads only those series of ``sim.result.SERIES`` (e.g. ``("e", "v")``: e1..e3, v1..v3).
+        ``series`` reads only those series of ``sim.result.SERIES`` (e.g. ``("e", "v")``: e1..e3, v1..v3; one
+        name alone may be a string); an unknown name is a ValueError that lists the series.
         """
+        series = series_names(series)
         if not isinstance(run_id, str):
             parts = [self.timeseries(rid, series).reset_index().assign(run_id=rid) for rid in run_id]
             if not parts:
@@ -261,6 +264,29 @@ class StoreReader:
             t_stop=float(rec["t_stop"]), wall_time=float(rec["sim_wall_time"]), steps=int(rec["steps"]),
             **{s.name: arrays[s.name] for s in SERIES},
         )
+
+
+def series_names(series: Sequence[str] | str | None) -> tuple[str, ...] | None:
+    """``series`` as a tuple of names of ``sim.result.SERIES`` (None stays None); ValueError naming each unknown
+    name with the closest series, or the series a column label belongs to."""
+    if series is None:
+        return None
+    names = (series,) if isinstance(series, str) else tuple(series)
+    known = [s.name for s in SERIES]
+    unknown = [name for name in names if name not in known]
+    if not unknown:
+        return names
+    owner = {column: s.name for s in SERIES for column in s.columns if column != s.name}
+    hints = []
+    for name in unknown:
+        close = difflib.get_close_matches(str(name), known, n=1)
+        if name in owner:
+            hints.append(f"{name!r} is a column of the series {owner[name]!r}")
+        elif close:
+            hints.append(f"did you mean {close[0]!r} for {name!r}?")
+    raise ValueError(f"timeseries: unknown series {', '.join(map(repr, unknown))}"
+                     + (f" ({'; '.join(hints)})" if hints else "")
+                     + f"; the series are {', '.join(known)} (sim.result.SERIES)")
 
 
 def _read(group: h5py.Group, layout: dict[str, dict[str, Any]], names: list[str]) -> dict[str, np.ndarray]:
