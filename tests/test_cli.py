@@ -196,7 +196,9 @@ def as_argv(line: str) -> list[list[str]]:
     for word in shlex.split(line, comments=True)[1:]:
         if word in SHELL_BREAKS:
             break
-        words.append(word.strip("[]").removesuffix("..."))
+        word = word.strip("[]").removesuffix("...")
+        if word:  # "tsm run ..." stands for any arguments
+            words.append(word)
     if len(words) == 1:  # "`tsm run` recomputes ...": a mention of the command, which must exist
         words.append("--help")
     if "COMMAND" in words:

@@ -421,8 +421,6 @@ BAD_COMMANDS = {
     "rm without confirmation": (["rm", "{id}"], "add --yes to confirm"),
     "rm of nothing": (["rm"], "give the run ids to remove, or --study NAME"),
     "rm --with-runs without a study": (["rm", "{id}", "--with-runs", "--yes"], "--with-runs goes with --study"),
-    "run with no worker": (["run", "{spec}", "--jobs", "0"], "--jobs must be at least 1"),
-    "run committing never": (["run", "{spec}", "--commit-every", "0"], "--commit-every must be positive"),
     "dask without a scheduler": (["run", "{spec}", "--executor", "dask"], "needs --scheduler ADDRESS"),
 }
 
@@ -451,7 +449,73 @@ def test_a_bad_command_line_is_one_clear_error_and_changes_nothing(name, project
     assert not (tmp_path / "report").exists()
 
 
+ROWS = "give a whole number >= 1; leave --limit out for every row"
+WAIT = "give a number of seconds >= 0, or --wait alone to wait without limit"
+BAD_ARGUMENTS = {
+    # name: (argv with placeholders as above, what follows "tsm COMMAND: error: argument " in argparse's message)
+    "ls --limit -1": (["ls", "--limit", "-1"], f"--limit: '-1' is not a valid number of rows: {ROWS}"),
+    "ls --limit 0": (["ls", "--limit", "0"], f"--limit: '0' is not a valid number of rows: {ROWS}"),
+    "run --wait -3": (["run", "{spec}", "--wait", "-3"], f"--wait: '-3' is not a valid time to wait: {WAIT}"),
+    "run --wait nan": (["run", "{spec}", "--wait", "nan"], f"--wait: 'nan' is not a valid time to wait: {WAIT}"),
+    "rm --wait -1": (["rm", "{id}", "--yes", "--wait", "-1"], f"--wait: '-1' is not a valid time to wait: {WAIT}"),
+    "gc --wait -1": (["gc", "--wait", "-1"], f"--wait: '-1' is not a valid time to wait: {WAIT}"),
+    "run with no worker": (["run", "{spec}", "--jobs", "0"],
+                           "--jobs/-j: '0' is not a valid number of processes: give a whole number >= 1"),
+    "report with no process": (["report", "--jobs", "-2", "--out", "{out}"],
+                               "--jobs/-j: '-2' is not a valid number of processes: give a whole number >= 1"),
+    "run committing never": (["run", "{spec}", "--commit-every", "0"],
+                             "--commit-every: '0' is not a valid commit interval: give a number of seconds > 0"),
+    "run --commit-every nan": (["run", "{spec}", "--commit-every", "nan"],
+                               "--commit-every: 'nan' is not a valid commit interval: give a number of seconds > 0"),
+    "run --sample -1": (["run", "{spec}", "--sample", "-1"], "--sample: '-1' is not a valid sample number: give a "
+                                                             "whole number >= 0 (samples are numbered from 0)"),
+    "an empty --store": (["ls", "--store", ""], "--store: an empty store path: give the store file, e.g. --store "
+                                                "store/results.h5 (the default)"),
+    "run into an empty --store": (["run", "{spec}", "--store", ""], "--store: an empty store path"),
+    "an empty spec path": (["validate", ""], "SPEC: an empty study file path: give a YAML file, e.g. "
+                                             "experiments/exp1.yaml"),
+    "an empty run id to show": (["show", ""], "RUN_ID: an empty run id: give a run id or a unique prefix of one"),
+    "an empty run id to rm": (["rm", "", "--yes"], "RUN_ID: an empty run id"),
+    "an empty --out": (["report", "--out", ""], "--out: an empty report folder: give a folder, e.g. --out reports "
+                                                "(the default)"),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_ARGUMENTS))
+def test_a_bad_argument_is_rejected_by_the_parser_and_changes_nothing(name, project, capsys, monkeypatch, tmp_path):
+    argv, phrase = BAD_ARGUMENTS[name]
+    folder = project / "store"
+    spec = project / "experiments" / "ok.yaml"
+    spec.write_text("name: ok\nbase: {simulation: {t_final: 0.05}, metrics: {torque_window: [0, 0.05], "
+                    "error_window: [0, 0.05]}}\n")
+    fill = {"spec": str(spec), "id": fake_record(0)["run_id"], "out": str(tmp_path / "report")}
+    argv = [a.format(**fill) for a in argv]
+    if "--store" not in argv:
+        argv += ["--store", str(folder / "results.h5")]
+    monkeypatch.chdir(tmp_path)  # an empty --out or --store would mean this folder
+    before = snapshot(folder)
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    err = capsys.readouterr().err
+    print(f"\n[{name}] {err.strip().splitlines()[-1]}")
+    assert info.value.code == 2 and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith(f"tsm {argv[0]}: error: argument {phrase}"), err
+    assert snapshot(folder) == before
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_rm_of_an_empty_run_id_does_not_remove_the_only_run(tmp_path, capsys):
+    store = ResultStore(tmp_path / "one.h5")
+    with store.writer() as w:
+        w.add(fake_record(0))
+    with pytest.raises(SystemExit):
+        main(["rm", "", "--yes", "--store", str(store.path)])  # '' is a prefix of every id
+    assert store.run_ids() == [fake_record(0)["run_id"]]
+
+
 def test_at_least_60_bad_inputs_are_tested():
-    shown = len(BAD_SPECS) + len(BAD_STORES) + len(BAD_COMMANDS) + 5  # + the binary, directory, missing, YAML caret
-    print(f"\n{len(BAD_SPECS)} bad specs, {len(BAD_STORES)} bad stores, {len(BAD_COMMANDS)} bad command lines")
+    # + the binary, directory, missing, YAML caret
+    shown = len(BAD_SPECS) + len(BAD_STORES) + len(BAD_COMMANDS) + len(BAD_ARGUMENTS) + 5
+    print(f"\n{len(BAD_SPECS)} bad specs, {len(BAD_STORES)} bad stores, {len(BAD_COMMANDS)} bad command lines, "
+          f"{len(BAD_ARGUMENTS)} bad arguments")
     assert shown >= 60

@@ -13,6 +13,7 @@ import difflib
 import fnmatch
 import json
 import keyword
+import math
 import os
 import re
 import shlex
@@ -154,8 +155,6 @@ def cmd_run(args) -> int:
     from .pipeline.runner import RunnerError, describe, plan_statuses, run_planned
     from .store import ResultStore
 
-    if args.jobs < 1:
-        raise CLIError("--jobs must be at least 1")
     if args.executor == "dask" and not args.scheduler:
         raise CLIError("--executor dask needs --scheduler ADDRESS, e.g. --scheduler tcp://127.0.0.1:8786")
     studies, runs = _expand(args.specs)
@@ -184,8 +183,6 @@ def cmd_run(args) -> int:
         print(f"Estimated cost on {args.jobs} worker(s): {cost.describe()}"
               + (" (needs --yes)." if cost.too_big else "."))
         return EXIT_OK
-    if args.commit_every <= 0:
-        raise CLIError("--commit-every must be positive (seconds)")
     todo = sum(v in ("new", "retry", "rerun") for v in plan.values())
     if todo > HUGE_RUNS and not _confirm(
             f"{todo} runs would be computed (more than {HUGE_RUNS}) for {len(studies)} "
@@ -312,7 +309,7 @@ def cmd_ls(args) -> int:
     if args.unique:
         df = df.drop_duplicates("run_id")
     cols = _select_columns(df, args.columns)
-    out = df[cols].head(args.limit) if args.limit else df[cols]
+    out = df[cols] if args.limit is None else df[cols].head(args.limit)
     if args.format == "csv":
         out.to_csv(sys.stdout, index=False)
     elif args.format == "json":
@@ -321,7 +318,7 @@ def cmd_ls(args) -> int:
         with pd.option_context("display.max_rows", None, "display.max_columns", None, "display.width", 250,
                                "display.float_format", "{:.6g}".format):
             print(out.to_string(index=False) if len(out) else "(no runs match)")
-        print(f"\n{len(out)} of {len(df)} rows" if args.limit and len(df) > args.limit else f"\n{len(df)} rows",
+        print(f"\n{len(out)} of {len(df)} rows" if len(out) < len(df) else f"\n{len(df)} rows",
               file=sys.stderr)
     return EXIT_OK
 
@@ -384,8 +381,6 @@ def cmd_report(args) -> int:
     from .report import build_report
     from .report.catalog import STUDY_NAMES
 
-    if args.jobs is not None and args.jobs < 1:
-        raise CLIError("--jobs must be at least 1")
     # The default store may not exist yet: the report then lists every study with the command that runs it.
     # Any other missing path is a typo.
     store = open_store(args.store, missing_ok=Path(args.store) == DEFAULT_STORE)
@@ -471,6 +466,40 @@ def _gc_compiled_cache(dry_run: bool) -> int:
 
 # --- parser ----------------------------------------------------------------------------------
 
+
+def _number(what: str, least: float, whole: bool = True, above: bool = False, unit: str = "", fix: str = ""):
+    """An argparse ``type``: a finite number >= ``least`` (> with ``above``), else a message with the rule and fix."""
+    rule = f"{'>' if above else '>='} {least:g}"
+
+    def parse(text: str) -> float:
+        try:
+            value = int(text) if whole else float(text)
+        except ValueError:
+            value = None
+        if value is None or not math.isfinite(value) or value < least or (above and value == least):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a valid {what}: give a {'whole ' if whole else ''}number"
+                                             f"{unit} {rule}{fix}")
+        return value
+
+    return parse
+
+
+def _given(what: str, example: str):
+    """An argparse ``type``: a non-empty text (an empty path would mean the current folder, an empty id every run)."""
+
+    def parse(text: str) -> str:
+        if not text.strip():
+            raise argparse.ArgumentTypeError(f"an empty {what}: give {example}")
+        return text
+
+    return parse
+
+
+_SPEC = _given("study file path", "a YAML file, e.g. experiments/exp1.yaml")
+_RUN_ID = _given("run id", "a run id or a unique prefix of one (`tsm ls --columns run_id` lists them)")
+_WAIT = _number("time to wait", 0, whole=False, unit=" of seconds", fix=", or --wait alone to wait without limit")
+_JOBS = _number("number of processes", 1)
+
 _RUN_EXAMPLES = """examples:
   tsm run experiments/exp1.yaml                   run what is missing, 2 workers, into store/results.h5
   tsm run experiments/*.yaml --jobs 1             all studies, one worker
@@ -526,26 +555,29 @@ def build_parser() -> argparse.ArgumentParser:
 
     def store_opt(p):
         p.add_argument("--store", default=str(DEFAULT_STORE), metavar="PATH",
+                       type=_given("store path", f"the store file, e.g. --store {DEFAULT_STORE} (the default)"),
                        help=f"result store (default {DEFAULT_STORE})")
 
     p = sub.add_parser("run", parents=[common], formatter_class=fmt, epilog=_RUN_EXAMPLES,
                        help="run the missing runs of study specs", description="Expand the studies, skip runs "
                        "complete in the store, run the rest on worker processes and store them.")
-    p.add_argument("specs", nargs="+", metavar="SPEC", help="study YAML files")
+    p.add_argument("specs", nargs="+", metavar="SPEC", type=_SPEC, help="study YAML files")
     store_opt(p)
-    p.add_argument("--jobs", "-j", type=int, default=2, metavar="N", help="worker processes (default 2)")
+    p.add_argument("--jobs", "-j", type=_JOBS, default=2, metavar="N", help="worker processes (default 2)")
     p.add_argument("--force", action="store_true", help="re-run runs that are complete in the store")
     p.add_argument("--retry-failed", action="store_true", help="re-run runs that failed before")
     p.add_argument("--dry-run", action="store_true", help="print the run table and how many runs are new; run nothing")
     p.add_argument("--executor", choices=("local", "dask"), default="local", help="local process pool (default) "
                    "or an existing Dask cluster")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address for --executor dask")
-    p.add_argument("--wait", nargs="?", const=True, default=False, type=float, metavar="SECONDS",
+    p.add_argument("--wait", nargs="?", const=True, default=False, type=_WAIT, metavar="SECONDS",
                    help="if another tsm run writes to the store, wait for it (for SECONDS, or without limit)")
     p.add_argument("--no-floor", action="store_true", help="store runs without the torque-floor metrics")
-    p.add_argument("--sample", type=int, metavar="K", help="run only Monte Carlo sample K (0-based) of studies with "
-                   "a sample: block (drawn from the study seed and K alone: the same ids as in the whole study)")
-    p.add_argument("--commit-every", type=float, default=5.0, metavar="SECONDS",
+    p.add_argument("--sample", type=_number("sample number", 0, fix=" (samples are numbered from 0)"), metavar="K",
+                   help="run only Monte Carlo sample K (0-based) of studies with a sample: block (drawn from the "
+                   "study seed and K alone: the same ids as in the whole study)")
+    p.add_argument("--commit-every", type=_number("commit interval", 0, whole=False, above=True, unit=" of seconds"),
+                   default=5.0, metavar="SECONDS",
                    help="publish finished runs to the store at least this often (default 5); a kill loses at most "
                         "the runs finished since the last commit")
     p.add_argument("--yes", "-y", action="store_true",
@@ -555,7 +587,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("validate", parents=[common], formatter_class=fmt, epilog=_VALIDATE_EXAMPLES,
                        help="expand and validate study specs", description="Expand every study and validate each "
                        "run's configuration; print the number of runs per study.")
-    p.add_argument("specs", nargs="+", metavar="SPEC")
+    p.add_argument("specs", nargs="+", metavar="SPEC", type=_SPEC)
     p.set_defaults(func=cmd_validate)
 
     p = sub.add_parser("ls", parents=[common], formatter_class=fmt, epilog=_LS_EXAMPLES,
@@ -569,14 +601,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--columns", nargs="+", metavar="COL", help="columns to show (glob patterns allowed)")
     p.add_argument("--list-columns", action="store_true", help="print the column names and dtypes")
     p.add_argument("--unique", action="store_true", help="one row per run (a run can belong to several studies)")
-    p.add_argument("--limit", type=int, metavar="N", help="show the first N rows")
+    p.add_argument("--limit", type=_number("number of rows", 1, fix="; leave --limit out for every row"),
+                   metavar="N", help="show the first N rows")
     p.add_argument("--format", choices=("table", "csv", "json"), default="table")
     p.set_defaults(func=cmd_ls)
 
     p = sub.add_parser("show", parents=[common], formatter_class=fmt, epilog=_SHOW_EXAMPLES,
                        help="show one run", description="Print a run's status, provenance, metrics, error and "
                        "resolved configuration.")
-    p.add_argument("run_id", metavar="RUN_ID", help="a run id or a unique prefix of one")
+    p.add_argument("run_id", metavar="RUN_ID", type=_RUN_ID, help="a run id or a unique prefix of one")
     store_opt(p)
     p.add_argument("--json", action="store_true", help="print everything as JSON")
     p.add_argument("--no-config", action="store_true", help="leave out the configuration")
@@ -588,9 +621,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("studies", nargs="*", metavar="STUDY", help="studies to report (default: all)")
     store_opt(p)
     p.add_argument("--out", default=str(DEFAULT_REPORTS), metavar="DIR",
+                   type=_given("report folder", f"a folder, e.g. --out {DEFAULT_REPORTS} (the default)"),
                    help=f"output folder (default {DEFAULT_REPORTS}/)")
     p.add_argument("--pdf", action="store_true", help="also write a PDF copy of every figure")
-    p.add_argument("--jobs", "-j", type=int, default=None, metavar="N",
+    p.add_argument("--jobs", "-j", type=_JOBS, default=None, metavar="N",
                    help="processes that draw the figures (default: the CPUs, at most 4); unchanged figures are "
                         "not drawn again")
     p.set_defaults(func=cmd_report)
@@ -600,13 +634,13 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Remove runs (and their memberships) or the memberships of a study from the "
                        "store's catalogue, published atomically like a commit. The data stays on disk until "
                        "`tsm gc`.")
-    p.add_argument("run_ids", nargs="*", metavar="RUN_ID", help="run ids or unique prefixes")
+    p.add_argument("run_ids", nargs="*", metavar="RUN_ID", type=_RUN_ID, help="run ids or unique prefixes")
     store_opt(p)
     p.add_argument("--study", action="append", metavar="NAME", help="remove this study's membership (repeatable)")
     p.add_argument("--with-runs", action="store_true", help="with --study: also remove the runs no other study holds")
     p.add_argument("--dry-run", action="store_true", help="print what would be removed; change nothing")
     p.add_argument("--yes", "-y", action="store_true", help="do not ask for confirmation")
-    p.add_argument("--wait", nargs="?", const=True, default=False, type=float, metavar="SECONDS",
+    p.add_argument("--wait", nargs="?", const=True, default=False, type=_WAIT, metavar="SECONDS",
                    help="if another tsm process writes to the store, wait for it")
     p.set_defaults(func=cmd_rm)
 
@@ -619,7 +653,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--compiled-cache", action="store_true",
                    help="instead of shards: delete the compiled-code cache of every other core version "
                    "(README, Compiled-code cache); the store is not opened")
-    p.add_argument("--wait", nargs="?", const=True, default=False, type=float, metavar="SECONDS",
+    p.add_argument("--wait", nargs="?", const=True, default=False, type=_WAIT, metavar="SECONDS",
                    help="if another tsm process writes to the store, wait for it")
     p.set_defaults(func=cmd_gc)
     return parser
