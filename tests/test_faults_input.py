@@ -65,6 +65,10 @@ BAD_SPECS = {
                                "[1.0e-4]}]\n", "zip[0] paths need equal lengths"),
     "newer schema_version": ("schema_version: 2\nname: x\n", "schema_version 2 is not supported"),
     "older schema_version": ("schema_version: 0\nname: x\n", "nothing to migrate from"),
+    "schema_version as text": ("schema_version: '1'\nname: x\n", "schema_version is the text '1', not the number 1: "
+                               "write the number without quotes, schema_version: 1"),
+    "schema_version true": ("schema_version: true\nname: x\n", "schema_version is true, not a version number: write "
+                            "schema_version: 1"),
     "RunConfig schema_version 2": ("name: x\nbase: {schema_version: 2}\n", "schema_version: Input should be 1"),
     "!!python/object/apply tag": ("name: !!python/object/apply:os.system ['touch PWNED']\n",
                                   "Python object tags are never loaded"),
@@ -203,6 +207,24 @@ def test_a_non_finite_number_fails_validate_and_names_the_field(project, capsys)
     assert rc == 2
     assert "trajectory.circle.center[0]: Input should be a finite number (got nan)" in err
     assert "controller.tsm.lambda_0: Input should be a finite number (got inf)" in err
+
+
+def test_one_spec_given_twice_is_read_once_and_two_files_of_one_name_are_an_error(project, capsys, monkeypatch):
+    monkeypatch.chdir(project)
+    spec = project / "experiments" / "twice.yaml"
+    spec.write_text("name: twice\nbase: {simulation: {t_final: 0.05}, "
+                    "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n")
+    out = main(["validate", str(spec), "experiments/twice.yaml", "./experiments/../experiments/twice.yaml"])
+    std = capsys.readouterr()
+    assert out == 0 and "valid: 1 studies, 1 runs" in std.out
+    assert f"experiments/twice.yaml: the same file as {spec}, given again; read once" in std.err
+    copy = project / "experiments" / "copy.yaml"
+    copy.write_text(spec.read_text())
+    rc, err = run_cli(["validate", str(spec), str(copy)], capsys)
+    assert rc == 2
+    assert_one_clear_paragraph(err, "validate")
+    assert (f"study name 'twice' is defined by two files, {spec} and {copy}; a name stands for one study in the "
+            "store: rename one of them (name: ...) or give one file only") in err
 
 
 def test_validate_warns_when_a_metric_window_starts_before_the_first_applied_torque(project, capsys):

@@ -111,8 +111,7 @@ def _err(text: str) -> None:
 def _expand(specs):
     from .pipeline.study import expand_specs
 
-    return expand_specs(specs, on_skip=lambda path: print(f"{path}: a shared base file (no name:), not a study; "
-                                                          "skipped", file=sys.stderr))
+    return expand_specs(specs, on_skip=lambda path, why: print(f"{path}: {why}", file=sys.stderr))
 
 
 def _one_sample(study, k: int) -> list[PlannedRun]:

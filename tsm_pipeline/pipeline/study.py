@@ -618,12 +618,7 @@ def load_study(path: str | Path) -> Study:
     data = read_yaml(path)
     version = data.get("schema_version", STUDY_SCHEMA_VERSION)
     if version != STUDY_SCHEMA_VERSION or isinstance(version, bool):
-        newer = isinstance(version, int) and not isinstance(version, bool) and version > STUDY_SCHEMA_VERSION
-        raise StudyError(
-            f"{path}: schema_version {version!r} is not supported: this tsm-pipeline reads study schema version "
-            f"{STUDY_SCHEMA_VERSION} only" + ("; the file needs a newer tsm-pipeline." if newer else
-                                              "; version 1 is the first, so there is nothing to migrate from.")
-        )
+        raise StudyError(f"{path}: {_version_problem(version)}")
     try:
         study = Study.model_validate(data)
     except ValidationError as exc:
@@ -635,6 +630,20 @@ def load_study(path: str | Path) -> Study:
     return study
 
 
+def _version_problem(version: Any) -> str:
+    """Why ``schema_version: <version>`` cannot be read, and the fix."""
+    only = f"this tsm-pipeline reads study schema version {STUDY_SCHEMA_VERSION} only"
+    if isinstance(version, int) and not isinstance(version, bool):
+        return (f"schema_version {version} is not supported: {only}"
+                + ("; the file needs a newer tsm-pipeline." if version > STUDY_SCHEMA_VERSION else
+                   "; version 1 is the first, so there is nothing to migrate from."))
+    if isinstance(version, str) and version.strip() == str(STUDY_SCHEMA_VERSION):
+        return (f"schema_version is the text {version!r}, not the number {STUDY_SCHEMA_VERSION}: write the number "
+                f"without quotes, schema_version: {STUDY_SCHEMA_VERSION}")
+    written = f"the text {version!r}" if isinstance(version, str) else str(version).lower()
+    return f"schema_version is {written}, not a version number: write schema_version: {STUDY_SCHEMA_VERSION} ({only})"
+
+
 def is_base_file(data: dict[str, Any]) -> bool:
     """True for a shared base file: no ``name`` and only RunConfig sections (and ``include``) at the top."""
     return "name" not in data and bool(data) and set(data) <= set(RunConfig.model_fields) | {"include"}
@@ -643,18 +652,27 @@ def is_base_file(data: dict[str, Any]) -> bool:
 def expand_specs(paths: list[str | Path], on_skip=None) -> tuple[list[Study], list[PlannedRun]]:
     """Load and expand several study files; study names must be unique.
 
-    Shared base files among ``paths`` (``experiments/*.yaml`` matches ``paper_base.yaml``) are
-    skipped, and ``on_skip(path)`` is told.
+    Shared base files among ``paths`` (``experiments/*.yaml`` matches ``paper_base.yaml``) are skipped, and
+    so is a file given again (the same file, however spelt: ``tsm run experiments/*.yaml experiments/exp1.yaml``);
+    ``on_skip(path, why)`` is told. Two different files that define one study name are an error.
     """
-    studies, runs, names = [], [], {}
+    studies, runs, names, given = [], [], {}, {}
     for path in paths:
+        key = Path(path).resolve()
+        if key in given:
+            if on_skip:
+                on_skip(path, f"the same file as {given[key]}, given again; read once")
+            continue
+        given[key] = path
         if is_base_file(read_yaml(path)):
             if on_skip:
-                on_skip(path)
+                on_skip(path, "a shared base file (no name:), not a study; skipped")
             continue
         study = load_study(path)
         if study.name in names:
-            raise StudyError(f"study name {study.name!r} is used by both {names[study.name]} and {path}")
+            raise StudyError(f"study name {study.name!r} is defined by two files, {names[study.name]} and {path}; a "
+                             "name stands for one study in the store: rename one of them (name: ...) or give one "
+                             "file only")
         names[study.name] = path
         studies.append(study)
         runs += study.expand()
