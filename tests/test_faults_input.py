@@ -471,6 +471,65 @@ def test_a_bad_command_line_is_one_clear_error_and_changes_nothing(name, project
     assert not (tmp_path / "report").exists()
 
 
+def _read_only(out: Path, monkeypatch) -> None:
+    out.mkdir()
+    if os.geteuid() == 0:  # root writes anywhere: make the check see what a normal user would
+        real = os.access
+        monkeypatch.setattr(os, "access", lambda p, mode, **kw: False if Path(p) == out else real(p, mode, **kw))
+    else:
+        out.chmod(0o555)
+
+
+BAD_OUTS = {
+    # name: (make the folder's path bad, a phrase of the message)
+    "a file": (lambda out, mp: out.write_text("x"), "--out {out} is a file, not a folder: the report writes "
+               "index.html, index.md and figures/ into a folder; give a folder, e.g. --out {out}_report"),
+    "a folder under a file": (lambda out, mp: out.write_text("x"), "--out {out}/sub: {out} is a file, so no folder "
+                              "can be made inside it"),
+    "a dangling symlink": (lambda out, mp: out.symlink_to(out.with_name("gone")),
+                           "--out {out} is a symbolic link to a missing folder"),
+    "a read-only folder": (_read_only, "--out {out}: the folder is not writable (permission denied): give a folder "
+                           "you can write to"),
+}
+
+
+@pytest.mark.parametrize("name", list(BAD_OUTS))
+def test_a_report_folder_that_cannot_hold_a_report_is_a_clear_error(name, project, tmp_path, capsys, monkeypatch):
+    make, phrase = BAD_OUTS[name]
+    out = tmp_path / "out"
+    make(out, monkeypatch)
+    target = out / "sub" if name == "a folder under a file" else out
+    before = snapshot(tmp_path)
+    rc, err = run_cli(["report", "--store", str(project / "store" / "results.h5"), "--out", str(target)], capsys)
+    print(f"\n[report --out {name}] {err.strip()}")
+    assert rc == 2
+    assert_one_clear_paragraph(err, "report")
+    assert phrase.format(out=out) in " ".join(err.split()), err
+    assert snapshot(tmp_path) == before
+
+
+def test_a_missing_report_folder_is_created_with_its_parents(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # no store yet: the report lists the command of each study
+    out = tmp_path / "a" / "b" / "report"
+    assert main(["report", "--out", str(out)]) == 0
+    assert (out / "index.html").is_file()
+
+
+def test_a_report_folder_that_fills_up_is_a_clear_error(project, tmp_path, capsys, monkeypatch):
+    import errno
+
+    out = tmp_path / "report"
+
+    def full(store, folder, *args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(folder / "figures" / "fig.png"))
+
+    monkeypatch.setattr("tsm_pipeline.report.build_report", full)
+    rc, err = run_cli(["report", "--store", str(project / "store" / "results.h5"), "--out", str(out)], capsys)
+    assert rc == 2
+    assert_one_clear_paragraph(err, "report")
+    assert f"--out {out}: cannot write {out}/figures/fig.png: No space left on device" in " ".join(err.split())
+
+
 ROWS = "give a whole number >= 1; leave --limit out for every row"
 WAIT = "give a number of seconds >= 0, or --wait alone to wait without limit"
 BAD_ARGUMENTS = {
@@ -537,7 +596,7 @@ def test_rm_of_an_empty_run_id_does_not_remove_the_only_run(tmp_path, capsys):
 
 def test_at_least_60_bad_inputs_are_tested():
     # + the binary, directory, missing, YAML caret
-    shown = len(BAD_SPECS) + len(BAD_STORES) + len(BAD_COMMANDS) + len(BAD_ARGUMENTS) + 5
+    shown = len(BAD_SPECS) + len(BAD_STORES) + len(BAD_COMMANDS) + len(BAD_ARGUMENTS) + len(BAD_OUTS) + 5
     print(f"\n{len(BAD_SPECS)} bad specs, {len(BAD_STORES)} bad stores, {len(BAD_COMMANDS)} bad command lines, "
           f"{len(BAD_ARGUMENTS)} bad arguments")
     assert shown >= 60

@@ -387,10 +387,40 @@ def cmd_report(args) -> int:
         stored = store.index()["study"].unique() if store.exists() else []
         _unknown("study", args.studies, [*STUDY_NAMES, *stored], f"{store.path} or the report's known studies",
                  "studies")
+    out = report_folder(Path(args.out))
     if not store.exists():
         print(f"no store at {store.path} yet: the report lists the command that runs each study", file=sys.stderr)
-    print(build_report(store.path, Path(args.out), args.studies or None, pdf=args.pdf, processes=args.jobs))
+    try:
+        print(build_report(store.path, out, args.studies or None, pdf=args.pdf, processes=args.jobs))
+    except OSError as exc:  # the folder filled up or became read-only while the report was written
+        if exc.filename is None or not Path(exc.filename).resolve().is_relative_to(out.resolve()):
+            raise
+        raise CLIError(f"--out {out}: cannot write {exc.filename}: {exc.strerror or exc}. Nothing of this report was "
+                       "published over the last one; free the space or the permission, or give another --out") from None
     return EXIT_OK
+
+
+def report_folder(out: Path) -> Path:
+    """The report folder ``out``, created with its parents (as mkdir -p); CLIError if it cannot hold a report."""
+    what = "the report writes index.html, index.md and figures/ into a folder"
+    if out.is_symlink() and not out.exists():
+        raise CLIError(f"--out {out} is a symbolic link to a missing folder: create its target, or give another "
+                       "--out")
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"--out {out} is a file, not a folder: {what}; give a folder, e.g. --out {out}_report")
+    ancestor = next(p for p in out.absolute().parents if p.exists())
+    if not ancestor.is_dir():
+        raise CLIError(f"--out {out}: {ancestor} is a file, so no folder can be made inside it; {what}: give a "
+                       "path outside it")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise CLIError(f"--out {out}: cannot create the report folder: {exc.strerror or exc}. Give a folder you "
+                       "can write to") from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise CLIError(f"--out {out}: the folder is not writable (permission denied): give a folder you can write "
+                       f"to, e.g. --out {DEFAULT_REPORTS}, or make it writable (chmod u+w {out})")
+    return out
 
 
 # --- rm / gc ---------------------------------------------------------------------------------
@@ -621,7 +651,7 @@ def build_parser() -> argparse.ArgumentParser:
     store_opt(p)
     p.add_argument("--out", default=str(DEFAULT_REPORTS), metavar="DIR",
                    type=_given("report folder", f"a folder, e.g. --out {DEFAULT_REPORTS} (the default)"),
-                   help=f"output folder (default {DEFAULT_REPORTS}/)")
+                   help=f"output folder, created with its parents if missing (default {DEFAULT_REPORTS}/)")
     p.add_argument("--pdf", action="store_true", help="also write a PDF copy of every figure")
     p.add_argument("--jobs", "-j", type=_JOBS, default=None, metavar="N",
                    help="processes that draw the figures (default: the CPUs, at most 4); unchanged figures are "
