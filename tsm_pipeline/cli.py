@@ -395,8 +395,8 @@ def cmd_report(args) -> int:
     except OSError as exc:  # the folder filled up or became read-only while the report was written
         if exc.filename is None or not Path(exc.filename).resolve().is_relative_to(out.resolve()):
             raise
-        raise CLIError(f"--out {out}: cannot write {exc.filename}: {exc.strerror or exc}. Nothing of this report was "
-                       "published over the last one; free the space or the permission, or give another --out") from None
+        raise CLIError(f"--out {out}: cannot write {exc.filename}: {exc.strerror or exc}. Free some space (or give "
+                       "the permission), or give another --out, and run tsm report again") from None
     return EXIT_OK
 
 
