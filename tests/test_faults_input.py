@@ -70,6 +70,8 @@ BAD_SPECS = {
     "schema_version true": ("schema_version: true\nname: x\n", "schema_version is true, not a version number: write "
                             "schema_version: 1"),
     "RunConfig schema_version 2": ("name: x\nbase: {schema_version: 2}\n", "schema_version: Input should be 1"),
+    "RunConfig schema_version as text": ("name: x\nbase: {schema_version: '1'}\n", "schema_version: Input should be 1 "
+                                         "(got '1'): write the number 1 without quotes"),
     "!!python/object/apply tag": ("name: !!python/object/apply:os.system ['touch PWNED']\n",
                                   "Python object tags are never loaded"),
     "!!python/name tag": ("name: x\nbase: !!python/name:os.system\n", "Python object tags are never loaded"),

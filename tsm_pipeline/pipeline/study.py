@@ -568,6 +568,9 @@ def format_validation_error(exc: ValidationError) -> list[str]:
         if err["type"] not in ("value_error", "assertion_error") and "input" in err:
             shown = repr(err["input"])
             msg += f" (got {shown if len(shown) <= 60 else shown[:57] + '...'})"
+        expected = err.get("ctx", {}).get("expected")
+        if err["type"] == "literal_error" and isinstance(err.get("input"), str) and err["input"].strip() == expected:
+            msg += f": write the number {expected} without quotes"  # schema_version: '1'
         if err["type"] == "extra_forbidden":
             lines.append(f"{loc}: {msg}{_unknown_key_hint(exc.title, err['loc'])}")
             continue
