@@ -82,6 +82,9 @@ BAD_SPECS = {
     "include an absolute path": ("name: x\ninclude: /etc/passwd\n", "must be a path relative to the study file"),
     "include a symlink out of the project": ("name: x\ninclude: outside.yaml\n", "outside the project directory"),
     "include a missing file": ("name: x\ninclude: nope.yaml\n", "No such file or directory"),
+    "include nothing": ("name: x\ninclude: ''\n", "include is empty: name the shared base file, relative to the study "
+                        "file (e.g. include: paper_base.yaml), or leave include out"),
+    "include a folder": ("name: x\ninclude: .\n", "include '.' is the folder"),
     "include cycle": ("name: x\ninclude: loop.yaml\n", "include cycle"),
     "duplicate key": ("name: x\nname: y\n", "duplicate key 'name' at line 2"),
     "a list at the top": ("- name: x\n", "must hold a mapping at the top level"),

@@ -316,9 +316,15 @@ def project_root(start: Path) -> Path:
 
 def _resolve_include(include: str, folder: Path, root: Path, seen: tuple[Path, ...]) -> dict[str, Any]:
     """The partial RunConfig of an included file, its own ``include:`` resolved first."""
+    if not include.strip():  # Path('') is the study's own folder
+        raise StudyError("include is empty: name the shared base file, relative to the study file (e.g. include: "
+                         "paper_base.yaml), or leave include out")
     if Path(include).is_absolute():
         raise StudyError(f"include {include!r} must be a path relative to the study file")
     target = (folder / include).resolve()
+    if target.is_dir():
+        raise StudyError(f"include {include!r} is the folder {target}, not a file: name the shared base file in it, "
+                         "e.g. include: paper_base.yaml")
     if not target.is_relative_to(root):
         raise StudyError(f"include {include!r} resolves to {target}, outside the project directory {root}")
     if target in seen:
