@@ -590,6 +590,13 @@ def test_a_bad_argument_is_rejected_by_the_parser_and_changes_nothing(name, proj
     assert list(tmp_path.iterdir()) == []
 
 
+def test_an_empty_store_path_is_an_error_in_python_too():
+    from tsm_pipeline.store import StoreError
+
+    with pytest.raises(StoreError, match="an empty result store path: give the store file, e.g. store/results.h5"):
+        ResultStore(" ")
+
+
 def test_rm_of_an_empty_run_id_does_not_remove_the_only_run(tmp_path, capsys):
     store = ResultStore(tmp_path / "one.h5")
     with store.writer() as w:

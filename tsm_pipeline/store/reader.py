@@ -67,6 +67,8 @@ class StoreReader:
 """
 
     def __init__(self, path: str | os.PathLike = DEFAULT_STORE):
+        if isinstance(path, str) and not path.strip():  # Path('') would be the current folder
+            raise StoreError(f"an empty result store path: give the store file, e.g. {DEFAULT_STORE}")
         self.path = Path(path)
         self._located: tuple[tuple, dict[str, str]] | None = None  # (catalogue state, run id -> shard)
 
