@@ -310,7 +310,7 @@ def draw_run(sample: Sample, seed: int, sample_no: int, dump: dict[str, Any],
     """{path: drawn value} of sample ``sample_no`` for the run whose configuration before sampling is ``dump``
     (a vector field gets a list, a number or an element a float), in the order of the block.
 
-    Two passes: first every field from ``dump``; then each relative estimate of an exact ``uncertainty.Y_hat``
+    Two passes: first every other field, from ``dump``; then each relative estimate of an exact ``uncertainty.Y_hat``
     (``estimates_truth``) around the true values with the first pass's draws in place, so that its error against
     the drawn truth is the r of the spec. The uniforms of a field depend on its path alone, so the order changes
     no draw of a field that reads no drawn one.
