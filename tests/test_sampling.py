@@ -219,12 +219,13 @@ def test_tsm_run_sample_k_runs_that_sample_and_keeps_the_study_whole(tmp_path, c
 
 def frame(values: dict[str, list[float]], status: dict[str, list[str]] | None = None,
           metric: str = "metrics.torque_norm_l2") -> pd.DataFrame:
-    """A one-scenario index of controllers (labels) over samples, rows shuffled so pairing must use replicate."""
+    """A one-scenario index of cases (each named by its label) over samples, rows shuffled so pairing must use
+    replicate."""
     rows = []
     for label, xs in values.items():
         for k, x in enumerate(xs):
             st = (status or {}).get(label, ["ok"] * len(xs))[k]
-            rows.append({"label": label, "replicate": k, "status": st, **dict.fromkeys(mc.HEADLINE, 1.0),
+            rows.append({"case": label, "label": label, "replicate": k, "status": st, **dict.fromkeys(mc.HEADLINE, 1.0),
                          metric: x, mc.ERROR: 1e-4})
     df = pd.DataFrame(rows).sample(frac=1.0, random_state=3).reset_index(drop=True)
     for col in ("metrics.torque_window[0]", "metrics.error_window[0]"):
@@ -268,7 +269,7 @@ def test_the_scorecard_names_the_best_complete_controller_and_its_significance()
     scen = pd.Series("P1", index=df.index)
     row = next(r for r in mc.scorecard(df, scen, "k").rows if "L2" in r["metric"])
     assert (row["best"], row["runner-up"], row["significant"]) == ("a", "b", "yes")  # c diverged once: not a candidate
-    df.loc[(df["label"] == "a") & (df["replicate"] == 1), mc.ERROR] = 2e-3  # a misses the tolerance once
+    df.loc[(df["case"] == "a") & (df["replicate"] == 1), mc.ERROR] = 2e-3  # a misses the tolerance once
     row = next(r for r in mc.scorecard(df, scen, "k").rows if "L2" in r["metric"])
     assert (row["best"], row.get("runner-up")) == ("b", None)
     df2 = frame({"a": list(base + [-5.0, 5.0, -4.0, 4.0]), "b": list(base)})

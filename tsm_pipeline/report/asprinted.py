@@ -26,9 +26,11 @@ def _option_distance(a: str, b: str) -> int:
 
 
 def default_of(ctx: Context, row: pd.Series) -> pd.Series | None:
-    """The closest run with every as-printed switch at its default: same study first, then the whole store."""
+    """The closest run of the same controller (by the paper's equation numbers: the label adds the switch) with
+    every as-printed switch at its default: same study first, then the whole store."""
     for pool in (ctx.study(row["study"]), ctx.runs):
-        cand = pool[(pool["variant"] == "") & (pool["label"] == row["label"]) & pool["status"].isin(["ok", "diverged"])]
+        cand = pool[(pool["variant"] == "") & (pool["family"] == row["family"])
+                    & pool["status"].isin(["ok", "diverged"])]
         if len(cand):
             dist = cand["options"].map(lambda o: _option_distance(o, row["options"]))
             return cand.loc[dist.idxmin()]
@@ -62,7 +64,8 @@ def consequence(ctx: Context, var: pd.Series, base: pd.Series | None) -> str:
 def draw_variants(pairs: list[tuple[dict, dict | None]]):
     """A row per variant: ||e^e||, |e^a| and max ||v|| per sample of the variant (dashed black) and its default.
 
-    Each side is a dict with label, variant, status, t_stop and its time series ``ts`` (None: no default run).
+    Each side is a dict with label, family (the label without the switch), variant, status, t_stop and its time
+    series ``ts`` (None: no default run).
     """
     n = len(pairs)
     fig, axes = plt.subplots(n, 3, figsize=(12.0, 2.3 * n + 0.6), squeeze=False, sharex=True)
@@ -87,7 +90,7 @@ def draw_variants(pairs: list[tuple[dict, dict | None]]):
         ax_e.set_ylabel("$\\|e^e\\|$ [m]")
         ax_a.set_ylabel("$|e^a|$ [1/rad]")
         ax_v.set_ylabel("max $\\|v\\|$ per 1 ms [N m]")
-        ax_a.set_title(textwrap.fill(f"{var['label']}: {var['variant']}", 70), fontsize=9)
+        ax_a.set_title(textwrap.fill(f"{var['family']}: {var['variant']}", 70), fontsize=9)
         ax_e.legend(fontsize=7)
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
@@ -101,7 +104,8 @@ def _side(ctx: Context, row: pd.Series | None) -> dict | None:
     if row is None:
         return None
     done = row["status"] in ("ok", "diverged")
-    return {"label": row["label"], "variant": row["variant"], "status": row["status"], "t_stop": row["t_stop"],
+    return {"label": row["label"], "family": row["family"], "variant": row["variant"], "status": row["status"],
+            "t_stop": row["t_stop"],
             "ts": ctx.ts(row["run_id"], ("e", "v_peak")) if done else None}
 
 
@@ -118,7 +122,7 @@ def asprinted_section(ctx: Context) -> list[Block]:
     for _, var in variants.iterrows():
         base = default_of(ctx, var)
         pairs.append((var, base))
-        row = {"controller": var["label"], "as-printed switch": var["variant"], "case": var["case"],
+        row = {"controller": var["family"], "as-printed switch": var["variant"], "case": var["case"],
                "default case": "-" if base is None else f"{base['case']} ({base['study']})",
                "consequence": consequence(ctx, var, base)}
         for col, name in COMPARED[:4]:

@@ -117,7 +117,7 @@ def _section(name: str, ctx: Context) -> list[Block]:
     described = (ctx.specs.get(name) or {}).get("description", "").strip().rstrip(".")
     purpose = info.purpose if name in STUDY_NAMES or not described else described
     blocks: list[Block] = [Heading(2, info.title, anchor=slug(name)),
-                           Para(f"Study `{name}` ({len(df)} runs): {purpose}.")]
+                           Para(f"Study `{name}` ({ctx.runs_text(name)}): {purpose}.")]
     blocks.append(options_table(df, key=f"options_{name}"))
     maker = SECTIONS.get(name)
     if maker:

@@ -40,28 +40,33 @@ FLOOR_COLOR = OKABE_ITO["black"]
 JOINT_COLORS = (OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["bluish_green"])
 
 
-def controller_labels(runs: pd.DataFrame) -> pd.Series:
-    """The paper's equation numbers of the controller each index row runs (README's table, inverted).
+def controller_name(kind: str, objective: bool, switching: str, velocities: str) -> tuple[str, dict]:
+    """The paper's equation numbers of a controller (README's table, inverted) and the ``controller:`` section
+    that name states.
 
-    Reads the index columns ``controller.kind``, ``.objective``, ``.switching`` and ``.velocities``;
-    variants outside the paper say what they add, e.g. "(4.5) with (3.27)".
+    The name follows from four fields; the section holds exactly what the name says (a boundary layer for any
+    switching but the unit vector, so the implicit switching is the layer of (3.23) with epsilon_k), and
+    ``runs.case_labels`` adds to the name every other setting in which a controller differs from it. Variants
+    outside the paper say what they add, e.g. "(4.5) with (3.27)".
     """
-    def col(name: str, default) -> pd.Series:
-        return runs[name].astype(object).where(runs[name].notna(), default) if name in runs else \
-            pd.Series(default, index=runs.index, dtype=object)
+    exact = velocities == "exact"
+    if kind in TASK_SPACE_BASELINES:  # osc, jt_pd: named by their kind (issue 11)
+        return kind + ("" if exact else " with (3.27)-(3.28)"), {"kind": kind, "velocities": velocities}
+    if kind == "zergeroglu":
+        return (C45 if exact else f"{C45} with (3.27)"), {"kind": kind, "velocities": velocities}
+    layer = switching != "unit_vector"
+    section = {"kind": "tsm", "objective": bool(objective), "switching": "boundary_layer" if layer else "unit_vector"}
+    if not objective:  # (3.25)-(3.26) names no velocity option: a differentiator is added to the name
+        return (f"{C325} with (3.23)" if layer else C325), section
+    section["velocities"] = velocities
+    if not layer:
+        return (C312 if exact else f"{C312} with (3.27)-(3.28)"), section
+    return (C323 if exact else C329), section
 
-    baseline = col("controller.kind", "tsm") == "zergeroglu"
-    objective = col("controller.objective", True).astype(bool)
-    unit_vector = col("controller.switching", "unit_vector") == "unit_vector"
-    exact = col("controller.velocities", "exact") == "exact"
-    labels = np.select(
-        [baseline & exact, baseline, ~objective & unit_vector, ~objective, unit_vector & exact, unit_vector, exact],
-        [C45, f"{C45} with (3.27)", C325, f"{C325} with (3.23)", C312, f"{C312} with (3.27)-(3.28)", C323],
-        C329)
-    kind = col("controller.kind", "tsm")
-    task_space = kind.isin(TASK_SPACE_BASELINES)  # osc, jt_pd: named by their kind (issue 11)
-    labels = np.where(task_space, kind.astype(str) + np.where(exact, "", " with (3.27)-(3.28)"), labels)
-    return pd.Series(labels, index=runs.index, dtype=object)
+
+# The fields ``controller_name`` reads (index columns), with the value of a row that lacks one.
+NAMING_FIELDS = {"controller.kind": "tsm", "controller.objective": True, "controller.switching": "unit_vector",
+                 "controller.velocities": "exact"}
 
 
 def controller_color(label: str) -> str:
@@ -74,6 +79,57 @@ def controller_color(label: str) -> str:
         if label.startswith(known):  # a variant of a paper controller keeps its colour
             return color
     return OTHER_COLORS[1 + sum(map(ord, label)) % (len(OTHER_COLORS) - 1)]
+
+
+# Colours a study's cases take when their controller's own colour is taken (black is the floor's, yellow too light).
+CASE_COLORS = (*(OKABE_ITO[k] for k in ("blue", "vermillion", "bluish_green", "orange", "reddish_purple", "sky_blue")),
+               CONTROLLER_COLORS["jt_pd"])
+CASE_DASHES = ("-", "--", ":", "-.")  # once every colour is taken, the next cases repeat them with the next dash
+CASE_MARKERS = "osD^v<>ph*Xd"
+
+
+@dataclass(frozen=True)
+class CaseStyle:
+    """How one case of a study looks in every figure of the study: colour, line style, marker."""
+
+    color: str
+    dash: str
+    marker: str
+
+    @property
+    def hatch(self) -> str | None:
+        """The box fill of a case whose dash is not solid (a box has no line style): None, '//', '..', 'x'."""
+        return {"-": None, "--": "//", ":": "..", "-.": "x"}[self.dash]
+
+
+def case_styles(df: pd.DataFrame) -> dict[str, CaseStyle]:
+    """The one declaration of a study's case -> style: every figure of the study draws a case so.
+
+    ``df``: every row of the study (``Context.study``, in its order), not a selection, so that each figure gets the
+    same mapping. A case takes its controller's colour (``controller_color`` of its label) unless an earlier case
+    holds it, else the first free colour of ``CASE_COLORS``; when all are taken, the colours repeat with the next
+    dash. No two cases share both colour and dash.
+    """
+    cases = list(dict.fromkeys(df["case"])) if len(df) else []
+    first = df.drop_duplicates("case").set_index("case")["label"] if len(df) else pd.Series(dtype=object)
+    taken: set[tuple[str, str]] = set()
+    out = {}
+    for i, case in enumerate(cases):
+        wanted = controller_color(str(first[case]))
+        choices = [(c, d) for d in CASE_DASHES for c in (wanted, *CASE_COLORS)]
+        color, dash = next((cd for cd in choices if cd not in taken),
+                           (CASE_COLORS[i % len(CASE_COLORS)], CASE_DASHES[i // len(CASE_COLORS) % len(CASE_DASHES)]))
+        taken.add((color, dash))
+        out[case] = CaseStyle(color, dash, CASE_MARKERS[i % len(CASE_MARKERS)])
+    return out
+
+
+def case_names(df: pd.DataFrame) -> dict[str, str]:
+    """case -> how tables and legends name it: its controller's label, with the case name where two cases of
+    the study share a label (the same controller section, other settings differ), e.g. "(4.5) [eq4.5-servo]"."""
+    labels = {case: ", ".join(dict.fromkeys(g["label"])) for case, g in df.groupby("case", sort=False)}
+    counts = pd.Series(list(labels.values())).value_counts()
+    return {case: lab if counts[lab] == 1 else f"{lab} [{case}]" for case, lab in labels.items()}
 
 
 def label_order(label: str) -> float:

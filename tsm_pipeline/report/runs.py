@@ -18,8 +18,9 @@ import pandas as pd
 from pydantic import ValidationError
 
 from ..config.schemas import RunConfig
+from ..pipeline.study import Study
 from ..store import METRIC_COLUMNS, flatten
-from .catalog import controller_labels, label_order
+from .catalog import NAMING_FIELDS, CaseStyle, case_styles, controller_name, label_order
 from .data import CachedSource, RunSource
 from .render import Drawing, FigureJob
 from .structure import Structure, infer_structure
@@ -43,8 +44,8 @@ def _column(runs: pd.DataFrame, name: str, default=np.nan) -> pd.Series:
 
 
 def derived_columns(runs: pd.DataFrame) -> pd.DataFrame:
-    """label, order, noise_level, x_hat_error, variant and options of every index row."""
-    label = controller_labels(runs)
+    """label, family, order, noise_level, x_hat_error, variant and options of every index row."""
+    family, label = case_labels(runs)
     noise = _column(runs, "uncertainty.noise.kind", "none")
     level = np.select([noise == "white", noise != "none"],
                       [_column(runs, "uncertainty.noise.std"), _column(runs, "uncertainty.noise.scale")], 0.0)
@@ -53,9 +54,9 @@ def derived_columns(runs: pd.DataFrame) -> pd.DataFrame:
     variant = [", ".join(name for (col, default), name in AS_PRINTED.items()
                          if isinstance(value.get(col), str) and value[col] != default)
                for value in runs.reindex(columns=[c for c, _ in AS_PRINTED]).to_dict("records")]
-    return pd.DataFrame({"label": label, "order": label.map(label_order), "noise_level": level.astype(float),
-                         "x_hat_error": np.linalg.norm(x_hat, axis=0), "variant": variant,
-                         "options": non_default_options(runs)}, index=runs.index)
+    return pd.DataFrame({"label": label, "family": family, "order": label.map(label_order),
+                         "noise_level": level.astype(float), "x_hat_error": np.linalg.norm(x_hat, axis=0),
+                         "variant": variant, "options": non_default_options(runs)}, index=runs.index)
 
 
 # --- the options of a run: where its configuration differs from the paper's defaults -----------
@@ -188,6 +189,62 @@ def non_default_options(runs: pd.DataFrame) -> pd.Series:
     return out
 
 
+def case_labels(runs: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
+    """Per index row: the controller's name by the paper's equation numbers (``catalog.controller_name``) and its
+    label, the name with every setting of the ``controller:`` section that differs from what the name states,
+    e.g. "(3.13),(3.23) switching=implicit" or "osc null_space=torque".
+
+    So no two cases of a study share a label unless their controller sections are the same. A setting that
+    varies within the row's case (a grid axis such as ``controller.epsilon``, or a drawn field) is not added:
+    the label names the case, and the axis is shown as an axis.
+    """
+    prefix = "controller."
+    columns = [c for c in runs.columns if c.startswith(prefix)]
+    if {"study", "case"} <= set(runs.columns) and len(runs) and columns:  # what varies within each row's case
+        counts = runs.groupby(["study", "case"], sort=False)[columns].transform("nunique", dropna=False)
+        within = counts.to_numpy() > 1
+    else:
+        within = np.zeros((len(runs), len(columns)), bool)
+    combos = pd.Series(list(zip(*(_column(runs, c, d) for c, d in NAMING_FIELDS.items()), strict=True)),
+                       index=runs.index, dtype=object)
+    codes, uniques = pd.factorize(combos)
+    family = pd.Series("", index=runs.index, dtype=object)
+    added = np.full((len(runs), len(columns)), None, dtype=object)
+    for code, combo in enumerate(uniques):
+        name, section = controller_name(str(combo[0]), bool(combo[1]), str(combo[2]), str(combo[3]))
+        at = np.flatnonzero(codes == code)
+        family.iloc[at] = name
+        try:
+            stated = flatten(RunConfig.model_validate({"controller": section}).model_dump(mode="json"))
+        except ValidationError:  # a kind this package no longer knows: its name alone
+            continue
+        rows = runs.iloc[at]
+        for j, col in enumerate(columns):
+            hit = _differs(rows[col], stated.get(col)) & ~_missing(rows[col]) & ~within[at, j]
+            if hit.any():
+                added[at[hit], j] = [f"{col.removeprefix(prefix)}={v}" for v in np.array(_shorts(rows[col]))[hit]]
+    texts = [", ".join(x for x in row if x) for row in added] if columns else [""] * len(runs)
+    label = pd.Series([f"{f} {t}" if t else f for f, t in zip(family, texts, strict=True)], index=runs.index,
+                      dtype=object)
+    return family, label
+
+
+def planned_runs(spec: dict[str, Any] | None) -> int | None:
+    """How many runs a study's stored specification expands into (``Study.size``: cases x points x samples or
+    replicates, without expanding them); None without a spec, or for one this package no longer reads."""
+    if not spec:
+        return None
+    try:
+        return Study.model_validate(spec).size
+    except ValidationError:
+        return None
+
+
+def runs_text(n: int, planned: int | None) -> str:
+    """'40 runs', or '16 of 40 runs' for a study whose runs are not all in the store (still being written)."""
+    return f"{n} of {planned} runs" if planned is not None and n != planned else f"{n} runs"
+
+
 @dataclass
 class Context:
     """What every section reads: the enriched index, the cached source, where figures go."""
@@ -200,12 +257,24 @@ class Context:
     specs: dict[str, dict] = field(default_factory=dict)  # study -> its stored specification, if any
     _structures: dict[str, Structure] = field(default_factory=dict, repr=False)
     _studies: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False)
+    _styles: dict[str, dict[str, CaseStyle]] = field(default_factory=dict, repr=False)
 
     def structure(self, name: str) -> Structure:
         """What study ``name`` varies (``structure.infer_structure`` of its rows), computed once."""
         if name not in self._structures:
             self._structures[name] = infer_structure(self.study(name), self.specs.get(name))
         return self._structures[name]
+
+    def styles(self, name: str) -> dict[str, CaseStyle]:
+        """case -> colour, dash and marker of study ``name``'s cases, the same in each of its figures
+        (``catalog.case_styles`` of all its rows, computed once)."""
+        if name not in self._styles:
+            self._styles[name] = case_styles(self.study(name))
+        return self._styles[name]
+
+    def runs_text(self, name: str) -> str:
+        """'40 runs' of study ``name``, or '16 of 40 runs' while ``tsm run`` is still writing it."""
+        return runs_text(len(self.study(name)), planned_runs(self.specs.get(name)))
 
     def figure(self, stem: str, draw: Callable[..., Any], *args: Any, **kwargs: Any) -> str:
         """Ask for the figure ``draw(*args, **kwargs)`` (a module-level function of plain data) as ``stem.png``;

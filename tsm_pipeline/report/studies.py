@@ -23,7 +23,7 @@ from ..pipeline.reportspec import TIMESERIES_NORMS, FigureSpec
 from .catalog import OKABE_ITO
 from .data import group, unless_unstored
 from .doc import Block, Figure, Para, Table
-from .runs import Context
+from .runs import Context, planned_runs, runs_text
 from .stats import Interval, t_half_width, t_interval, wilson_interval
 from .structure import Param, Structure, column_header, value_text
 from .studyfigs import draw_box, draw_heatmaps, draw_metric_lines, draw_overlays, draw_scatter, draw_series
@@ -92,7 +92,8 @@ def describe(name: str, df: pd.DataFrame, st: Structure, spec: dict[str, Any] | 
             seed = f" (simulation.seed derived from the study seed {spec['seed']})" if spec else ""
             parts.append(f"{reps} replicates per point{seed}")
     bad = int((df["status"] != "ok").sum())
-    return ("**What the study varies**, read from its runs: " + "; ".join(parts) + f". {len(df)} runs, {bad} not ok."
+    return ("**What the study varies**, read from its runs: " + "; ".join(parts)
+            + f". {runs_text(len(df), planned_runs(spec))}, {bad} not ok."
             + ("" if st.axes else " It has no axis within a case" + (", so its figure compares the cases."
                                                                             if st.replicated and len(cases) > 1
                                                                             else ", so it has no figure against one.")))

@@ -211,15 +211,32 @@ def draw_series(runs: Sequence[dict], y_label: str, log_x: bool, log_y: bool, ti
     return fig
 
 
+def _wrap(pieces: Sequence[str], width_in: float, fontsize: float, sep: str = "   ") -> str:
+    """``pieces`` joined by ``sep`` into lines of at most ``width_in`` inches at ``fontsize`` points (a character
+    is about 0.55 em wide), breaking between pieces only (a long piece is wrapped alone)."""
+    chars = max(20, int(width_in * 72 / (0.55 * fontsize)))
+    lines: list[str] = []
+    for piece in pieces:
+        if lines and len(lines[-1]) + len(sep) + len(piece) <= chars:
+            lines[-1] += sep + piece
+        else:
+            lines += textwrap.wrap(piece, chars) or [""]
+    return "\n".join(lines)
+
+
 def draw_mc_boxes(panels: Sequence[tuple[str, Sequence[Sequence[np.ndarray]]]], scenarios: Sequence[str],
-                  labels: Sequence[str], colors: Sequence[str], title: str, tolerance: float = 1e-3):
-    """A grid of box plots: a row per (metric header, values[scenario][controller]), a column per scenario, a
-    box per controller (median, quartiles, 1.5 IQR whiskers) with every sample as a dot; log y where a row
-    spans more than two decades; the tolerance dotted on the max |e^e| row."""
+                  labels: Sequence[str], colors: Sequence[str], title: str, tolerance: float = 1e-3,
+                  hatches: Sequence[str | None] | None = None):
+    """A grid of box plots: a row per (metric header, values[scenario][case]), a column per scenario, a box per
+    case (median, quartiles, 1.5 IQR whiskers; its colour, hatched where its ``hatches`` entry is set) with every
+    sample as a dot; log y where a row spans more than two decades; the tolerance dotted on the max |e^e| row.
+    The title and the key of the numbered boxes are wrapped to the figure's width (one scenario is narrow)."""
     nrow, ncol = len(panels), len(scenarios)
+    width = max(2.3 * ncol + 0.8, 5.0)
+    hatches = list(hatches) if hatches is not None else [None] * len(labels)
     # tight layout from the start: fig.tight_layout() on a figure made under the report's constrained layout
     # swaps its layout engine and warns
-    fig, axes = plt.subplots(nrow, ncol, figsize=(2.3 * ncol + 0.8, 2.2 * nrow + 0.9), squeeze=False, layout="tight")
+    fig, axes = plt.subplots(nrow, ncol, figsize=(width, 2.2 * nrow + 0.9), squeeze=False, layout="tight")
     for r, (header, values) in enumerate(panels):
         log = _log_worthy([v for row in values for v in row])
         for c, scenario in enumerate(scenarios):
@@ -230,7 +247,7 @@ def draw_mc_boxes(panels: Sequence[tuple[str, Sequence[Sequence[np.ndarray]]]], 
                 parts = ax.boxplot([data[i - 1] for i in pos], positions=pos, showfliers=False, widths=0.6,
                                    patch_artist=True)
                 for box, i in zip(parts["boxes"], pos, strict=True):
-                    box.set(facecolor=colors[i - 1], alpha=0.35, edgecolor=colors[i - 1])
+                    box.set(facecolor=colors[i - 1], alpha=0.35, edgecolor=colors[i - 1], hatch=hatches[i - 1])
             for i, d in enumerate(data, start=1):
                 ax.plot(np.full(d.size, i) + np.linspace(-0.15, 0.15, d.size), d, "o", color=colors[i - 1], ms=2.5)
             if log:
@@ -244,6 +261,6 @@ def draw_mc_boxes(panels: Sequence[tuple[str, Sequence[Sequence[np.ndarray]]]], 
                 ax.set_title(scenario, fontsize=9)
             if c == 0:
                 ax.set_ylabel("\n".join(textwrap.wrap(header, 22)), fontsize=8)
-    key = "   ".join(f"{i}: {lab}" for i, lab in enumerate(labels, start=1))
-    fig.suptitle(title + "\n" + "\n".join(textwrap.wrap(key, 150)), fontsize=9)
+    key = [f"{i}: {lab}" for i, lab in enumerate(labels, start=1)]
+    fig.suptitle(_wrap([title], width, 9) + "\n" + _wrap(key, width, 9), fontsize=9)
     return fig
