@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
+from matplotlib.colors import to_hex, to_rgb
 
 from .. import paper
 
@@ -122,6 +123,14 @@ def case_styles(df: pd.DataFrame) -> dict[str, CaseStyle]:
         taken.add((color, dash))
         out[case] = CaseStyle(color, dash, CASE_MARKERS[i % len(CASE_MARKERS)])
     return out
+
+
+def shade(color: str, j: int, m: int) -> str:
+    """The j-th of m shades of ``color``: the colour itself first, then darker, the last mixed with 55 % black; for
+    the lines of one case that differ in another axis (the case keeps its hue; light shades read as other hues)."""
+    if m <= 1:
+        return color
+    return to_hex(np.array(to_rgb(color)) * (1 - 0.55 * j / (m - 1)))
 
 
 def case_names(df: pd.DataFrame) -> dict[str, str]:

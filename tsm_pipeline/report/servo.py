@@ -28,7 +28,6 @@ CHAT, EE = "metrics.chattering_index", "metrics.max_abs_ee"  # columns of the st
 PANELS = ((CHAT, "chattering index [N m/s]"), (EE, f"max |e^e| over {EW} s [m]"),
           ("metrics.torque_norm_integral", "torque norm, integral reading"),
           ("metrics.torque_norm_l2", "torque norm, L2 reading"))
-_MARKERS = "osD^v<>ph*Xd"
 
 
 def servo_frame(df: pd.DataFrame) -> pd.DataFrame:
@@ -56,7 +55,7 @@ def rate_figure(ctx: Context, df: pd.DataFrame, hardware: str) -> str:
     """Four panels against the control rate, one line per case; crosses on the axis: diverged runs."""
     sub = df[df["hardware"] == hardware]
     cases = list(dict.fromkeys(sub["case"]))
-    palette = plt.get_cmap("tab20").colors
+    styles = ctx.styles(STUDY)  # each case as in the study's other figures
     with report_style():
         fig = plt.figure(figsize=(9.0, 8.4))
         grid = fig.add_gridspec(3, 2, height_ratios=(1.0, 1.0, 0.42))
@@ -64,16 +63,15 @@ def rate_figure(ctx: Context, df: pd.DataFrame, hardware: str) -> str:
         key = fig.add_subplot(grid[2, :])
         key.axis("off")
         for ax, (metric, label) in zip(axes.ravel(), PANELS, strict=True):
-            for i, case in enumerate(cases):
+            for case in cases:
                 rows = sub[sub["case"] == case].sort_values("rate_kHz")
                 ok = rows[rows["status"] == "ok"]
-                color = palette[(2 * i) % 20 + (i >= 10)]
-                style = "-" if "+" not in case else "--"
-                ax.loglog(ok["rate_kHz"], ok[metric], style, marker=_MARKERS[i % len(_MARKERS)], ms=4,
-                          color=color, label=case)
+                look = styles[case]
+                ax.loglog(ok["rate_kHz"], ok[metric], look.dash, marker=look.marker, ms=4, color=look.color,
+                          label=case)
                 bad = rows[rows["status"] != "ok"]
                 if len(bad):
-                    ax.plot(bad["rate_kHz"], np.full(len(bad), 0.03), "x", color=color, ms=8, mew=2,
+                    ax.plot(bad["rate_kHz"], np.full(len(bad), 0.03), "x", color=look.color, ms=8, mew=2,
                             transform=ax.get_xaxis_transform())
             ax.set_xlabel("control rate [kHz]")
             ax.set_ylabel(label)
@@ -127,7 +125,8 @@ def servo_section(ctx: Context) -> list[Block]:
                 f"rate with the plant integrated by RK4 ({_plant_steps(df)}); 'servo' hardware adds a 2^17-count "
                 "encoder, the "
                 "torque limit and one control period of delay. The b cases sweep the nominal gain of the implicit "
-                "switching. Dashed lines: our discretisations; dotted: the thresholds of the claims.")
+                "switching. Each case has its colour, line style and marker of the study's other figures; dotted: the "
+                "thresholds of the claims.")
     return [lead, Figure(figures, f"Chattering index, max |e^e| over {EW} s and both torque-norm readings against "
                                   "the control rate, without (left) and with (right) hardware effects; crosses on "
                                   "the axis: diverged runs.", key="servo_rate"), table]

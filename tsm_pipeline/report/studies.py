@@ -20,7 +20,7 @@ import pandas as pd
 
 from ..config.fields import split_element
 from ..pipeline.reportspec import TIMESERIES_NORMS, FigureSpec
-from .catalog import OKABE_ITO
+from .catalog import CASE_COLORS, FLOOR_COLOR, CaseStyle, shade
 from .data import group, unless_unstored
 from .doc import Block, Figure, Para, Table
 from .runs import Context, planned_runs, runs_text
@@ -29,8 +29,6 @@ from .structure import Param, Structure, column_header, value_text
 from .studyfigs import draw_box, draw_heatmaps, draw_metric_lines, draw_overlays, draw_scatter, draw_series
 from .tables import HEADLINE, UNITS, metric_header, param_cells
 
-PALETTE = tuple(OKABE_ITO[k] for k in ("blue", "vermillion", "bluish_green", "orange", "reddish_purple", "sky_blue",
-                                       "black"))
 PARTS = frozenset({"points", "axes", "heatmap", "overlays", "extra"})
 SMALL = 12  # studies of at most this many runs get every run's time series
 MAX_LINES = 10  # lines per figure; more are left out, and the caption says so
@@ -40,20 +38,32 @@ ERROR_BARS = ("Error bars: the 95 % Student-t interval of the mean over the repl
               "intervals are in the table).")
 
 
-def color(i: int) -> str:
-    return PALETTE[i % len(PALETTE)]
+def group_styles(df: pd.DataFrame, groups: list[pd.Index], styles: dict[str, CaseStyle]) -> list[dict]:
+    """The look (color, dash, marker) of each group of rows (``groups``: their index labels) of a figure: its
+    case's style, shaded when the case has several groups (values of other axes, runs), so that a case looks the
+    same in every figure of its study; groups that mix cases (grouped by a column the cases share) take the
+    colours of ``CASE_COLORS`` in turn instead."""
+    cases = [list(dict.fromkeys(df.loc[g, "case"])) for g in groups]
+    if not all(len(c) == 1 for c in cases):  # one group of several cases ("all runs") is black
+        colors = CASE_COLORS if len(groups) > 1 else (FLOOR_COLOR,)
+        return [{"color": colors[i % len(colors)], "dash": "-", "marker": "o"} for i in range(len(groups))]
+    per_case = pd.Series([c[0] for c in cases])
+    rank, size = per_case.groupby(per_case).cumcount(), per_case.map(per_case.value_counts())
+    return [{"color": shade(styles[case].color, int(j), int(m)), "dash": styles[case].dash,
+             "marker": styles[case].marker} for case, j, m in zip(per_case, rank, size, strict=True)]
 
 
 def _ok(df: pd.DataFrame) -> pd.DataFrame:
     return df[df["status"] == "ok"]
 
 
-def _not_ok_note(df: pd.DataFrame) -> str:
+def _not_ok_note(df: pd.DataFrame, how: str = "they are left out of the means and marked x on the axis") -> str:
+    """' 2 run(s) did not complete (2 diverged): ``how``.' (what the figure does with them), or ''."""
     bad = df[df["status"] != "ok"]
     if not len(bad):
         return ""
     kinds = ", ".join(f"{n} {s}" for s, n in bad["status"].value_counts().items())
-    return f" {len(bad)} run(s) did not complete ({kinds}): they are left out of the means and marked x on the axis."
+    return f" {len(bad)} run(s) did not complete ({kinds}): {how}."
 
 
 # --- what the study varies -------------------------------------------------------------------
@@ -177,11 +187,11 @@ def _positions(p: Param, values: pd.Series) -> tuple[pd.Series, list[str] | None
     return text.map({c: i for i, c in enumerate(categories)}).astype(float), categories
 
 
-def metric_lines(df: pd.DataFrame, st: Structure, axis: Param, metrics: list[str],
+def metric_lines(df: pd.DataFrame, st: Structure, axis: Param, metrics: list[str], styles: dict[str, CaseStyle],
                  by: list[Param] | None = None) -> tuple[list[dict], list[str] | None, int]:
     """The lines of a figure against ``axis``: one per case and value of the other axes (or of ``by``), each
-    point the mean of the completed runs with its 95 % Student-t interval; returns (lines, the categories of a
-    categorical axis, how many lines were left out)."""
+    point the mean of the completed runs with its 95 % Student-t interval, in the study's case ``styles``;
+    returns (lines, the categories of a categorical axis, how many lines were left out)."""
     x, categories = _positions(axis, axis.values(df))
     if by is None:  # the study's own structure: a line per case and value of the other axes
         parts = [("case", df["case"]), *((p.name, p.values(df).map(value_text)) for p in st.axes if p is not axis)]
@@ -192,10 +202,12 @@ def metric_lines(df: pd.DataFrame, st: Structure, axis: Param, metrics: list[str
     keys = pd.Series(list(zip(*(values for _, values in parts), strict=True)), index=df.index) if parts else \
         pd.Series([()] * len(df), index=df.index)
     floors = {m: FLOOR_OF[m] for m in metrics if FLOOR_OF.get(m) in df and df[FLOOR_OF[m]].notna().any()}
-    df = df[list(dict.fromkeys(["status", *metrics, *floors.values()]))]  # row selections copy only these columns
+    df = df[list(dict.fromkeys(["case", "status", *metrics, *floors.values()]))]  # row selections copy only these
     lines = []
     unique = list(dict.fromkeys(keys))
-    for i, key in enumerate(unique[:MAX_LINES]):  # the lines drawn; the rest are only counted
+    drawn = unique[:MAX_LINES]  # the lines drawn; the rest are only counted
+    looks = group_styles(df, [keys.index[keys == key] for key in drawn], styles)
+    for key, look in zip(drawn, looks, strict=True):
         rows = df[keys == key]
         label = ", ".join(str(v) if name == "case" else f"{name} = {v}"
                           for (name, _), v in zip(parts, key, strict=True)) or "all runs"
@@ -203,7 +215,7 @@ def metric_lines(df: pd.DataFrame, st: Structure, axis: Param, metrics: list[str
         failed = (rows["status"] != "ok").groupby(x[rows.index]).any()
         ok = _ok(rows)
         stats = ok[metrics].groupby(x[ok.index]).agg(["mean", "std", "count"]).reindex(xs)
-        line = {"label": label, "color": color(i), "x": xs, "mean": {}, "low": {}, "high": {}, "floor": {},
+        line = {"label": label, **look, "x": xs, "mean": {}, "low": {}, "high": {}, "floor": {},
                 "failed": failed[failed].index.to_numpy(float)}
         for m in metrics:
             half = t_half_width(stats[(m, "std")].to_numpy(float), stats[(m, "count")].fillna(0).to_numpy(float))
@@ -227,7 +239,7 @@ def panel(metric: str, df: pd.DataFrame) -> tuple[str, str, str]:
 
 def axis_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure, axis: Param) -> Figure:
     panels = [panel(m, df) for m in HEADLINE]
-    lines, categories, dropped = metric_lines(df, st, axis, list(HEADLINE))
+    lines, categories, dropped = metric_lines(df, st, axis, list(HEADLINE), ctx.styles(name))
     others = [p.name for p in st.axes if p is not axis]
     title = f"{name}: headline metrics against {axis.name}"
     png = ctx.figure(f"study_{name}_{_stem(axis.name)}", draw_metric_lines, panels, lines, axis.label, axis.log,
@@ -235,12 +247,31 @@ def axis_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure, axis: 
     against = ("of each case (one point per case, the mean over its replicates)" if axis is CASE else
                f"against `{axis.name}`, one line per "
                f"{'case' + (' and value of ' + ', '.join(f'`{o}`' for o in others) if others else '')}")
+    shades = " (shades of it: the values of the other axes)" if others and df["case"].nunique() > 1 else ""
     text = (f"**{name}**: both torque-norm readings, max |e^e| and the chattering index {against}; "
-            f"{'bars' if categories else 'dashed'}: the torque norm of the perfect tracker."
+            f"{'bars' if categories else 'dashed'}: the torque norm of the perfect tracker. Colour and line style: "
+            f"the case, as in every figure of the study{shades}."
             + (f" {ERROR_BARS}" if st.replicated else "")
             + (" The axis is logarithmic." if axis.log else "") + _not_ok_note(df)
             + (f" {dropped} more line(s) are not drawn (see the tables)." if dropped else ""))
     return Figure([png], text, key=f"study_{name}_{axis.name}")
+
+
+def _cells(df: pd.DataFrame, xs: pd.Series, ys: pd.Series, x_ticks: list[str], y_ticks: list[str],
+           metrics: list[str]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Per metric the mean over the completed runs of each (y, x) cell of ``df`` (NaN where none completed), and
+    the number of runs of each cell that did not complete."""
+    ok = _ok(df)
+    bad = (df["status"] != "ok").groupby([ys[df.index], xs[df.index]]).sum()
+    values = {}
+    for m in metrics:
+        grid = ok.groupby([ys[ok.index], xs[ok.index]])[m].mean()
+        values[m] = np.array([[grid.get((yv, xv), np.nan) for xv in x_ticks] for yv in y_ticks], float)
+    return values, np.array([[bad.get((yv, xv), 0) for xv in x_ticks] for yv in y_ticks], int)
+
+
+HEAT_MARKS = ("a cell with a run that did not complete is marked x (below the mean of the runs that did, if any); "
+              "a cell without a run shows '-'")
 
 
 def heatmap_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure) -> Figure:
@@ -249,21 +280,14 @@ def heatmap_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure) -> 
     xs, ys = ax_x.values(df).map(value_text), ax_y.values(df).map(value_text)
     x_ticks = _ordered(ax_x, df, xs)
     y_ticks = _ordered(ax_y, df, ys)
-    maps = []
     cases = list(dict.fromkeys(df["case"]))
-    for case in cases[:4]:
-        ok = _ok(df[df["case"] == case])
-        values = {}
-        for m in HEADLINE:
-            grid = ok.groupby([ys[ok.index], xs[ok.index]])[m].mean()
-            values[m] = np.array([[grid.get((yv, xv), np.nan) for xv in x_ticks] for yv in y_ticks], float)
-        maps.append((case, values))
+    maps = [(case, *_cells(df[df["case"] == case], xs, ys, x_ticks, y_ticks, list(HEADLINE))) for case in cases[:4]]
     png = ctx.figure(f"study_{name}_heatmap", draw_heatmaps, maps, panels, ax_x.header, x_ticks, ax_y.header,
                      y_ticks, f"{name}: mean of the headline metrics over the grid")
     more = f" Only the first 4 of {len(cases)} cases are drawn." if len(cases) > 4 else ""
-    return Figure([png], f"**{name}**: the mean over the completed runs of each grid point, per case (rows); a cell "
-                         f"without a completed run shows '-'. Colour is logarithmic where a metric spans more than two "
-                         f"decades.{more}", key=f"study_{name}_heatmap")
+    return Figure([png], f"**{name}**: the mean over the completed runs of each grid point, per case (rows); "
+                         f"{HEAT_MARKS}. Colour is logarithmic where a metric spans more than two decades.{more}",
+                  key=f"study_{name}_heatmap")
 
 
 def _ordered(p: Param, df: pd.DataFrame, text: pd.Series) -> list[str]:
@@ -289,80 +313,125 @@ def run_label(row: pd.Series, df: pd.DataFrame, st: Structure) -> str:
 def overlay_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure) -> Figure:
     runs = []
     done = df[df["status"].isin(["ok", "diverged"])]
-    for i, (_, row) in enumerate(done.iterrows()):
+    looks = group_styles(done, [pd.Index([i]) for i in done.index], ctx.styles(name))
+    for look, (_, row) in zip(looks, done.iterrows(), strict=True):
         ts = ctx.ts(row["run_id"], ("e", "cum"))
         t = ts.index.to_numpy(float)
         cum = group(ts, "cum")[:, 0]
-        runs.append({"label": run_label(row, df, st), "color": color(i), "style": "-" if i < len(PALETTE) else "--",
-                     "t": t, "ee": np.linalg.norm(group(ts, "e")[:, :2], axis=1), "t_mid": t[1:],
+        runs.append({"label": run_label(row, df, st), "color": look["color"], "style": look["dash"], "t": t,
+                     "ee": np.linalg.norm(group(ts, "e")[:, :2], axis=1), "t_mid": t[1:],
                      "v_mean": np.diff(cum) / np.diff(t)})
     png = ctx.figure(f"study_{name}_timeseries", draw_overlays, runs, f"{name}: every run against time")
     return Figure([png], f"**{name}**: ||e^e|| and the mean ||v|| over each recording interval (exact, from the "
-                         "running integral of ||v||) of every run that was simulated, against t (log scales)."
+                         "running integral of ||v||) of every run that was simulated, against t (log scales). Colour "
+                         "and line style: the case, as in every figure of the study (a shade per run of a case)."
                   + _not_ok_note(df[df["status"] == "failed"]), key=f"study_{name}_timeseries")
 
 
 # --- the report: block -----------------------------------------------------------------------
 
 
+def _shows(p: Param, column: str) -> bool:
+    """Whether ``column`` is parameter ``p`` or determines it (a zip partner, an element of a vector varied whole)."""
+    return column in p.columns or column in p.companions or split_element(column)[0] == p.name
+
+
+def pooled(df: pd.DataFrame, st: Structure, shown: list[str]) -> list[Param]:
+    """What a figure that groups runs by the index columns ``shown`` pools into one group: the study's axes it does
+    not show, and its cases where a group would hold runs of several (``CASE``)."""
+    out = [p for p in st.axes if not any(_shows(p, c) for c in shown)]
+    keys = [df[c].map(value_text) for c in shown] + [p.values(df).map(value_text) for p in out]
+    if df["case"].nunique() > 1 and "case" not in shown and (
+            not keys or df.groupby(keys, sort=False)["case"].nunique().max() > 1):
+        out.append(CASE)
+    return out
+
+
+def _names(params: list[Param]) -> str:
+    return ", ".join("the case" if p is CASE else f"`{p.name}`" for p in params)
+
+
 def extra_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure, i: int, spec: FigureSpec) -> Figure:
-    """The figure ``spec`` of the study's ``report:`` block."""
+    """The figure ``spec`` of the study's ``report:`` block, in the study's case styles. A line figure splits its
+    lines by whatever it would otherwise pool (other axes, cases), so its points and error bars are over the
+    replicates of one point; a heat map or box figure that pools runs of several points says so."""
     stem = f"study_{name}_report{i}"
     ok = _ok(df)
+    styles = ctx.styles(name)
     by = Param.of_column(df, spec.by) if spec.by else None
     title = spec.title or f"{name}: {spec.y}" + (f" against {spec.x}" if spec.x else "")
     y_label = label_of(spec.y, df)
+    note = _not_ok_note(df, "they are not drawn")
     if spec.kind == "line":
         axis = Param.of_column(df, spec.x)
-        lines, categories, _ = metric_lines(df, st, axis, [spec.y], by=[by] if by else [])
+        split = pooled(df, st, [spec.x, *([spec.by] if by else [])])
+        lines, categories, dropped = metric_lines(df, st, axis, [spec.y], styles, by=[*([by] if by else []), *split])
         png = ctx.figure(stem, draw_metric_lines, [(spec.y, "", y_label)], lines, column_header(spec.x, df), spec.logx,
                          categories, title, {spec.y: spec.logy})
-        text = f"mean of `{spec.y}` at each `{spec.x}`" + (f", one line per `{spec.by}`" if by else "") + \
-            (f". {ERROR_BARS}" if st.replicated else ".")
+        text = (f"mean of `{spec.y}` at each `{spec.x}`" + (f", one line per `{spec.by}`" if by else "")
+                + (f"{' and' if by else ', one line'} per value of {_names(split)} (a line pools no runs of "
+                   "different points or cases)" if split else "")
+                + (f". {ERROR_BARS}" if st.replicated else ". One run per point: no error bars.")
+                + (f" {dropped} more line(s) are not drawn (see the tables)." if dropped else ""))
+        note = _not_ok_note(df)
     elif spec.kind == "scatter":
         x, categories = _positions(Param.of_column(df, spec.x), ok[spec.x])
-        groups = [{"label": value_text(v), "color": color(j), "x": x[g.index].to_numpy(), "y": g[spec.y].to_numpy()}
-                  for j, (v, g) in enumerate(ok.groupby(spec.by, sort=False) if by else [("all runs", ok)])]
+        parts = list(ok.groupby(spec.by, sort=False)) if by else [("all runs", ok)]
+        looks = group_styles(ok, [g.index for _, g in parts], styles)
+        groups = [{"label": value_text(v), "color": look["color"], "marker": look["marker"],
+                   "x": x[g.index].to_numpy(), "y": g[spec.y].to_numpy()} for (v, g), look in zip(parts, looks,
+                                                                                                 strict=True)]
         png = ctx.figure(stem, draw_scatter, groups, column_header(spec.x, df), y_label, spec.logx, spec.logy, title,
                          categories)
         text = f"`{spec.y}` against `{spec.x}`, every completed run" + (f", coloured by `{spec.by}`." if by else ".")
     elif spec.kind == "heatmap":
         xp, yp = Param.of_column(df, spec.x), Param.of_column(df, spec.y)
-        xs, ys = ok[spec.x].map(value_text), ok[spec.y].map(value_text)
-        x_ticks, y_ticks = _ordered(xp, ok, xs), _ordered(yp, ok, ys)
-        maps = []
-        for case, g in (ok.groupby(spec.by, sort=False) if by else [(name, ok)]):
-            grid = g.groupby([ys[g.index], xs[g.index]])[spec.z].mean()
-            maps.append((value_text(case), {spec.z: np.array([[grid.get((yv, xv), np.nan) for xv in x_ticks]
-                                                              for yv in y_ticks], float)}))
+        xs, ys = df[spec.x].map(value_text), df[spec.y].map(value_text)
+        x_ticks, y_ticks = _ordered(xp, df, xs), _ordered(yp, df, ys)
+        maps = [(value_text(case), *_cells(g, xs, ys, x_ticks, y_ticks, [spec.z]))
+                for case, g in (df.groupby(spec.by, sort=False) if by else [(name, df)])]
         png = ctx.figure(stem, draw_heatmaps, maps, [(spec.z, label_of(spec.z, df))], column_header(spec.x, df),
                          x_ticks, column_header(spec.y, df), y_ticks, title)
-        text = f"mean of `{spec.z}` over `{spec.x}` and `{spec.y}`" + (f", a row per `{spec.by}`." if by else ".")
+        pools = pooled(df, st, [spec.x, spec.y, *([spec.by] if by else [])])
+        text = (f"mean of `{spec.z}` over `{spec.x}` and `{spec.y}`" + (f", a row per `{spec.by}`" if by else "")
+                + (f"; each cell pools the runs of every value of {_names(pools)}" if pools else "")
+                + f"; {HEAT_MARKS}.")
+        note = _not_ok_note(df, "they are marked x in their cells")
     elif spec.kind == "box":
         key = spec.x or "case"
-        groups = [(value_text(v), g[spec.y].to_numpy(float)) for v, g in ok.groupby(key, sort=False)]
+        parts = list(ok.groupby(key, sort=False))
+        looks = group_styles(ok, [g.index for _, g in parts], styles)
+        groups = [(value_text(v), g[spec.y].to_numpy(float), look["color"]) for (v, g), look in zip(parts, looks,
+                                                                                                    strict=True)]
         png = ctx.figure(stem, draw_box, groups, column_header(key, df), y_label, spec.logy, title)
-        text = f"`{spec.y}` of the completed runs per `{key}`: median, quartiles, whiskers at 1.5 IQR, every run a dot."
+        pools = pooled(df, st, [key])
+        text = (f"`{spec.y}` of the completed runs per `{key}`: median, quartiles, whiskers at 1.5 IQR, every run a dot"
+                + (f"; each box pools the runs of every value of {_names(pools)}." if pools else "."))
     else:  # timeseries
-        png, text = _series_figure(ctx, stem, df, st, spec, by, title)
-    return Figure([png], f"**{name}**, from its `report:` block: {text}" + _not_ok_note(df), key=stem)
+        png, text = _series_figure(ctx, stem, df, st, spec, by, title, styles)
+        note = _not_ok_note(df[df["status"] == "failed"], "they have no series to draw")
+    return Figure([png], f"**{name}**, from its `report:` block: {text}" + note, key=stem)
 
 
 def _series_figure(ctx: Context, stem: str, df: pd.DataFrame, st: Structure, spec: FigureSpec, by: Param | None,
-                   title: str) -> tuple[str, str]:
+                   title: str, styles: dict[str, CaseStyle]) -> tuple[str, str]:
     done = df[df["status"].isin(["ok", "diverged"])]
     shown = done.iloc[:24]
-    keys = list(dict.fromkeys(shown[spec.by])) if by else []
+    if by:  # a colour per value of by (its case's, where each value is one case)
+        values = list(dict.fromkeys(shown[spec.by]))
+        looks = dict(zip(values, group_styles(shown, [shown.index[shown[spec.by] == v] for v in values], styles),
+                         strict=True))
+        look_of = [looks[v] for v in shown[spec.by]]
+    else:  # a run each: its case's colour, a shade per run of the case
+        look_of = group_styles(shown, [pd.Index([i]) for i in shown.index], styles)
     runs = []
-    for i, (_, row) in enumerate(shown.iterrows()):
+    for look, (_, row) in zip(look_of, shown.iterrows(), strict=True):
         ts = ctx.ts(row["run_id"])
         cols, label, unit = TIMESERIES_NORMS.get(spec.y, ((spec.y,), spec.y, ""))
         y = np.linalg.norm(ts[[c for c in cols if c in ts]].to_numpy(float), axis=1) if spec.y in TIMESERIES_NORMS \
             else ts[spec.y].to_numpy(float)
-        j = keys.index(row[spec.by]) if by else i
         runs.append({"label": f"{spec.by} = {value_text(row[spec.by])}" if by else run_label(row, df, st),
-                     "color": color(j), "style": "-" if j < len(PALETTE) else "--", "t": ts.index.to_numpy(float),
-                     "y": y})
+                     "color": look["color"], "style": look["dash"], "t": ts.index.to_numpy(float), "y": y})
     y_label = f"{label} [{unit}]" if unit else label
     png = ctx.figure(stem, draw_series, runs, y_label, spec.logx, spec.logy, title)
     more = f" The first 24 of {len(done)} runs are drawn." if len(done) > 24 else ""

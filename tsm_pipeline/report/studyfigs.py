@@ -2,9 +2,9 @@
 
 ``studies`` prepares the data (means, intervals, time series) from the index and the store; these
 functions only draw, so ``render`` can hash their inputs and run them in worker processes. A line is
-a dict: ``label``, ``color``, ``x`` (numbers, or positions of categories), per metric ``mean``,
-``low``, ``high`` (NaN where undefined) and ``failed`` (x of the points with a run that did not
-complete).
+a dict: ``label``, ``color``, ``dash``, ``marker`` (its case's look, ``catalog.case_styles``), ``x``
+(numbers, or positions of categories), per metric ``mean``, ``low``, ``high`` (NaN where undefined)
+and ``failed`` (x of the points with a run that did not complete).
 """
 
 from __future__ import annotations
@@ -44,7 +44,8 @@ def _plot_line(ax, line: Line, metric: str, joined: bool = True) -> None:
     x, mean = np.asarray(line["x"], float), np.asarray(line["mean"][metric], float)
     low, high = np.asarray(line["low"][metric], float), np.asarray(line["high"][metric], float)
     has = np.isfinite(low) & np.isfinite(high)
-    ax.plot(x, mean, "o-" if joined else "o", color=line["color"], ms=4, label=line["label"])
+    ax.plot(x, mean, marker=line.get("marker", "o"), ls=line.get("dash", "-") if joined else "none",
+            color=line["color"], ms=4, label=line["label"])
     if has.any():
         err = np.vstack([mean[has] - low[has], high[has] - mean[has]])
         ax.errorbar(x[has], mean[has], yerr=np.maximum(err, 0), fmt="none", ecolor=line["color"], capsize=3, lw=1)
@@ -97,13 +98,14 @@ def draw_metric_lines(panels: Sequence[tuple[str, str, str]], lines: Sequence[Li
         if not any(np.isfinite(np.asarray(m, float)).any() for m in means):
             note(ax, "no completed run")
         _x_axis(ax, x_label, log_x, categories)
-        ax.set_ylabel(ylabel)
+        ax.set_ylabel(_wrap([ylabel], fig.get_figheight() / rows - 1.0, 10))  # a long header fits its axis
         ax.set_title(textwrap.fill(panel, 60), fontsize=9)
     for ax in axes.ravel()[n:]:
         ax.set_visible(False)
     handles, labels = axes.ravel()[0].get_legend_handles_labels()
-    if handles:
-        fig.legend(handles, labels, loc="outside lower center", ncol=min(3, len(handles)), fontsize=8)
+    if handles:  # as many columns as the longest entry leaves room for (an entry is ~0.06 in a character, 8 pt)
+        fits = int(fig.get_figwidth() / (0.06 * max(map(len, labels)) + 0.5))
+        fig.legend(handles, labels, loc="outside lower center", ncol=max(1, min(3, len(handles), fits)), fontsize=8)
     fig.suptitle(title)
     return fig
 
@@ -111,29 +113,34 @@ def draw_metric_lines(panels: Sequence[tuple[str, str, str]], lines: Sequence[Li
 def draw_heatmaps(maps: Sequence[tuple[str, dict[str, np.ndarray]]], panels: Sequence[tuple[str, str]],
                   x_label: str, x_ticks: Sequence[str], y_label: str, y_ticks: Sequence[str], title: str):
     """Heat maps, two to a row, of each metric of ``panels`` for each case: ``maps`` = [(case, {metric:
-    (len(y_ticks), len(x_ticks)) means})]; each cell shows its value."""
-    cells = [(case, values, metric, label) for case, values in maps for metric, label in panels]
+    (len(y_ticks), len(x_ticks)) means}, the number of runs of each cell that did not complete)]; each cell
+    shows its value, an x below it where a run did not complete (the x alone where none did), '-' where
+    there is no value and no failed run."""
+    cells = [(case, values, np.asarray(bad), metric, label) for case, values, bad in maps for metric, label in panels]
     cols = min(2, len(cells))
     rows = math.ceil(len(cells) / cols)
     width = min(4.6, 1.2 + 0.75 * len(x_ticks))
     fig, axes = plt.subplots(rows, cols, figsize=(cols * width + 1.0, rows * (0.9 + 0.5 * len(y_ticks)) + 0.6),
                              squeeze=False)
-    for ax, (case, values, metric, label) in zip(axes.ravel(), cells, strict=False):
+    for k, (ax, (case, values, bad, metric, label)) in enumerate(zip(axes.ravel(), cells, strict=False)):
         z = np.asarray(values[metric], float)
         finite = z[np.isfinite(z)]
         lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
         norm = LogNorm(lo, hi) if lo > 0 and hi / lo > 100 else Normalize(lo, hi)
         im = ax.imshow(np.ma.masked_invalid(z), origin="lower", aspect="auto", cmap="viridis", norm=norm)
+        ax.set_facecolor("0.93")  # a cell without a value: light grey, its mark in black
         for (i, j), v in np.ndenumerate(z):
-            shade = float(norm(v)) if np.isfinite(v) else 0.0
-            ax.text(j, i, f"{v:.3g}" if np.isfinite(v) else "-", ha="center", va="center", fontsize=7.5,
-                    color="black" if shade > 0.6 else "white")
+            finite = bool(np.isfinite(v))
+            text = (f"{v:.3g}" if finite else "") + ("\nx" if finite and bad[i, j] else "x" if bad[i, j] else "")
+            ax.text(j, i, text or "-", ha="center", va="center", fontsize=7.5,
+                    color="white" if finite and float(norm(v)) <= 0.6 else "black")
         ax.set_xticks(range(len(x_ticks)), x_ticks, fontsize=7.5, rotation=30 if len(x_ticks) > 5 else 0)
         ax.set_yticks(range(len(y_ticks)), y_ticks, fontsize=7.5)
         ax.grid(False)
         ax.set_title(textwrap.fill(label + (f" (case {case})" if len(maps) > 1 else ""), 55), fontsize=8.5)
         ax.set_xlabel(x_label, fontsize=8)
-        ax.set_ylabel(y_label, fontsize=8)
+        if k % cols == 0:  # the same y axis in every column: labelled once a row, not over the neighbour's colorbar
+            ax.set_ylabel(_wrap([y_label], 0.8 + 0.5 * len(y_ticks), 8), fontsize=8)
         fig.colorbar(im, ax=ax, shrink=0.9)
     for ax in axes.ravel()[len(cells):]:
         ax.set_visible(False)
@@ -160,10 +167,10 @@ def draw_overlays(runs: Sequence[dict], title: str):
 
 def draw_scatter(groups: Sequence[dict], x_label: str, y_label: str, log_x: bool, log_y: bool, title: str,
                  categories: Sequence[str] | None = None):
-    """Every completed run as a point, one colour per group (dicts with label, color, x, y)."""
+    """Every completed run as a point, one colour per group (dicts with label, color, marker, x, y)."""
     fig, ax = plt.subplots(figsize=WIDE)
     for g in groups:
-        ax.plot(g["x"], g["y"], "o", color=g["color"], ms=4, alpha=0.8, label=g["label"])
+        ax.plot(g["x"], g["y"], g.get("marker", "o"), color=g["color"], ms=4, alpha=0.8, label=g["label"])
     _x_axis(ax, x_label, log_x, categories)
     if log_y:
         ax.set_yscale("log")
@@ -174,15 +181,16 @@ def draw_scatter(groups: Sequence[dict], x_label: str, y_label: str, log_x: bool
     return fig
 
 
-def draw_box(groups: Sequence[tuple[str, np.ndarray]], x_label: str, y_label: str, log_y: bool, title: str):
-    """A box per group of completed runs (median, quartiles, 1.5 IQR whiskers), every run as a dot."""
+def draw_box(groups: Sequence[tuple[str, np.ndarray, str]], x_label: str, y_label: str, log_y: bool, title: str):
+    """A box per group (name, values, colour) of completed runs (median, quartiles, 1.5 IQR whiskers), every run as
+    a dot in the group's colour."""
     fig, ax = plt.subplots(figsize=WIDE)
-    data = [np.asarray(v, float)[np.isfinite(np.asarray(v, float))] for _, v in groups]
+    data = [np.asarray(v, float)[np.isfinite(np.asarray(v, float))] for _, v, _ in groups]
     ax.boxplot(data, showfliers=False)
-    for i, v in enumerate(data, start=1):
-        ax.plot(np.full(v.size, i) + np.linspace(-0.12, 0.12, v.size), v, "o", color=FLOOR_COLOR, ms=3, alpha=0.6)
-    ax.set_xticks(range(1, len(groups) + 1), [f"{name}\n(n = {d.size})" for (name, _), d in zip(groups, data,
-                                                                                                   strict=True)],
+    for i, (v, (_, _, color)) in enumerate(zip(data, groups, strict=True), start=1):
+        ax.plot(np.full(v.size, i) + np.linspace(-0.12, 0.12, v.size), v, "o", color=color, ms=3, alpha=0.8)
+    ax.set_xticks(range(1, len(groups) + 1), [f"{name}\n(n = {d.size})" for (name, _, _), d in zip(groups, data,
+                                                                                                      strict=True)],
                   fontsize=8)
     ax.set_xlabel(x_label)
     ax.set_ylabel(y_label)
