@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from pathlib import Path
 
@@ -57,6 +58,19 @@ def test_the_tolerance_is_inclusive_and_ties_go_to_the_smaller_gains():
     assert select_gains(df, GAINS).run_id == "r2"
     assert select_gains(df, GAINS, tolerance=5e-4).run_id == "r2"
     assert select_gains(df, GAINS, tolerance=1.5e-4).run_id == "r0"
+
+
+@pytest.mark.parametrize("feasible", [True, False])
+def test_ties_go_to_the_smaller_first_gain_then_the_smaller_second_in_any_row_order(feasible):
+    """Equal torque (or, with no run within tolerance, equal error): the least K_p wins even against a smaller K_d,
+    then the least K_d among that K_p. The oracle is Python's order of (K_p, K_d) tuples, on every row order."""
+    ee = 5e-4 if feasible else 5e-3
+    tied = [(1e4, 300.0), (1e5, 10.0), (1e4, 100.0), (3e4, 30.0)]
+    rows = [(kp, kd, "ok", 160.0, ee) for kp, kd in tied] + [(1e3, 10.0, "ok", 170.0, ee * 1.5)]
+    best = min(tied)  # (1e4, 100): not (1e5, 10), the least K_d; not (1e4, 300), the first row of K_p = 1e4
+    for order in itertools.permutations(range(len(rows))):
+        sel = select_gains(_grid([rows[i] for i in order]), GAINS)
+        assert (sel.gains["controller.K_p"], sel.gains["controller.K_d"]) == best and sel.feasible == feasible
 
 
 def test_diverged_and_non_finite_runs_never_win():
