@@ -107,22 +107,28 @@ def case_styles(df: pd.DataFrame) -> dict[str, CaseStyle]:
     """The one declaration of a study's case -> style: every figure of the study draws a case so.
 
     ``df``: every row of the study (``Context.study``, in its order), not a selection, so that each figure gets the
-    same mapping. A case takes its controller's colour (``controller_color`` of its label) unless an earlier case
-    holds it, else the first free colour of ``CASE_COLORS``; when all are taken, the colours repeat with the next
-    dash. No two cases share both colour and dash.
+    same mapping. The first case of each controller takes that controller's colour (``controller_color`` of its
+    label, e.g. (4.5)'s purple), solid; the other cases (variants) take a colour no controller of the study has,
+    then their controller's colour with the next dash, then any colour and dash left. No two cases share both
+    colour and dash.
     """
     cases = list(dict.fromkeys(df["case"])) if len(df) else []
     first = df.drop_duplicates("case").set_index("case")["label"] if len(df) else pd.Series(dtype=object)
-    taken: set[tuple[str, str]] = set()
-    out = {}
-    for i, case in enumerate(cases):
-        wanted = controller_color(str(first[case]))
-        choices = [(c, d) for d in CASE_DASHES for c in (wanted, *CASE_COLORS)]
-        color, dash = next((cd for cd in choices if cd not in taken),
-                           (CASE_COLORS[i % len(CASE_COLORS)], CASE_DASHES[i // len(CASE_COLORS) % len(CASE_DASHES)]))
-        taken.add((color, dash))
-        out[case] = CaseStyle(color, dash, CASE_MARKERS[i % len(CASE_MARKERS)])
-    return out
+    wanted = {case: controller_color(str(first[case])) for case in cases}
+    taken: dict[tuple[str, str], str] = {}
+    for case in cases:  # each controller's colour to its first case
+        taken.setdefault((wanted[case], CASE_DASHES[0]), case)
+    looks = {case: look for look, case in taken.items()}
+    free = [c for c in CASE_COLORS if c not in wanted.values()]
+    for case in cases:
+        if case in looks:
+            continue
+        choices = [*((c, CASE_DASHES[0]) for c in free), *((wanted[case], d) for d in CASE_DASHES[1:]),
+                   *((c, d) for d in CASE_DASHES for c in CASE_COLORS)]
+        look = next((cd for cd in choices if cd not in taken), (CASE_COLORS[0], CASE_DASHES[0]))
+        taken[look] = case
+        looks[case] = look
+    return {case: CaseStyle(*looks[case], CASE_MARKERS[i % len(CASE_MARKERS)]) for i, case in enumerate(cases)}
 
 
 def shade(color: str, j: int, m: int) -> str:

@@ -20,7 +20,7 @@ import pandas as pd
 
 from ..config.fields import split_element
 from ..pipeline.reportspec import TIMESERIES_NORMS, FigureSpec
-from .catalog import CASE_COLORS, FLOOR_COLOR, CaseStyle, shade
+from .catalog import CASE_COLORS, CASE_DASHES, FLOOR_COLOR, CaseStyle, shade
 from .data import group, unless_unstored
 from .doc import Block, Figure, Para, Table
 from .runs import Context, planned_runs, runs_text
@@ -34,22 +34,30 @@ SMALL = 12  # studies of at most this many runs get every run's time series
 MAX_LINES = 10  # lines per figure; more are left out, and the caption says so
 FLOOR_OF = {"metrics.torque_norm_integral": "metrics.floor_torque_norm_integral",
             "metrics.torque_norm_l2": "metrics.floor_torque_norm_l2"}
+CASE_LOOK = (" Colour: the case, as in every figure of the study; the {within} of one case differ in "
+             "shade and line style.")
 ERROR_BARS = ("Error bars: the 95 % Student-t interval of the mean over the replicates of each point (n and the "
               "intervals are in the table).")
 
 
 def group_styles(df: pd.DataFrame, groups: list[pd.Index], styles: dict[str, CaseStyle]) -> list[dict]:
-    """The look (color, dash, marker) of each group of rows (``groups``: their index labels) of a figure: its
-    case's style, shaded when the case has several groups (values of other axes, runs), so that a case looks the
-    same in every figure of its study; groups that mix cases (grouped by a column the cases share) take the
-    colours of ``CASE_COLORS`` in turn instead."""
+    """The look (color, dash, marker) of each group of rows (``groups``: their index labels) of a figure, from the
+    study's case ``styles``: a group of one case takes its case's colour and marker, so that a case looks the same
+    in every figure of its study; the groups of one case (values of other axes, runs) differ by shade and dash.
+    Groups that mix cases (grouped by a column the cases share), and the several groups of a study with a single
+    case, take the colours of ``CASE_COLORS`` in turn instead; one group of several cases is black."""
     cases = [list(dict.fromkeys(df.loc[g, "case"])) for g in groups]
-    if not all(len(c) == 1 for c in cases):  # one group of several cases ("all runs") is black
-        colors = CASE_COLORS if len(groups) > 1 else (FLOOR_COLOR,)
-        return [{"color": colors[i % len(colors)], "dash": "-", "marker": "o"} for i in range(len(groups))]
+    single = all(len(c) == 1 for c in cases)
+    if len(groups) == 1 and not single:
+        return [{"color": FLOOR_COLOR, "dash": "-", "marker": "o"}]
+    if not single or (len(styles) == 1 and len(groups) > 1):
+        return [{"color": CASE_COLORS[i % len(CASE_COLORS)],
+                 "dash": CASE_DASHES[i // len(CASE_COLORS) % len(CASE_DASHES)], "marker": "o"}
+                for i in range(len(groups))]
     per_case = pd.Series([c[0] for c in cases])
     rank, size = per_case.groupby(per_case).cumcount(), per_case.map(per_case.value_counts())
-    return [{"color": shade(styles[case].color, int(j), int(m)), "dash": styles[case].dash,
+    return [{"color": shade(styles[case].color, int(j), int(m)),
+             "dash": CASE_DASHES[(CASE_DASHES.index(styles[case].dash) + int(j)) % len(CASE_DASHES)],
              "marker": styles[case].marker} for case, j, m in zip(per_case, rank, size, strict=True)]
 
 
@@ -247,10 +255,9 @@ def axis_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure, axis: 
     against = ("of each case (one point per case, the mean over its replicates)" if axis is CASE else
                f"against `{axis.name}`, one line per "
                f"{'case' + (' and value of ' + ', '.join(f'`{o}`' for o in others) if others else '')}")
-    shades = " (shades of it: the values of the other axes)" if others and df["case"].nunique() > 1 else ""
     text = (f"**{name}**: both torque-norm readings, max |e^e| and the chattering index {against}; "
-            f"{'bars' if categories else 'dashed'}: the torque norm of the perfect tracker. Colour and line style: "
-            f"the case, as in every figure of the study{shades}."
+            f"{'bars' if categories else 'dashed'}: the torque norm of the perfect tracker."
+            + (CASE_LOOK.format(within="values of the other axes") if df["case"].nunique() > 1 else "")
             + (f" {ERROR_BARS}" if st.replicated else "")
             + (" The axis is logarithmic." if axis.log else "") + _not_ok_note(df)
             + (f" {dropped} more line(s) are not drawn (see the tables)." if dropped else ""))
@@ -323,8 +330,8 @@ def overlay_figure(ctx: Context, name: str, df: pd.DataFrame, st: Structure) -> 
                      "v_mean": np.diff(cum) / np.diff(t)})
     png = ctx.figure(f"study_{name}_timeseries", draw_overlays, runs, f"{name}: every run against time")
     return Figure([png], f"**{name}**: ||e^e|| and the mean ||v|| over each recording interval (exact, from the "
-                         "running integral of ||v||) of every run that was simulated, against t (log scales). Colour "
-                         "and line style: the case, as in every figure of the study (a shade per run of a case)."
+                         "running integral of ||v||) of every run that was simulated, against t (log scales)."
+                  + (CASE_LOOK.format(within="runs") if df["case"].nunique() > 1 else "")
                   + _not_ok_note(df[df["status"] == "failed"]), key=f"study_{name}_timeseries")
 
 
