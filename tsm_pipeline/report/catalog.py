@@ -1,4 +1,5 @@
-"""What the report expects: the studies, the controllers by the paper's equation numbers, their colours.
+"""What the report expects: the studies, the controllers by the paper's equation numbers, their colours, and the
+look of each case of a study (``case_styles``) and its name in tables (``case_names``).
 
 The paper's numbers, windows and controllers come from ``tsm_pipeline.paper``; prose formats them
 from there (``span``, ``TOL``).
