@@ -14,6 +14,7 @@ import pandas as pd
 from ..defaults import DEFAULT_REPORTS
 from ..pipeline.provenance import git_commit, package_version
 from .ablations import epsilon_section, noise_section, objective_section
+from .actuators import actuator_blocks
 from .asprinted import asprinted_section
 from .assumptions import assumptions_section
 from .catalog import EW, INTERPRETATION, INTERPRETATION_FILE, STUDIES, STUDY_NAMES, TW, study_info
@@ -126,6 +127,8 @@ def _section(name: str, ctx: Context) -> list[Block]:
                        lambda: generated_blocks(ctx, name, df, GENERATED.get(name, PARTS)))
     blocks += _guarded(f"Monte Carlo part of {name}", "The robustness statistics",
                        lambda: montecarlo_blocks(ctx, name, df))
+    blocks += _guarded(f"actuator part of {name}", "The comparison with the unlimited benchmark",
+                       lambda: actuator_blocks(ctx, name, df))
     return blocks + _guarded(f"runs of {name}", "The table of runs", lambda: runs_table(ctx, name, df))
 
 

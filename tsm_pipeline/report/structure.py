@@ -169,8 +169,11 @@ def infer_structure(df: pd.DataFrame, spec: dict[str, Any] | None = None) -> Str
 
     groups.sort(key=rank)
     replicated = bool(df.groupby(["case", *axis_cols], dropna=False, sort=False).size().max() > 1)
-    draws = [[c for c in df.columns if c == f or (split_element(c)[0] == f and split_element(c)[1] is not None)]
-             for f in drawn]
+    # a drawn vector is its element columns; its whole-vector column (null in the runs that hold no vector) is not
+    # a second parameter
+    elements = {f: [c for c in df.columns if split_element(c)[0] == f and split_element(c)[1] is not None]
+                for f in drawn}
+    draws = [elements[f] or [c for c in df.columns if c == f] for f in drawn]
     return Structure([_param([c], df) for c in case_cols], [_param(g, df) for g in groups], replicated,
                      [_param(cols, df) for cols in draws if cols])
 
