@@ -14,4 +14,4 @@ def whole_run(t_final: float) -> dict:
     (a window outside [0, t_final] is a validation error); empty for the paper's 9 s."""
     if t_final >= 9.0:
         return {}
-    return {"metrics": {"torque_window": [0.0, t_final], "error_window": [0.0, t_final]}}
+    return {"evaluation": {"torque_window": [0.0, t_final], "error_window": [0.0, t_final]}}

@@ -49,7 +49,7 @@ def study(n: int, t_final: float) -> Study:
     s = Study.model_validate({
         "name": "bench_dask",
         "base": {"controller": {"kind": "tsm", "switching": "boundary_layer"}, "simulation": {"t_final": t_final},
-                 "metrics": {"torque_window": [0.0, t_final], "error_window": [0.0, t_final]}},
+                 "evaluation": {"torque_window": [0.0, t_final], "error_window": [0.0, t_final]}},
         "grid": {"controller.lambda_0": lambdas, "controller.epsilon": epsilons},
     })
     return s

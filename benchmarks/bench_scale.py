@@ -50,7 +50,7 @@ def spec(runs: int, recording: str) -> dict:
         "description": f"Scale check of issue 13: {runs} runs of 2 s, recording {recording!r}.",
         "base": {
             "simulation": {"t_final": 2.0, "dt": 1e-4, "control_period": 1e-4},
-            "metrics": {"torque_window": [0.5, 2.0], "error_window": [1.0, 2.0]},
+            "evaluation": {"torque_window": [0.5, 2.0], "error_window": [1.0, 2.0]},
             "recording": RECORDINGS[recording],
         },
         "sample": {"n": max(runs // 2, 1), "paired": True, "fields": {

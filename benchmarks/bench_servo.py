@@ -35,7 +35,7 @@ HARDWARE = {"encoder_resolution": 4.793689960306688e-05, "torque_limit": [220.3,
 def _time(controller: dict, horizon: float, repeats: int, hardware: dict | None = None) -> tuple[float, float]:
     cfg = {"controller": controller, "hardware": hardware or {},
            "simulation": {"t_final": horizon, "dt": 1e-4, "control_period": 1e-4, "record_period": 1e-2},
-           "metrics": {"torque_window": [0.0, horizon], "error_window": [0.0, horizon]}}
+           "evaluation": {"torque_window": [0.0, horizon], "error_window": [0.0, horizon]}}
     simulate(cfg)  # compile / warm up
     wall, cpu = [], []
     for _ in range(repeats):

@@ -79,7 +79,7 @@ def synthetic_rows(n: int, seed: int = 0) -> list[dict]:
 
 def one_record() -> dict:
     cfg = RunConfig.model_validate({"simulation": {"t_final": 1.0},
-                                    "metrics": {"torque_window": [0.0, 1.0], "error_window": [0.0, 1.0]}})
+                                    "evaluation": {"torque_window": [0.0, 1.0], "error_window": [0.0, 1.0]}})
     n = 1001
     t = np.arange(n) * 1e-3
     arrays = {k: np.zeros((n, 3)) for k in ("q", "qd", "v", "e", "e_hat", "s", "cum")}

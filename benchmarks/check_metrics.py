@@ -93,7 +93,7 @@ def snapshot() -> dict:
     out["floor"]["default"] = _floats(floor_metrics({}))
     out["floor"]["lemniscate"] = _floats(floor_metrics({"trajectory": {"kind": "lemniscate"},
                                                        "simulation": {"t_final": 2.0},
-                                                       "metrics": {"torque_window": [1.0, 2.0],
+                                                       "evaluation": {"torque_window": [1.0, 2.0],
                                                                    "error_window": [1.0, 2.0]}}))
     return out
 

@@ -10,8 +10,8 @@ description: >
 include: ../experiments/paper_base.yaml
 zip:
   - simulation.t_final: [4.0, 12.0]
-    metrics.torque_window: [[1.0, 4.0], [1.0, 12.0]]
-    metrics.error_window: [[2.0, 4.0], [6.0, 12.0]]
+    evaluation.torque_window: [[1.0, 4.0], [1.0, 12.0]]
+    evaluation.error_window: [[2.0, 4.0], [6.0, 12.0]]
 cases:
   lemniscate: {trajectory: {kind: lemniscate, center: [0.4, 0.4], a: 0.15, omega: 1.0}}
   setpoint: {trajectory: {kind: setpoint, point: [0.45, 0.35]}}

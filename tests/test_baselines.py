@@ -38,7 +38,7 @@ EXACT = {"X_hat": tuple(X_N), "friction": NO_FRICTION}  # X_hat = X, Y_hat = Y (
 def horizon(t_final: float) -> dict:
     """A run of ``t_final`` seconds with its metric windows over the whole run."""
     return {"simulation": {"t_final": t_final},
-            "metrics": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
+            "evaluation": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
 
 
 def _tails(q, X):
@@ -242,7 +242,7 @@ def test_osc_with_the_exact_model_tracks_the_circle_as_a_linear_system():
     w = 20.0
     r = simulate({"controller": {"kind": "osc", "K_p": w * w, "K_d": 2 * w}, "uncertainty": EXACT,
                   "simulation": {"t_final": 1.5},
-                  "metrics": {"torque_window": [0, 1.5], "error_window": [0, 1.5]}})
+                  "evaluation": {"torque_window": [0, 1.5], "error_window": [0, 1.5]}})
     assert r.status == "ok"
     e0, ed0 = np.array([0.11, -0.8]), np.array([0.0, -0.15])  # Section 4's e(0), e'(0)
     t = r.t[:, None]
@@ -256,7 +256,7 @@ def test_osc_torque_level_null_space_still_tracks():
     """Not dynamically consistent (J M^-1 P xi != 0), but the task feedback rejects it."""
     r = simulate({"controller": {"kind": "osc", "null_space": "torque", "K_dn": 5.0, "k_A": 50.0},
                   "uncertainty": EXACT, "simulation": {"t_final": 3.0},
-                  "metrics": {"torque_window": [0, 3.0], "error_window": [0, 3.0]}})
+                  "evaluation": {"torque_window": [0, 3.0], "error_window": [0, 3.0]}})
     assert r.status == "ok"
     assert 0 < np.abs(r.e[r.t >= 2.0, :2]).max() < 1e-4
 
@@ -267,7 +267,7 @@ def test_jt_pd_regulates_to_a_set_point_with_the_wrong_kinematics():
     target = (0.55, 0.4)
     r = simulate({"controller": {"kind": "jt_pd"}, "uncertainty": {"friction": NO_FRICTION},
                   "trajectory": {"kind": "setpoint", "point": target}, "simulation": {"t_final": 6.0},
-                  "metrics": {"torque_window": [0, 6.0], "error_window": [0, 6.0]}})
+                  "evaluation": {"torque_window": [0, 6.0], "error_window": [0, 6.0]}})
     assert r.status == "ok"
     assert np.abs(r.e[0, :2]).max() > 0.5
     assert np.abs(r.e[r.t >= 5.0, :2]).max() < 1e-6
@@ -278,7 +278,7 @@ def test_baselines_see_through_the_same_differentiators_as_the_tsm(kind):
     """velocities: differentiator feeds them z1, the Levant estimate of e-dot (3.28), recorded in s: it chatters
     around the true e-dot by O(L h) (L = Lambda_max (||v|| + E) is large) and is unbiased over 0.1 s."""
     r = simulate({"controller": {"kind": kind, "velocities": "differentiator"}, "simulation": {"t_final": 3.0},
-                  "metrics": {"torque_window": [0, 3.0], "error_window": [0, 3.0]}})
+                  "evaluation": {"torque_window": [0, 3.0], "error_window": [0, 3.0]}})
     assert r.status == "ok" and r.s.shape[1] == 2 and r.e_hat.shape[1] == 2
     late = r.t >= 2.0
     d = r.s[late] - np.gradient(r.e[:, :2], r.t, axis=0)[late]
@@ -322,12 +322,12 @@ def ivp_runs(request):
 
     controller = {"kind": request.param}
     windows = {"torque_window": [0, 0.05], "error_window": [0, 0.05]}
-    ref = solve_reference({"controller": controller, "metrics": windows}, t_final=0.05, t_eval=[0.05],
+    ref = solve_reference({"controller": controller, "evaluation": windows}, t_final=0.05, t_eval=[0.05],
                           rtol=1e-10, atol=1e-12)
     assert ref.success, ref.message
     q = {h: simulate({"controller": controller, "simulation": {"t_final": 0.05, "dt": h, "control_period": h,
                                                                 "record_period": 0.005},
-                      "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}).q[-1] for h in STEPS}
+                      "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}).q[-1] for h in STEPS}
     return ref.q[-1], q
 
 

@@ -17,7 +17,7 @@ from tsm_pipeline.cli import EXIT_BROKEN_PIPE, build_parser, main, quote_columns
 TSM = str(Path(sys.executable).with_name("tsm"))
 SPEC = """\
 name: tiny
-base: {simulation: {t_final: 0.05}, metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}
+base: {simulation: {t_final: 0.05}, evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}}
 grid: {simulation.seed: [5, 50]}
 cases:
   eq3.13-3.23: {controller: {kind: tsm, switching: boundary_layer}}
@@ -133,7 +133,7 @@ def test_force_asks_for_confirmation(spec, tmp_path, capsys, monkeypatch):
 
 def test_shared_base_files_are_skipped(tmp_path, capsys):
     (tmp_path / "base.yaml").write_text("simulation: {t_final: 0.05}\n"
-                                        "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}\n")
+                                        "evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}\n")
     (tmp_path / "s.yaml").write_text("name: s\ninclude: base.yaml\n")
     assert main(["validate", str(tmp_path / "base.yaml"), str(tmp_path / "s.yaml")]) == 0
     captured = capsys.readouterr()

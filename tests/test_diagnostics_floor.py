@@ -16,7 +16,7 @@ from tsm_pipeline.sim.hypotheses import hypothesis_table
 def short(t_final: float) -> dict:
     """A run of ``t_final`` seconds with its metric windows over the whole run."""
     return {"simulation": {"t_final": t_final},
-            "metrics": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
+            "evaluation": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_floor_motion_tracks_exactly_and_is_optimal():
 
 def test_floor_torque_drives_the_plant_along_the_desired_path():
     """Open loop: integrating the plant under tau*(t) from (q*(0), qd*(0)) reproduces q*(t)."""
-    cfg = as_config({"simulation": {"t_final": 0.3, "record_period": 1e-5}, "metrics": short(0.3)["metrics"]})
+    cfg = as_config({"simulation": {"t_final": 0.3, "record_period": 1e-5}, "evaluation": short(0.3)["evaluation"]})
     fl = torque_floor(cfg)
     m = model_params(cfg)
     Y = true_regressor(cfg)

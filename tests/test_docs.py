@@ -76,7 +76,7 @@ def _the_tutorial_answers_its_question(idx) -> None:
     move; the seeds differ."""
     assert (idx["status"] == "ok").all() and len(idx) == 12
     assert (idx["metrics.max_abs_ee"] <= 1e-3).all()
-    assert (idx["metrics.settling_time"] < idx["metrics.torque_window[0]"]).all()
+    assert (idx["metrics.settling_time"] < idx["evaluation.torque_window[0]"]).all()
     m = idx.groupby(["controller.lambda_0", "controller.epsilon"])[
         ["metrics.max_abs_ee", "metrics.chattering_index", "metrics.settling_time", "metrics.torque_norm_l2"]].mean()
     for lam in (51.0, 102.0):
@@ -99,7 +99,7 @@ def test_the_tutorials_study_settles_and_epsilon_moves_its_error():
             for eps in (0.03, 0.3)}
     m = {eps: r.metrics() for eps, r in runs.items()}
     assert all(r.status == "ok" for r in runs.values())
-    assert all(x["max_abs_ee"] <= 1e-3 and x["settling_time"] < spec["base"]["metrics"]["torque_window"][0]
+    assert all(x["max_abs_ee"] <= 1e-3 and x["settling_time"] < spec["base"]["evaluation"]["torque_window"][0]
                for x in m.values())
     assert m[0.3]["max_abs_ee"] > 5 * m[0.03]["max_abs_ee"]
     assert m[0.3]["chattering_index"] < 0.5 * m[0.03]["chattering_index"]
@@ -211,7 +211,7 @@ def tiny_store(tmp_path_factory) -> Path:
                              ("exp1", {})):
             cfg = RunConfig.model_validate({"simulation": {"t_final": 0.3, "dt": 1e-4, "control_period": 1e-4,
                                                            "record_period": 1e-2},
-                                            "metrics": {"torque_window": [0, 0.3], "error_window": [0, 0.3]},
+                                            "evaluation": {"torque_window": [0, 0.3], "error_window": [0, 0.3]},
                                             **extra})
             w.add(execute_run(run_id(cfg), cfg.model_dump(mode="json")))
             w.set_study_members(study, [(run_id(cfg), "c", 0)])

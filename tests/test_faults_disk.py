@@ -90,7 +90,7 @@ def test_enospc_in_a_commit_fails_clearly_and_keeps_earlier_runs(tmp_path, monke
 def test_tsm_run_on_a_full_disk_exits_2_with_the_reason(tmp_path, monkeypatch, capsys):
     spec = tmp_path / "s.yaml"
     spec.write_text("name: s\nbase: {simulation: {t_final: 0.05}, "
-                    "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}"
+                    "evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}}"
                     "\ngrid: {controller.epsilon: [0.1, 0.2]}\n")
     path = tmp_path / "r.h5"
     with ResultStore(path).writer() as w:
@@ -131,11 +131,11 @@ def small_fs(tmp_path):
 def test_a_real_full_filesystem_fails_the_run_clearly_and_keeps_earlier_runs(tmp_path, small_fs):
     spec = tmp_path / "s.yaml"
     spec.write_text("name: s\nbase: {simulation: {t_final: 0.3}, "
-                    "metrics: {torque_window: [0, 0.3], error_window: [0, 0.3]}}\n"
+                    "evaluation: {torque_window: [0, 0.3], error_window: [0, 0.3]}}\n"
                     "grid: {controller.epsilon: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08]}\n")
     first = tmp_path / "first.yaml"
     first.write_text("name: first\nbase: {simulation: {t_final: 0.3}, "
-                     "metrics: {torque_window: [0, 0.3], error_window: [0, 0.3]}}"
+                     "evaluation: {torque_window: [0, 0.3], error_window: [0, 0.3]}}"
                      "\ngrid: {controller.epsilon: [0.5, 0.6]}\n")
     path = small_fs / "results.h5"
     cmd = [TSM, "run", "--store", str(path), "--jobs", "2", "--no-floor"]

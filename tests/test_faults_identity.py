@@ -151,7 +151,7 @@ def test_every_branch_of_a_union_has_its_own_id():
 
 # --- every option changes the result ------------------------------------------------------------
 
-SHORT = {"simulation": {"t_final": 0.01}, "metrics": {"torque_window": [0, 0.01], "error_window": [0, 0.01]},
+SHORT = {"simulation": {"t_final": 0.01}, "evaluation": {"torque_window": [0, 0.01], "error_window": [0, 0.01]},
          "robot": {"qd0": [0.3, -0.2, 0.1]},
          "uncertainty": {"noise": {"kind": "white", "std": 1e-4}}}
 ACTIVE = {  # every option of the controller at work: boundary layer, differentiators, measured positions

@@ -139,7 +139,7 @@ BAD_SPECS = {
     "typo in an included file": ("name: x\ninclude: typo_base.yaml\n", "simulation.t_finall: Extra inputs are not "
                                  "permitted (got 1.0); did you mean 't_final'?"),
     "a delay of the whole run": ("name: x\nbase: {simulation: {t_final: 0.05, control_period: 1.0e-3}, hardware: "
-                                 "{delay: 50}, metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n",
+                                 "{delay: 50}, evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n",
                                  "hardware.delay = 50 control periods (0.05 s) is not shorter than the run, "
                                  "simulation.t_final = 0.05 s = 50 periods"),
     # the cost guard: a valid spec that would run for hours and fill the disk needs --yes
@@ -218,7 +218,7 @@ def test_one_spec_given_twice_is_read_once_and_two_files_of_one_name_are_an_erro
     monkeypatch.chdir(project)
     spec = project / "experiments" / "twice.yaml"
     spec.write_text("name: twice\nbase: {simulation: {t_final: 0.05}, "
-                    "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n")
+                    "evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n")
     out = main(["validate", str(spec), "experiments/twice.yaml", "./experiments/../experiments/twice.yaml"])
     std = capsys.readouterr()
     assert out == 0 and "valid: 1 studies, 1 runs" in std.out
@@ -235,14 +235,14 @@ def test_one_spec_given_twice_is_read_once_and_two_files_of_one_name_are_an_erro
 def test_validate_warns_when_a_metric_window_starts_before_the_first_applied_torque(project, capsys):
     spec = project / "experiments" / "late.yaml"
     spec.write_text("name: late\nbase: {simulation: {t_final: 0.05, control_period: 1.0e-3}, "
-                    "metrics: {torque_window: [0.005, 0.05], error_window: [0.02, 0.05]}}\n"
+                    "evaluation: {torque_window: [0.005, 0.05], error_window: [0.02, 0.05]}}\n"
                     "grid: {hardware.delay: [1, 10, 49]}\n")
     rc, err = run_cli(["validate", str(spec)], capsys)
     assert rc == 0
     assert ("warning: late: hardware.delay = 49 control periods applies no torque before t = 0.049 s, later than the "
-            "start of metrics.torque_window = [0.005, 0.05] s in 2 of 3 runs, so the torque norms include zero torque "
-            "from 0.005 s to 0.049 s; start metrics.torque_window at 0.049 s or later") in err
-    assert "metrics.error_window = [0.02, 0.05] s in 1 of 3 runs, so the error metrics include the arm's motion " \
+            "start of evaluation.torque_window = [0.005, 0.05] s in 2 of 3 runs, so the torque norms include zero "
+            "torque from 0.005 s to 0.049 s; start evaluation.torque_window at 0.049 s or later") in err
+    assert "evaluation.error_window = [0.02, 0.05] s in 1 of 3 runs, so the error metrics include the arm's motion " \
            "without control from 0.02 s to 0.049 s" in err
 
 
@@ -273,7 +273,7 @@ def test_no_field_is_evaluated_and_where_rejects_dunders(project, capsys, monkey
     spec = project / "experiments" / "code.yaml"
     spec.write_text("name: code\ndescription: \"__import__('os').system('touch PWNED')\"\n"
                     "base: {simulation: {t_final: 0.05}, "
-                    "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\ncases: {\"a\": {}}\n")
+                    "evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\ncases: {\"a\": {}}\n")
     assert main(["validate", str(spec)]) == 0  # a description is only text
     assert not (project / "PWNED").exists()
     store = str(project / "store" / "results.h5")
@@ -360,7 +360,7 @@ def test_a_bad_store_path_is_a_clear_error_and_is_left_alone(name, tmp_path, cap
     make, phrase = BAD_STORES[name]
     spec = tmp_path / "s.yaml"
     spec.write_text("name: s\nbase: {simulation: {t_final: 0.05}, "
-                    "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n")
+                    "evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n")
     folder = tmp_path / "st"
     folder.mkdir()
     path = folder / "results.h5"
@@ -395,7 +395,7 @@ def test_a_store_folder_that_cannot_be_created_is_a_clear_error(tmp_path, capsys
     blocker.write_text("x")
     spec = tmp_path / "s.yaml"
     spec.write_text("name: s\nbase: {simulation: {t_final: 0.05}, "
-                    "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n")
+                    "evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}}\n")
     rc, err = run_cli(["run", str(spec), "--store", str(blocker / "results.h5"), "--no-floor"], capsys)
     print(f"\n[store under a file] {err.strip()}")
     assert rc == 2 and "cannot create the store lock file" in err and "unexpected" not in err
@@ -458,7 +458,7 @@ def test_a_bad_command_line_is_one_clear_error_and_changes_nothing(name, project
     folder = project / "store"
     rid = fake_record(0)["run_id"]
     spec = project / "experiments" / "ok.yaml"
-    spec.write_text("name: ok\nbase: {simulation: {t_final: 0.05}, metrics: {torque_window: [0, 0.05], "
+    spec.write_text("name: ok\nbase: {simulation: {t_final: 0.05}, evaluation: {torque_window: [0, 0.05], "
                     "error_window: [0, 0.05]}}\n")
     fill = {"store": str(folder / "results.h5"), "folder": str(folder), "spec": str(spec), "id": rid,
             "typo": _typo(rid), "out": str(tmp_path / "report")}
@@ -572,7 +572,7 @@ def test_a_bad_argument_is_rejected_by_the_parser_and_changes_nothing(name, proj
     argv, phrase = BAD_ARGUMENTS[name]
     folder = project / "store"
     spec = project / "experiments" / "ok.yaml"
-    spec.write_text("name: ok\nbase: {simulation: {t_final: 0.05}, metrics: {torque_window: [0, 0.05], "
+    spec.write_text("name: ok\nbase: {simulation: {t_final: 0.05}, evaluation: {torque_window: [0, 0.05], "
                     "error_window: [0, 0.05]}}\n")
     fill = {"spec": str(spec), "id": fake_record(0)["run_id"], "out": str(tmp_path / "report")}
     argv = [a.format(**fill) for a in argv]

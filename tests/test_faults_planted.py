@@ -59,7 +59,7 @@ def test_settling_time_is_the_first_sample_after_the_last_one_above_the_threshol
     assert math.isnan(mx.settling_time(T, e, 1e-3))  # above at the end: never settles
 
 
-SHORT = {"simulation": {"t_final": 0.01}, "metrics": {"torque_window": [0, 0.01], "error_window": [0, 0.01]}}
+SHORT = {"simulation": {"t_final": 0.01}, "evaluation": {"torque_window": [0, 0.01], "error_window": [0, 0.01]}}
 
 
 def test_differentiator_zero_init_starts_the_rate_estimates_at_zero():

@@ -20,7 +20,7 @@ from tsm_pipeline.config.schemas import RunConfig
 from tsm_pipeline.pipeline.runner import LocalExecutor, run_planned
 
 TSM = str(Path(sys.executable).with_name("tsm"))
-SHORT = {"simulation": {"t_final": 0.05}, "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+SHORT = {"simulation": {"t_final": 0.05}, "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 
 
 def quiet(_text):

@@ -29,7 +29,7 @@ from test_simulator import CONTROLLERS  # noqa: E402  the paper's five controlle
 GOLDEN = Path(__file__).with_name("golden_metrics.json")
 TORQUE_WINDOW, ERROR_WINDOW, SETTLED = (1.0, 3.5), (3.0, 3.5), 1e-2
 CASE = {"simulation": {"t_final": 3.5, "dt": 1e-4, "control_period": 1e-4},
-        "metrics": {"torque_window": list(TORQUE_WINDOW), "error_window": list(ERROR_WINDOW)}}
+        "evaluation": {"torque_window": list(TORQUE_WINDOW), "error_window": list(ERROR_WINDOW)}}
 
 
 def golden_metrics(controller: dict) -> dict[str, float]:

@@ -12,7 +12,7 @@ from tsm_pipeline.sim.loop import _quantum
 
 SERVO = {"simulation": {"t_final": 0.05, "dt": 1e-4, "control_period": 1e-3, "record_period": 1e-3},
          "controller": {"kind": "tsm", "switching": "implicit"},
-         "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+         "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 
 
 def _run(hardware):

@@ -24,7 +24,7 @@ from tsm_pipeline.sim.result import SERIES
 from tsm_pipeline.store import SeriesNotStored
 
 TSM = str(Path(sys.executable).with_name("tsm"))
-SHORT = {"simulation": {"t_final": 0.05}, "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+SHORT = {"simulation": {"t_final": 0.05}, "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 SPARSE = {"series": ["v", "e"], "dtype": "float32"}  # t comes with them
 METRICS_ONLY = {"series": "none", "diagnostics": False}
 SPEC = f"""\

@@ -13,7 +13,7 @@ from tsm_pipeline.report.doc import Table
 from tsm_pipeline.store import ResultStore
 
 SHORT = {"simulation": {"t_final": 0.05, "dt": 1e-4, "control_period": 1e-4, "record_period": 1e-2},
-         "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+         "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 SAMPLE = {"n": 3, "paired": True, "fields": {"uncertainty.X_hat": {"uniform": ["uncertainty.X_lower",
                                                                                 "uncertainty.X_upper"]}}}
 LAYER, OSC = {"kind": "tsm", "switching": "boundary_layer"}, {"kind": "osc"}

@@ -27,7 +27,7 @@ from tsm_pipeline.store import ResultStore, flatten
 
 ROOT = Path(__file__).resolve().parents[1]
 SHORT = {"simulation": {"t_final": 0.05, "dt": 1e-4, "control_period": 1e-4, "record_period": 1e-2},
-         "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+         "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 LAYER, IMPLICIT = {"kind": "tsm", "switching": "boundary_layer"}, {"kind": "tsm", "switching": "implicit"}
 
 
@@ -154,8 +154,8 @@ def frame(values: dict[str, dict[int, float]], labels: dict[str, str] | None = N
              "status": (status or {}).get((case, k), "ok"), **dict.fromkeys(mc.HEADLINE, 1.0), mc.ERROR: 1e-4,
              metric: x} for case, xs in values.items() for k, x in xs.items()]
     df = pd.DataFrame(rows).sample(frac=1.0, random_state=seed).reset_index(drop=True)
-    df["metrics.torque_window[0]"], df["metrics.torque_window[1]"] = 1.0, 9.0
-    df["metrics.error_window[0]"], df["metrics.error_window[1]"] = 5.0, 9.0
+    df["evaluation.torque_window[0]"], df["evaluation.torque_window[1]"] = 1.0, 9.0
+    df["evaluation.error_window[0]"], df["evaluation.error_window[1]"] = 5.0, 9.0
     return df
 
 

@@ -18,7 +18,7 @@ from tsm_pipeline.config.identity import run_id
 from tsm_pipeline.config.schemas import RunConfig
 from tsm_pipeline.pipeline.runner import RunnerError, execute_run, nonfinite_reason, run_planned
 
-SHORT = {"simulation": {"t_final": 0.05}, "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+SHORT = {"simulation": {"t_final": 0.05}, "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 
 
 def exploding_simulate(cfg: RunConfig):
@@ -136,7 +136,7 @@ def test_dask_without_scheduler_is_an_error(tmp_path):
 def test_ctrl_c_stops_dispatch_keeps_completed_runs_and_says_how_to_resume(tmp_path):
     spec = tmp_path / "slow.yaml"
     spec.write_text("name: slow\nbase: {simulation: {t_final: 0.6}, "
-                    "metrics: {torque_window: [0, 0.6], error_window: [0, 0.6]}}\n"
+                    "evaluation: {torque_window: [0, 0.6], error_window: [0, 0.6]}}\n"
                     "grid: {controller.epsilon: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08]}\n")
     store = tmp_path / "r.h5"
     cmd = [str(Path(sys.executable).with_name("tsm")), "run", str(spec), "--store", str(store), "--jobs", "1",
@@ -220,7 +220,7 @@ from tsm_pipeline import Study
 from tsm_pipeline.pipeline.runner import run_planned
 
 study = Study(name="script", base={{"simulation": {{"t_final": 0.05}},
-                                   "metrics": {{"torque_window": [0, 0.05], "error_window": [0, 0.05]}}}})
+                                   "evaluation": {{"torque_window": [0, 0.05], "error_window": [0, 0.05]}}}})
 run_planned(study.expand(), {store!r}, jobs=2, floor=False)
 print("stored")
 """

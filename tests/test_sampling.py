@@ -20,7 +20,7 @@ from tsm_pipeline.report.catalog import C45, C329
 from tsm_pipeline.store import ResultStore
 
 ROOT = Path(__file__).resolve().parents[1]
-SHORT = {"simulation": {"t_final": 0.05}, "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+SHORT = {"simulation": {"t_final": 0.05}, "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 X_BOUNDS = {"uniform": ["uncertainty.X_lower", "uncertainty.X_upper"]}
 LOWER, UPPER = np.array([0.3, 0.25, 0.25]), np.array([0.55, 0.45, 0.4])  # the schema's X_lower, X_upper
 TRUE_Y = np.array([7.7, 2.4, 0.4, 2.6, 1.3, 1.2, 128.0, 64.0, 16.0, 2.0, 2.0])  # Y_1..Y_9, d0, d1
@@ -194,7 +194,7 @@ def test_the_shipped_benchmark_is_paired_and_its_full_version_extends_it():
 
 def test_tsm_run_sample_k_runs_that_sample_and_keeps_the_study_whole(tmp_path, capsys):
     spec = tmp_path / "mc.yaml"
-    spec.write_text("name: mc\nbase: {simulation: {t_final: 0.05}, metrics: {torque_window: [0, 0.05], "
+    spec.write_text("name: mc\nbase: {simulation: {t_final: 0.05}, evaluation: {torque_window: [0, 0.05], "
                     "error_window: [0, 0.05]}}\nseed: 5\nsample: {n: 3, fields: {uncertainty.X_hat: "
                     "{uniform: [uncertainty.X_lower, uncertainty.X_upper]}}}\n"
                     "cases: {a: {}, b: {controller: {kind: zergeroglu}}}\n")
@@ -228,9 +228,9 @@ def frame(values: dict[str, list[float]], status: dict[str, list[str]] | None = 
             rows.append({"case": label, "label": label, "replicate": k, "status": st, **dict.fromkeys(mc.HEADLINE, 1.0),
                          metric: x, mc.ERROR: 1e-4})
     df = pd.DataFrame(rows).sample(frac=1.0, random_state=3).reset_index(drop=True)
-    for col in ("metrics.torque_window[0]", "metrics.error_window[0]"):
+    for col in ("evaluation.torque_window[0]", "evaluation.error_window[0]"):
         df[col] = 1.0 if "torque" in col else 5.0
-    df["metrics.torque_window[1]"], df["metrics.error_window[1]"] = 9.0, 9.0
+    df["evaluation.torque_window[1]"], df["evaluation.error_window[1]"] = 9.0, 9.0
     return df
 
 

@@ -17,7 +17,7 @@ CONTROLLERS = {c.case: c.config for c in paper.CONTROLLERS}
 def short(t_final: float) -> dict:
     """A run of ``t_final`` seconds with its metric windows over the whole run."""
     return {"simulation": {"t_final": t_final},
-            "metrics": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
+            "evaluation": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
 
 
 @pytest.mark.parametrize("name", list(CONTROLLERS))
@@ -40,7 +40,7 @@ def test_paper_scenario_tracks_to_below_1e_minus_3():
 
 def test_same_inputs_and_seed_give_bit_identical_results():
     cfg = {"controller": CONTROLLERS["eq3.29-3.30"], "uncertainty": {"noise": {"kind": "wiener"}},
-           "simulation": {"t_final": 0.3, "seed": 7}, "metrics": short(0.3)["metrics"]}
+           "simulation": {"t_final": 0.3, "seed": 7}, "evaluation": short(0.3)["evaluation"]}
     a, b = simulate(cfg), simulate(cfg)
     for key in ("q", "qd", "v", "e", "e_hat", "s", "cum"):
         np.testing.assert_array_equal(getattr(a, key), getattr(b, key))
@@ -75,7 +75,7 @@ def test_a_run_that_diverges_at_t0_still_records_its_first_sample():
 def test_e_hat_is_the_task_error_the_controller_used():
     """With estimated positions z0 of (3.27) starts at the measured e(0) + eta_e(0), which e_hat records at t = 0."""
     cfg = {"controller": CONTROLLERS["eq3.29-3.30"], "uncertainty": {"noise": {"kind": "white", "std": 1e-3}},
-           "simulation": {"t_final": 0.01, "seed": 3}, "metrics": short(0.01)["metrics"]}
+           "simulation": {"t_final": 0.01, "seed": 3}, "evaluation": short(0.01)["evaluation"]}
     r = simulate(cfg)
     _, eta_e = noise_paths("white", 1e-3, 1000, 1e-5, (3, 3), 3)
     np.testing.assert_array_equal(r.e_hat[0], r.e[0] + eta_e[0])
@@ -83,7 +83,7 @@ def test_e_hat_is_the_task_error_the_controller_used():
 
 def test_coarser_control_period_uses_rk4_substeps():
     fine = simulate({"controller": CONTROLLERS["eq4.5"], **short(0.5)})
-    sub = simulate({"controller": CONTROLLERS["eq4.5"], "metrics": short(0.5)["metrics"],
+    sub = simulate({"controller": CONTROLLERS["eq4.5"], "evaluation": short(0.5)["evaluation"],
                     "simulation": {"t_final": 0.5, "dt": 1e-5, "control_period": 1e-4}})
     assert sub.steps == 5000 and sub.status == "ok"
     assert np.abs(sub.q[-1] - fine.q[-1]).max() < 1e-2
@@ -92,7 +92,7 @@ def test_coarser_control_period_uses_rk4_substeps():
 def test_uncompiled_loop_gives_the_same_result():
     """NUMBA_DISABLE_JIT=1 runs the same code as plain Python (for debugging and coverage)."""
     cfg = {"controller": CONTROLLERS["eq3.29-3.30"], "simulation": {"t_final": 0.01, "record_period": 1e-3},
-           "metrics": short(0.01)["metrics"]}
+           "evaluation": short(0.01)["evaluation"]}
     code = ("import json, sys; from tsm_pipeline import simulate; r = simulate(json.loads(sys.argv[1])); "
             "print(json.dumps(r.q.tolist()))")
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}

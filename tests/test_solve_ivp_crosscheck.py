@@ -37,7 +37,7 @@ def _fixed_step_q(controller: dict, h: float) -> np.ndarray:
     sim = {"t_final": HORIZON, "dt": h, "control_period": h, "record_period": HORIZON / 10}
     window = [0, HORIZON]  # the metrics' windows must lie inside the run
     result = simulate({"controller": controller, "simulation": sim,
-                       "metrics": {"torque_window": window, "error_window": window}})
+                       "evaluation": {"torque_window": window, "error_window": window}})
     assert result.status == "ok"
     assert result.t[-1] == pytest.approx(HORIZON, abs=1e-12)
     return result.q[-1]

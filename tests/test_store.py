@@ -77,7 +77,7 @@ def test_committed_runs_round_trip(tmp_path):
 
 # --- the recorded-data contract ----------------------------------------------------------------
 
-SHORT_RUN = {"simulation": {"t_final": 0.05}, "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+SHORT_RUN = {"simulation": {"t_final": 0.05}, "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 
 
 def _stored(tmp_path, controllers) -> tuple[ResultStore, dict[str, RunConfig]]:

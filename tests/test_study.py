@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 from typing import Literal
 
+import pandas as pd
 import pytest
 from pydantic import ValidationError
 
@@ -24,7 +25,7 @@ from tsm_pipeline.pipeline.study import (
 )
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
-SHORT = {"simulation": {"t_final": 0.05}, "metrics": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
+SHORT = {"simulation": {"t_final": 0.05}, "evaluation": {"torque_window": [0, 0.05], "error_window": [0, 0.05]}}
 
 
 def study(**kw) -> Study:
@@ -89,7 +90,7 @@ def test_base_without_kind_uses_the_default_branch_when_a_case_switches():
 
 def test_dotted_keys_in_base_and_cases():
     s = study(base={"simulation.t_final": 0.05, "controller.switching": "boundary_layer",
-                    "metrics.torque_window": [0, 0.05], "metrics.error_window": [0, 0.05]},
+                    "evaluation.torque_window": [0, 0.05], "evaluation.error_window": [0, 0.05]},
               cases={"eps": {"controller.epsilon": 0.3}})
     (run,) = s.expand()
     assert run.config.simulation.t_final == 0.05
@@ -203,7 +204,7 @@ def write(path: Path, text: str) -> Path:
 def test_include_is_resolved_relative_to_the_spec(tmp_path):
     write(tmp_path / "pyproject.toml", "")
     write(tmp_path / "shared" / "base.yaml", "simulation: {t_final: 0.05}\ncontroller: {switching: boundary_layer}\n"
-          "metrics: {torque_window: [0, 0.05], error_window: [0, 0.05]}\n")
+          "evaluation: {torque_window: [0, 0.05], error_window: [0, 0.05]}\n")
     spec = write(tmp_path / "exp" / "s.yaml",
                  "name: s\ninclude: ../shared/base.yaml\nbase: {controller.epsilon: 0.2}\n")
     (run,) = load_study(spec).expand()
@@ -293,7 +294,32 @@ def test_a_renamed_field_is_hashed_under_its_version_one_name():
     cfg = RunConfig.model_validate({"controller": {"kind": "zergeroglu", "epsilon_R": 0.05}})
     text = canonical_json(cfg)
     assert '"epsilon":0.05' in text and "epsilon_R" not in text
-    assert set(_RENAMED_FIELDS.values()) <= _V1_FIELDS and not set(_RENAMED_FIELDS) & _V1_FIELDS
+    # a rename maps today's path to a version-1 field, or renames a field added later (registered under today's name)
+    assert all(old in _V1_FIELDS or new in _ADDED_FIELDS for new, old in _RENAMED_FIELDS.items())
+    assert not set(_RENAMED_FIELDS) & _V1_FIELDS
+
+
+def test_the_metric_windows_moved_to_evaluation_and_kept_their_ids(tmp_path):
+    """issue 20: the section metrics is evaluation (index columns apart from the results); a run's id is the one it
+    had under the old name, a spec with the old name is an error that names the fix, and a store written with the
+    old names reads under the new ones."""
+    windows = {"torque_window": [0.5, 3.0], "error_window": [1.5, 3.0], "settling_threshold": 2e-3}
+    cfg = RunConfig.model_validate({"simulation": {"t_final": 3.0}, "evaluation": windows})
+    assert run_id(cfg) == "07502a83a71646a9"  # computed before the rename, with metrics: of the same windows
+    assert '"metrics":{"error_window":[1.5,3.0],"settling_threshold":0.002,"torque_window":[0.5,3.0]}' in \
+        canonical_json(cfg)
+    with pytest.raises(ValidationError, match="rename metrics: to evaluation:"):
+        RunConfig.model_validate({"metrics": windows})
+    from tsm_pipeline.config.schemas import upgrade_config
+    from tsm_pipeline.store.reader import upgrade_columns
+
+    old = {"simulation": {"t_final": 3.0}, "metrics": windows}
+    assert RunConfig.model_validate(upgrade_config(old)) == cfg
+    frame = pd.DataFrame({"metrics.torque_window[0]": [0.5, None], "evaluation.torque_window[0]": [None, 1.0],
+                          "metrics.max_abs_ee": [1e-4, 2e-4]})
+    up = upgrade_columns(frame)
+    assert list(up.columns) == ["evaluation.torque_window[0]", "metrics.max_abs_ee"]
+    assert up["evaluation.torque_window[0]"].tolist() == [0.5, 1.0]
 
 
 def test_the_baseline_rejects_the_tsm_epsilon_and_names_epsilon_R():

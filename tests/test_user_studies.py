@@ -31,7 +31,7 @@ FAST = {"dt": 1e-4, "control_period": 1e-4, "record_period": 1e-2}
 def short(t_final: float, **simulation) -> dict:
     """A coarse run of ``t_final`` seconds, its metric windows over the whole run."""
     return {"simulation": {**FAST, "t_final": t_final, **simulation},
-            "metrics": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
+            "evaluation": {"torque_window": [0, t_final], "error_window": [0, t_final]}}
 
 
 def quiet(_text: str) -> None:
@@ -42,14 +42,14 @@ def quiet(_text: str) -> None:
 
 
 def test_the_paper_windows_are_the_defaults_and_a_window_outside_the_run_names_the_field_and_the_fix():
-    assert RunConfig().metrics.torque_window == (1.0, 9.0) and RunConfig().metrics.error_window == (5.0, 9.0)
+    assert RunConfig().evaluation.torque_window == (1.0, 9.0) and RunConfig().evaluation.error_window == (5.0, 9.0)
     with pytest.raises(ValidationError) as exc:
         RunConfig.model_validate({"simulation": {"t_final": 4.0}})
     text = str(exc.value)
-    assert "metrics.torque_window = [1, 9] s is not inside the recorded horizon [0, 4] s" in text
-    assert "metrics.error_window = [5, 9] s" in text and "0 <= a < b <= 4" in text
-    with pytest.raises(ValidationError, match=r"metrics.error_window = \[2, 1\] s is empty"):
-        RunConfig.model_validate({**short(3.0), "metrics": {"error_window": [2, 1]}})
+    assert "evaluation.torque_window = [1, 9] s is not inside the recorded horizon [0, 4] s" in text
+    assert "evaluation.error_window = [5, 9] s" in text and "0 <= a < b <= 4" in text
+    with pytest.raises(ValidationError, match=r"evaluation.error_window = \[2, 1\] s is empty"):
+        RunConfig.model_validate({**short(3.0), "evaluation": {"error_window": [2, 1]}})
 
 
 def test_windows_set_where_the_metrics_are_read_and_no_metric_is_nan():
@@ -57,7 +57,7 @@ def test_windows_set_where_the_metrics_are_read_and_no_metric_is_nan():
     base = short(0.4)
     m = {}
     for window in ((0.0, 0.4), (0.0, 0.2), (0.2, 0.4)):
-        r = simulate({**base, "metrics": {"torque_window": list(window), "error_window": [0, 0.4]}})
+        r = simulate({**base, "evaluation": {"torque_window": list(window), "error_window": [0, 0.4]}})
         m[window] = r.metrics()
     whole, first, second = (4 * m[w]["torque_norm_l2"] ** 2 for w in ((0.0, 0.4), (0.0, 0.2), (0.2, 0.4)))
     assert first > 0 and second > 0
@@ -68,10 +68,10 @@ def test_windows_set_where_the_metrics_are_read_and_no_metric_is_nan():
 
 
 def test_validate_warns_when_a_window_ends_before_the_run_and_when_replicates_are_not_random():
-    s = Study(name="w", base={**short(0.3), "metrics": {"torque_window": [0, 0.2], "error_window": [0, 0.3]}},
+    s = Study(name="w", base={**short(0.3), "evaluation": {"torque_window": [0, 0.2], "error_window": [0, 0.3]}},
               replicates=3)
     warnings = study_warnings(s, s.expand())
-    assert any("metrics.torque_window = [0, 0.2] s ends before simulation.t_final = 0.3 s" in w for w in warnings)
+    assert any("evaluation.torque_window = [0, 0.2] s ends before simulation.t_final = 0.3 s" in w for w in warnings)
     assert any("replicates: 3, but nothing in its runs is random" in w for w in warnings)
     noisy = Study(name="n", base={**short(0.3), "uncertainty": {"noise": {"kind": "white", "std": 1e-4}}},
                   replicates=3)
@@ -81,7 +81,7 @@ def test_validate_warns_when_a_window_ends_before_the_run_and_when_replicates_ar
 
 @pytest.mark.parametrize(("series", "warned"), [(["q"], True), ("none", True), (["e"], False), ("all", False)])
 def test_validate_warns_when_a_report_timeseries_figure_needs_a_series_the_runs_do_not_store(series, warned):
-    s = Study(name="r", base={**short(0.3), "metrics": {"torque_window": [0, 0.3], "error_window": [0, 0.3]},
+    s = Study(name="r", base={**short(0.3), "evaluation": {"torque_window": [0, 0.3], "error_window": [0, 0.3]},
                               "recording": {"series": series}},
               report=[{"y": "ee_norm", "kind": "timeseries"}, {"y": "metrics.max_abs_ee", "x": "case", "kind": "box"}])
     warnings = study_warnings(s, s.expand())
@@ -118,7 +118,7 @@ def test_a_grid_varies_one_element_of_a_vector_named_as_in_the_index(tmp_path):
 
 def test_the_report_block_is_checked_against_the_studys_columns_with_did_you_mean(tmp_path):
     spec = tmp_path / "s.yaml"
-    spec.write_text("name: s\nbase: {simulation: {t_final: 0.05}, metrics: {torque_window: [0, 0.05], "
+    spec.write_text("name: s\nbase: {simulation: {t_final: 0.05}, evaluation: {torque_window: [0, 0.05], "
                     "error_window: [0, 0.05]}}\ngrid: {controller.lambda_0: [25.5, 51.0]}\n"
                     "report:\n  - {x: controller.lambda_O, y: metrics.torque_norm_L2}\n"
                     "  - {y: ee_nrom, kind: timeseries}\n  - {x: case, y: status, kind: box}\n")
@@ -192,14 +192,17 @@ def test_the_generated_section_has_parameter_columns_intervals_and_figures(user_
     path, _ = user_store
     report = build(path, tmp_path / "out", studies=["my_grid"], processes=1)
     (points,) = [b for b in report.blocks if isinstance(b, Table) and b.key == "points_my_grid"]
-    assert "controller.lambda_0 [1/s^2 m^(1-alpha1)]" in points.columns and "controller.lambda_1" in points.columns
+    assert "controller.lambda_0 [1/s^2 m^(1-alpha1)]" in points.columns \
+        and "controller.lambda_1 [m^(1-alpha2) s^(alpha2-2)]" in points.columns
     assert len(points.rows) == 4 and all(row["n"] == 2 and row["runs"] == 2 for row in points.rows)
     idx = ResultStore(path).index().query("study == 'my_grid'")
     header = next(h for h, metric in points.sources.items() if metric == "metrics.torque_norm_l2")
     assert header.startswith("torque norm (L2) [0, 0.3] s [N m s^1/2]")  # the metric's window in its header
     for row in points.rows:
-        values = idx[(idx["controller.lambda_0"] == float(row["controller.lambda_0 [1/s^2 m^(1-alpha1)]"]))
-                     & (idx["controller.lambda_1"] == float(row["controller.lambda_1"]))]["metrics.torque_norm_l2"]
+        lam0, lam1 = (float(row[c]) for c in ("controller.lambda_0 [1/s^2 m^(1-alpha1)]",
+                                               "controller.lambda_1 [m^(1-alpha2) s^(alpha2-2)]"))
+        mine = (idx["controller.lambda_0"] == lam0) & (idx["controller.lambda_1"] == lam1)
+        values = idx[mine]["metrics.torque_norm_l2"]
         iv = row[header]
         low, high = sps.t.interval(0.95, len(values) - 1, loc=values.mean(), scale=sps.sem(values))
         assert len(values) == iv.n == 2 and iv.estimate == pytest.approx(values.mean())
@@ -338,7 +341,7 @@ def test_the_example_studies_validate_and_vary_what_they_say():
     seeds = {r.config.simulation.seed for r in runs["noise_replicates"]}
     assert len(runs["noise_replicates"]) == 16 and len(seeds) == 8
     assert sorted({r.config.simulation.t_final for r in runs["horizons"]}) == [4.0, 12.0]
-    assert all(r.config.metrics.torque_window[1] == r.config.simulation.t_final for r in runs["horizons"])
+    assert all(r.config.evaluation.torque_window[1] == r.config.simulation.t_final for r in runs["horizons"])
     assert len({r.config.uncertainty.X_hat for r in runs["x_hat"]}) == 3
     mc = runs["monte_carlo_metrics"]
     assert len(mc) == 16 and len({r.config.uncertainty.X_hat for r in mc}) == 8

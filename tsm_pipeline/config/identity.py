@@ -109,11 +109,12 @@ _ADDED_FIELDS: dict[str, Any] = {
     "hardware.task_sensor_resolution": None,
     "hardware.torque_limit": None,
     "hardware.delay": 0,
-    # issue 9: where the metrics are read; post-processing, hashed only when set off the paper's windows
-    "metrics": {"torque_window": [1.0, 9.0], "error_window": [5.0, 9.0], "settling_threshold": 0.001},
-    "metrics.torque_window": [1.0, 9.0],
-    "metrics.error_window": [5.0, 9.0],
-    "metrics.settling_threshold": 0.001,
+    # issue 9: where the metrics are read; post-processing, hashed only when set off the paper's windows (renamed
+    # from metrics to evaluation in issue 20, hashed under its old name: _RENAMED_FIELDS)
+    "evaluation": {"torque_window": [1.0, 9.0], "error_window": [5.0, 9.0], "settling_threshold": 0.001},
+    "evaluation.torque_window": [1.0, 9.0],
+    "evaluation.error_window": [5.0, 9.0],
+    "evaluation.settling_threshold": 0.001,
     # issue 13: what a run stores. Hashed off its defaults because a run that stores fewer series cannot serve
     # a figure that needs them; at the defaults (store everything in float64) every id stays as it was
     "recording": {"series": "all", "diagnostics": True, "dtype": "float64"},
@@ -126,6 +127,7 @@ _ADDED_FIELDS: dict[str, Any] = {
 # JSON writes such a field under its version-1 name, so a rename changes no id.
 _RENAMED_FIELDS: dict[str, str] = {
     "controller[zergeroglu].epsilon_R": "controller[zergeroglu].epsilon",  # two epsilons, two names (issue 8)
+    "evaluation": "metrics",  # configured windows apart from the metric results in the index (issue 20)
 }
 
 

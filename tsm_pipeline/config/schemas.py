@@ -513,10 +513,12 @@ class Hardware(Spec):
     )
 
 
-class Metrics(Spec):
+class Evaluation(Spec):
     """Where the scalar metrics are read (``sim.metrics``); defaults are the paper's Section 4 windows.
 
-    Post-processing only: these fields change the stored metrics, never the simulated motion.
+    Post-processing only: these fields change the stored metrics, never the simulated motion. The section was
+    called ``metrics`` before issue 20: in the run index its columns (``evaluation.torque_window[0]``, ...) stand
+    apart from the results (``metrics.max_abs_ee``, ...); run ids are unchanged (config.identity).
     """
 
     torque_window: Vec2 = field(paper.TORQUE_WINDOW, description="[a, b] of both torque-norm readings "
@@ -583,8 +585,18 @@ class RunConfig(Spec):
     trajectory: Trajectory = Circle()
     simulation: Simulation = Simulation()
     hardware: Hardware = Hardware()
-    metrics: Metrics = Metrics()
+    evaluation: Evaluation = Evaluation()
     recording: Recording = Recording()
+
+    @model_validator(mode="before")
+    @classmethod
+    def _renamed_sections(cls, data: Any) -> Any:
+        if isinstance(data, dict) and "metrics" in data:
+            raise ValueError("the section metrics: is called evaluation: since issue 20 (its windows and threshold "
+                             "are configuration, kept apart from the metric results metrics.* in the run index): "
+                             "rename metrics: to evaluation:, and a path metrics.torque_window to "
+                             "evaluation.torque_window")
+        return data
 
     @model_validator(mode="after")
     def _windows(self) -> RunConfig:
@@ -596,16 +608,16 @@ class RunConfig(Spec):
                                           "not a multiple of simulation.record_period)")
         problems = []
         for name in ("torque_window", "error_window"):
-            a, b = getattr(self.metrics, name)
+            a, b = getattr(self.evaluation, name)
             if not a < b:
-                problems.append(f"metrics.{name} = [{a:g}, {b:g}] s is empty: write it [a, b] with a < b")
+                problems.append(f"evaluation.{name} = [{a:g}, {b:g}] s is empty: write it [a, b] with a < b")
             elif a < 0 or b > t_last * (1 + 1e-12):
                 problems.append(
-                    f"metrics.{name} = [{a:g}, {b:g}] s is not inside the recorded horizon {horizon}: set "
-                    f"metrics.{name} to [a, b] with 0 <= a < b <= {t_last:g}, e.g. [{min(max(a, 0), t_last / 2):g}, "
+                    f"evaluation.{name} = [{a:g}, {b:g}] s is not inside the recorded horizon {horizon}: set "
+                    f"evaluation.{name} to [a, b] with 0 <= a < b <= {t_last:g}, e.g. [{min(max(a, 0), t_last / 2):g}, "
                     f"{t_last:g}], or lengthen simulation.t_final")
             elif b - a < sim.record_period * (1 - 1e-9):
-                problems.append(f"metrics.{name} = [{a:g}, {b:g}] s is shorter than simulation.record_period = "
+                problems.append(f"evaluation.{name} = [{a:g}, {b:g}] s is shorter than simulation.record_period = "
                                 f"{sim.record_period:g} s, so it may hold no recorded sample: widen it")
         if problems:
             raise ValueError("; ".join(problems))
@@ -636,6 +648,14 @@ class RunConfig(Spec):
             if not lo <= x <= hi:
                 raise ValueError(f"robot.X[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")
         return self
+
+
+def upgrade_config(data: dict[str, Any]) -> dict[str, Any]:
+    """A configuration stored by an earlier version, in today's names: the section ``metrics`` (issue 9) is
+    ``evaluation`` since issue 20. The store reads its records through this; a spec must use today's names."""
+    if "metrics" in data and "evaluation" not in data:
+        data = {("evaluation" if k == "metrics" else k): v for k, v in data.items()}
+    return data
 
 
 def as_config(config: RunConfig | dict[str, Any]) -> RunConfig:

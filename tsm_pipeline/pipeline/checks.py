@@ -18,14 +18,14 @@ def study_warnings(study: Study, runs: list[PlannedRun]) -> list[str]:
                    f"'none' in every run), so the {study.replicates} replicates of each point give identical "
                    "results; add measurement noise (uncertainty.noise) or set replicates: 1")
     for name in ("torque_window", "error_window"):
-        short = [run for run in runs if getattr(run.config.metrics, name)[1] < run.config.simulation.t_final - 1e-12]
+        short = [run for run in runs if getattr(run.config.evaluation, name)[1] < run.config.simulation.t_final - 1e-12]
         if short:
             run = short[0]
-            a, b = getattr(run.config.metrics, name)
+            a, b = getattr(run.config.evaluation, name)
             t_final = run.config.simulation.t_final
-            out.append(f"metrics.{name} = [{a:g}, {b:g}] s ends before simulation.t_final = {t_final:g} s in "
+            out.append(f"evaluation.{name} = [{a:g}, {b:g}] s ends before simulation.t_final = {t_final:g} s in "
                        f"{len(short)} of {len(runs)} runs, so those metrics leave out the last {t_final - b:g} s; "
-                       f"set metrics.{name}: [{a:g}, {t_final:g}] if the end of the run matters")
+                       f"set evaluation.{name}: [{a:g}, {t_final:g}] if the end of the run matters")
     out += _late_first_command(runs)
     out += _unstored_series(study, runs)
     return out
@@ -36,16 +36,16 @@ def _late_first_command(runs: list[PlannedRun]) -> list[str]:
     out = []
     for name in ("torque_window", "error_window"):
         late = [run for run in runs if run.config.hardware.delay * run.config.simulation.control_period
-                > getattr(run.config.metrics, name)[0] + 1e-12]
+                > getattr(run.config.evaluation, name)[0] + 1e-12]
         if late:
             cfg = max(late, key=lambda run: run.config.hardware.delay * run.config.simulation.control_period).config
             t_delay = cfg.hardware.delay * cfg.simulation.control_period
-            a, b = getattr(cfg.metrics, name)
+            a, b = getattr(cfg.evaluation, name)
             measured = ("the torque norms include zero torque" if name == "torque_window" else
                         "the error metrics include the arm's motion without control")
             out.append(f"hardware.delay = {cfg.hardware.delay} control periods applies no torque before t = "
-                       f"{t_delay:g} s, later than the start of metrics.{name} = [{a:g}, {b:g}] s in {len(late)} of "
-                       f"{len(runs)} runs, so {measured} from {a:g} s to {t_delay:g} s; start metrics.{name} at "
+                       f"{t_delay:g} s, later than the start of evaluation.{name} = [{a:g}, {b:g}] s in {len(late)} of "
+                       f"{len(runs)} runs, so {measured} from {a:g} s to {t_delay:g} s; start evaluation.{name} at "
                        f"{t_delay:g} s or later if that is not meant, or shorten the delay")
     return out
 

@@ -55,9 +55,9 @@ _FLOOR_CACHE: dict[str, dict[str, float]] = {}
 
 
 def cached_floor_metrics(cfg: RunConfig) -> dict[str, float]:
-    """``floor_metrics`` over the run's ``metrics.torque_window``, cached per worker on what the floor depends
+    """``floor_metrics`` over the run's ``evaluation.torque_window``, cached per worker on what the floor depends
     on (``floor_key``) and that window."""
-    window = cfg.metrics.torque_window
+    window = cfg.evaluation.torque_window
     key = floor_key(cfg) + repr(window)
     if key not in _FLOOR_CACHE:
         if len(_FLOOR_CACHE) > 256:

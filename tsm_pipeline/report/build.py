@@ -102,7 +102,7 @@ def _header(ctx: Context, store_path: str, present: list[str], missing: list[str
         Table(["", "value"], rows, key="header"),
         Para("Every number below is read from the result store; nothing is re-simulated. Runs use the defaults of "
              f"{INTERPRETATION} unless the options table of a study says otherwise. Each metric is read over its "
-             "run's window (the `metrics` section of the run's configuration; table headers and figure titles show "
+             "run's window (the `evaluation` section of the run's configuration; table headers and figure titles show "
              f"it), by default the paper's: torque norms over {TW} s in both readings of the paper's torque norm, "
              "the integral reading (1/2) int ||v|| dt printed in Section 4 and the L2 reading "
              f"(1/2) sqrt(int ||v||^2 dt) of its name, and errors over {EW} s. The floor is the torque of a perfect "

@@ -28,7 +28,7 @@ from typing import Any, Protocol, TypeVar
 import numpy as np
 import pandas as pd
 
-from ..config.schemas import Metrics, RunConfig
+from ..config.schemas import Evaluation, RunConfig
 from ..sim.contract import FLOOR_TORQUE, floor_key
 from ..sim.result import SERIES
 from ..store import META_FIELDS, METRIC_COLUMNS, ResultStore, SeriesNotStored, StoreError, flatten
@@ -71,14 +71,14 @@ def unless_unstored(what: str, build: Callable[[], T]) -> T | str:
         return f"*{what} skipped: its series are not stored.* {exc}."
 
 
-# The metric windows of a run stored before RunConfig had a ``metrics`` section: the paper's (its defaults then).
-WINDOW_COLUMNS = flatten(Metrics().model_dump(mode="json"), "metrics.")
+# The metric windows of a run stored before RunConfig had them (issue 9): the paper's (its defaults then).
+WINDOW_COLUMNS = flatten(Evaluation().model_dump(mode="json"), "evaluation.")
 
 
 def complete_index(idx: pd.DataFrame) -> pd.DataFrame:
     """The index with every run column of ``store.index_row`` and every metric of the contract present
     (missing where no run has it, e.g. in a store that lists study members but holds no run yet), and
-    every run's metric windows (the paper's where a run predates the ``metrics`` section)."""
+    every run's metric windows (the paper's where a run predates the ``evaluation`` section)."""
     missing = [c for c in (*META_FIELDS, *METRIC_COLUMNS) if c not in idx.columns]
     if missing:  # one frame of them, not a column at a time (pandas warns of a fragmented frame)
         idx = pd.concat([idx, pd.DataFrame(np.nan, index=idx.index, columns=missing)], axis=1)

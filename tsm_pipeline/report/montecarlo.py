@@ -263,7 +263,8 @@ def montecarlo_blocks(ctx: Context, name: str, df: pd.DataFrame) -> list[Block]:
     scen, scen_table = scenarios(df, st)
     comparable = comparable_cases(df, st)
     # what the statistics read (row selections then copy these columns only, not the whole configuration)
-    df = df[[c for c in df.columns if c in ("case", "label", "status", "replicate") or c.startswith("metrics.")]]
+    df = df[[c for c in df.columns if c in ("case", "label", "status", "replicate")
+             or c.startswith(("metrics.", "evaluation."))]]  # the results and the windows their headers name
     cases = list(dict.fromkeys(df["case"]))
     label = df.drop_duplicates("case").set_index("case")["label"]
     reference = next((c for c in cases if label[c] == C45), cases[0])

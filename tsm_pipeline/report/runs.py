@@ -149,7 +149,7 @@ def non_default_options(runs: pd.DataFrame) -> pd.Series:
     chose are listed; a vector is shown whole, ``uncertainty.X_hat=(0.4, 0.36, 0.3)``. Computed a column at a
     time (a row at a time took 36 s on a 10^4-run Monte Carlo).
     """
-    measured = set(METRIC_COLUMNS)  # metrics.<name> values share the prefix of the metrics section, not its fields
+    measured = set(METRIC_COLUMNS)  # results: metrics.<name>, not a section of the configuration
     config = [c for c in runs.columns if c.split(".")[0].split("[")[0] in _SECTIONS and c not in measured]
     out = pd.Series("", index=runs.index, dtype=object)
     kinds = [k for k in _KINDS if k in runs]

@@ -119,7 +119,7 @@ def _param(columns: list[str], df: pd.DataFrame) -> Param:
 
 
 def _vector_of(column: str, df: pd.DataFrame) -> str:
-    """The vector an element column belongs to (``metrics.torque_window[1]`` -> ``metrics.torque_window``) when
+    """The vector an element column belongs to (``evaluation.torque_window[1]`` -> ``evaluation.torque_window``) when
     the index holds all its elements, else the column itself."""
     base, index = split_element(column)
     return base if index is not None and f"{base}[0]" in df else column

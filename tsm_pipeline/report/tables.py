@@ -1,6 +1,6 @@
 """Tables built straight from index rows (every number is a metric of the index, unchanged).
 
-Metric headers show the window each metric was read over (the runs' ``metrics`` section); where the
+Metric headers show the window each metric was read over (the runs' ``evaluation`` section); where the
 runs of a table differ in it, the header names the field and the window columns are among the
 varied parameters. Varied parameters get a column each, with their units (``structure``).
 """
@@ -32,8 +32,8 @@ HEADLINE = ("metrics.torque_norm_integral", "metrics.torque_norm_l2", "metrics.m
 
 
 def window_of(df: pd.DataFrame, name: str) -> tuple[float, float] | None:
-    """The ``metrics.<name>`` window [s] shared by every row of ``df``, or None if the rows differ."""
-    cols = [f"metrics.{name}[0]", f"metrics.{name}[1]"]
+    """The ``evaluation.<name>`` window [s] shared by every row of ``df``, or None if the rows differ."""
+    cols = [f"evaluation.{name}[0]", f"evaluation.{name}[1]"]
     pairs = df[cols].astype(float).drop_duplicates() if len(df) else df[cols].iloc[:0]  # vectorised: 10^4 rows
     return (float(pairs.iat[0, 0]), float(pairs.iat[0, 1])) if len(pairs) == 1 else None
 
@@ -48,7 +48,7 @@ def metric_header(metric: str, df: pd.DataFrame) -> str:
         span = window_of(df, window)
         where = f" [{span[0]:g}, {span[1]:g}] s" if span else f" over its {window}"
     elif name == "settling_time":
-        thresholds = set(df["metrics.settling_threshold"].astype(float)) if len(df) else set()
+        thresholds = set(df["evaluation.settling_threshold"].astype(float)) if len(df) else set()
         where = f" (< {thresholds.pop():g} m)" if len(thresholds) == 1 else " (below its settling_threshold)"
     else:
         where = ""

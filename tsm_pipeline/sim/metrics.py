@@ -15,20 +15,20 @@ import numpy as np
 from ..paper import ERROR_WINDOW, TORQUE_WINDOW, TRACKING_TOLERANCE
 from .contract import Quantity
 
-# The windows are the run's ``metrics`` section (RunConfig.metrics; the paper's by default), so the
+# The windows are the run's ``evaluation`` section (RunConfig.evaluation; the paper's by default), so the
 # descriptions name the field; the report's headers show each table's window.
 METRICS = (
     Quantity("torque_norm_integral", "N m s",
-             "(1/2) int ||v|| dt over metrics.torque_window: the formula printed in Section 4"),
+             "(1/2) int ||v|| dt over evaluation.torque_window: the formula printed in Section 4"),
     Quantity("torque_norm_l2", "N m s^1/2",
-             "(1/2) sqrt(int ||v||^2 dt) over metrics.torque_window: the L2 reading of its name"),
-    Quantity("max_abs_ee", "m", "max_i |e^e_i| over metrics.error_window"),
-    Quantity("max_abs_ea", "1/rad", "max |e^a| over metrics.error_window"),
+             "(1/2) sqrt(int ||v||^2 dt) over evaluation.torque_window: the L2 reading of its name"),
+    Quantity("max_abs_ee", "m", "max_i |e^e_i| over evaluation.error_window"),
+    Quantity("max_abs_ea", "1/rad", "max |e^a| over evaluation.error_window"),
     Quantity("settling_time", "s",
-             "first recorded time after which ||e^e|| stays below metrics.settling_threshold; NaN if it never does"),
-    Quantity("chattering_index", "N m/s", "total variation of v per second over metrics.error_window"),
+             "first recorded time after which ||e^e|| stays below evaluation.settling_threshold; NaN if it never does"),
+    Quantity("chattering_index", "N m/s", "total variation of v per second over evaluation.error_window"),
     Quantity("peak_torque", "N m", "max ||v|| over the run, at the control rate"),
-    Quantity("mean_A", "1", "mean of the objective A (2.9) over metrics.error_window"),
+    Quantity("mean_A", "1", "mean of the objective A (2.9) over evaluation.error_window"),
 )
 # Which window each metric reads (None: the whole run, or the settling threshold).
 WINDOW_OF = {"torque_norm_integral": "torque_window", "torque_norm_l2": "torque_window",

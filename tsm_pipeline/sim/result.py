@@ -113,10 +113,10 @@ class SimulationResult:
         """The scalar metrics of ``metrics.METRICS``: both torque-norm readings, max errors, settling time,
         chattering, peak torque, mean A.
 
-        Windows [s] and the settling threshold [m] default to the run's ``config.metrics`` (the paper's
+        Windows [s] and the settling threshold [m] default to the run's ``config.evaluation`` (the paper's
         [1, 9], [5, 9] and 1e-3 unless the run sets them).
         """
-        m = self.config.metrics
+        m = self.config.evaluation
         return mx.run_metrics(self.t, self.e, self.A, self.v_peak, self.cum, torque_window or m.torque_window,
                               error_window or m.error_window, m.settling_threshold if threshold is None else threshold)
 

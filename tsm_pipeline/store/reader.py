@@ -50,7 +50,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from ..config.schemas import SERIES_NAMES, RunConfig
+from ..config.schemas import SERIES_NAMES, RunConfig, upgrade_config
 from ..sim.contract import DIAGNOSTICS, frame
 from ..sim.result import SERIES, SimulationResult
 from .base import COMPLETE, DEFAULT_STORE, StoreError, _open_catalogue
@@ -130,7 +130,7 @@ class StoreReader:
         runs, _ = self._tables()
         if not runs.columns:  # a catalogue that holds study members but no run yet
             return pd.DataFrame({"run_id": pd.Series([], dtype=object)})
-        return runs.to_frame()
+        return upgrade_columns(runs.to_frame())
 
     def index(self, study: str | None = None, status: str | None = None) -> pd.DataFrame:
         """One row per run and study membership: run_id, study, case, replicate, then ``runs()``.
@@ -140,7 +140,7 @@ class StoreReader:
         Int64/boolean where a column is missing for some runs, e.g. branch-specific fields).
         """
         runs, members = self._tables()
-        rf, mf = runs.to_frame(), members.to_frame()
+        rf, mf = upgrade_columns(runs.to_frame()), members.to_frame()
         if not len(mf) or not len(rf):
             cols = ["run_id", "study", "case", "replicate", *(c for c in rf.columns if c != "run_id")]
             return pd.DataFrame(columns=cols)
@@ -202,7 +202,7 @@ class StoreReader:
 
     def config(self, run_id: str):
         """The resolved RunConfig of a stored run."""
-        return RunConfig.model_validate_json(self.record(run_id)["config"])
+        return RunConfig.model_validate(upgrade_config(json.loads(self.record(run_id)["config"])))
 
     def metrics(self, run_id: str) -> dict[str, Any]:
         return self.record(run_id)["metrics"]
@@ -262,10 +262,25 @@ class StoreReader:
         if missing:
             raise StoreError(f"run {run_id} was recorded without the series {missing}: no result to rebuild")
         return SimulationResult(
-            config=RunConfig.model_validate_json(rec["config"]), status=rec["status"], reason=rec.get("reason"),
+            config=RunConfig.model_validate(upgrade_config(json.loads(rec["config"]))), status=rec["status"],
+            reason=rec.get("reason"),
             t_stop=float(rec["t_stop"]), wall_time=float(rec["sim_wall_time"]), steps=int(rec["steps"]),
             **{s.name: arrays[s.name] for s in SERIES},
         )
+
+
+# Index columns renamed since they were written: the configured metric windows (issue 9's section ``metrics``) are
+# ``evaluation.*`` since issue 20, apart from the results ``metrics.*``.
+_RENAMED_COLUMNS = ("torque_window", "error_window", "settling_threshold")
+
+
+def upgrade_columns(frame: pd.DataFrame) -> pd.DataFrame:
+    """The index columns of runs stored by an earlier version under today's names (a store can hold both)."""
+    old = [c for c in frame.columns if c.startswith("metrics.") and c[8:].split("[")[0] in _RENAMED_COLUMNS]
+    for c in old:
+        new = "evaluation." + c[8:]
+        frame[new] = frame[new].where(frame[new].notna(), frame[c]) if new in frame else frame[c]
+    return frame.drop(columns=old) if old else frame
 
 
 def series_names(series: Sequence[str] | str | None) -> tuple[str, ...] | None:
