@@ -74,9 +74,16 @@ def schema_paths(model: type[BaseModel] = RunConfig, prefix: str = "") -> list[s
     return out
 
 
+# Sections renamed since a spec could name them: old name -> today's (RunConfig rejects the old one too).
+_RENAMED_SECTIONS = {"metrics": "evaluation"}  # issue 20: configured windows apart from the results metrics.*
+
+
 def _path_error(path: str, where: str, name: str, fields: list[str]) -> str:
-    hint = difflib.get_close_matches(name, fields, n=1)
+    hint = [_RENAMED_SECTIONS[name]] if where == "RunConfig" and name in _RENAMED_SECTIONS else \
+        difflib.get_close_matches(name, fields, n=1)
     maybe = f" Did you mean {hint[0]!r}?" if hint else ""
+    if where == "RunConfig" and name in _RENAMED_SECTIONS:
+        maybe = f" The section {name} is called {hint[0]} since issue 20: write {path.replace(name, hint[0], 1)!r}."
     return (f"path {path!r} does not exist in RunConfig: {where} has no field {name!r}.{maybe} "
             f"Its fields are: {', '.join(fields)}.")
 

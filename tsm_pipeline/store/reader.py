@@ -276,11 +276,12 @@ _RENAMED_COLUMNS = ("torque_window", "error_window", "settling_threshold")
 
 def upgrade_columns(frame: pd.DataFrame) -> pd.DataFrame:
     """The index columns of runs stored by an earlier version under today's names (a store can hold both)."""
-    old = [c for c in frame.columns if c.startswith("metrics.") and c[8:].split("[")[0] in _RENAMED_COLUMNS]
-    for c in old:
-        new = "evaluation." + c[8:]
-        frame[new] = frame[new].where(frame[new].notna(), frame[c]) if new in frame else frame[c]
-    return frame.drop(columns=old) if old else frame
+    old = {c: "evaluation." + c[8:] for c in frame.columns
+           if c.startswith("metrics.") and c[8:].split("[")[0] in _RENAMED_COLUMNS}
+    both = {c: new for c, new in old.items() if new in frame}  # rows of both versions: one column
+    filled = {new: frame[new].where(frame[new].notna(), frame[c]) for c, new in both.items()}
+    out = frame.drop(columns=list(both)).rename(columns=old)
+    return out.assign(**filled) if filled else out
 
 
 def series_names(series: Sequence[str] | str | None) -> tuple[str, ...] | None:
