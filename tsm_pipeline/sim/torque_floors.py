@@ -1,0 +1,167 @@
+"""The least-torque floors of a run's arm and path: ``least_torque`` under four nested constraint sets.
+
+For the paper's planar 3R (``arm.PaperArm``) on the run's torque window (``metrics.torque_window``):
+
+    (a) kinematics   f_e(q(t), X) = p_d(t) only
+    (b) elbow        and the elbow branch of q(0): sign(q2(0)) q2(t) >= ELBOW_MARGIN
+    (c) range        and every joint within +-JOINT_LIMIT
+    (d) speed        and every joint speed within +-SPEED_LIMIT
+
+Each set contains the next, so the floors rise from (a) to (d), and a motion that respects a set is bounded
+by its floor and by those of the sets before it. The problem is not convex: ``floors`` starts the optimiser
+from several motions (``starts``) on a coarse knot grid, keeps the best, and refines it
+(``least_torque.refine``). The numbers are the least torque found, not a proof that none is lower
+(docs/interpretation.md, "Torque floors").
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..config.schemas import RunConfig, as_config
+from ..model.trajectories import desired
+from .arm import PaperArm
+from .compile import trajectory_params
+from .floor import torque_floor
+from .least_torque import READINGS, Constraints, Motion, Tracker, fit_motion, refine
+
+ELBOW_MARGIN = 0.1  # [rad]: sin q2 >= 0.1, the 2R sub-arm's manipulability X1 X2 |sin q2| at least a tenth of its best
+JOINT_LIMIT = math.radians(150.0)  # [rad]: +-150 deg, a common range of revolute joints (no link folds onto another)
+SPEED_LIMIT = math.pi  # [rad/s]: 180 deg/s, the rated joint speed of common arms of this size
+LEVELS = (16, 32, 64, 128, 256)  # knot intervals on the window of the convergence study
+DEGREE = 5  # quintic B-splines: qdd, and so the torque, is C^3
+
+
+@dataclass(frozen=True)
+class ConstraintSet:
+    """One of the nested constraint sets: its key, its label in the report, what it adds."""
+
+    key: str
+    label: str
+    adds: str
+
+
+CONSTRAINT_SETS = (
+    ConstraintSet("kinematics", "(a) kinematics only", "f_e(q, X) = p_d"),
+    ConstraintSet("elbow", "(b) elbow branch of q(0)", f"sign(q2(0)) q2 >= {ELBOW_MARGIN:g} rad"),
+    ConstraintSet("range", "(c) joint range", f"|q_i| <= {math.degrees(JOINT_LIMIT):.0f} deg"),
+    ConstraintSet("speed", "(d) joint-speed limit", f"|qd_i| <= {SPEED_LIMIT:.4g} rad/s (180 deg/s)"),
+)
+SET_KEYS = tuple(c.key for c in CONSTRAINT_SETS)
+
+
+def elbow_sign(cfg: RunConfig) -> float:
+    """The elbow branch of q(0): the sign of q2(0) (+1 at the stretched elbow q2(0) = 0)."""
+    return -1.0 if cfg.robot.q0[1] < 0 else 1.0
+
+
+def constraints(config: RunConfig | dict, key: str) -> Constraints:
+    """The ``Constraints`` of the set ``key`` (module docstring), with the sets before it."""
+    cfg = as_config(config)
+    if key not in SET_KEYS:
+        raise ValueError(f"constraint set must be one of {SET_KEYS}, got {key!r}")
+    level = SET_KEYS.index(key)
+    lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
+    if level >= 1:
+        if elbow_sign(cfg) > 0:
+            lo[1] = ELBOW_MARGIN
+        else:
+            hi[1] = -ELBOW_MARGIN
+    if level >= 2:
+        lo, hi = np.maximum(lo, -JOINT_LIMIT), np.minimum(hi, JOINT_LIMIT)
+    qd_max = np.full(3, SPEED_LIMIT) if level >= 3 else None
+    return Constraints(key, lo if level else None, hi if level else None, qd_max)
+
+
+def paper_target(config: RunConfig | dict) -> Callable[[np.ndarray], np.ndarray]:
+    """p_d(t) of the run's trajectory at many t, (K, 2) [m]."""
+    kind, params = trajectory_params(as_config(config))
+
+    def target(t: np.ndarray) -> np.ndarray:
+        return np.array([desired(kind, params, ti)[0] for ti in np.atleast_1d(np.asarray(t, float))])
+
+    return target
+
+
+def starts(config: RunConfig | dict, window: tuple[float, float], dt: float = 0.01) -> dict[str, np.ndarray]:
+    """Initial motions on a grid of step ``dt`` over ``window``: the A-optimal tracker, its mirror on the other
+    elbow branch, and the motions that hold the last link at phi = k pi/4 on either branch where reachable."""
+    cfg = as_config(config)
+    arm = PaperArm.from_config(cfg)
+    fl = torque_floor(cfg)
+    t = np.linspace(window[0], window[1], int(round((window[1] - window[0]) / dt)) + 1)
+    qa = np.column_stack([np.interp(t, fl.t, fl.q[:, i]) for i in range(3)])
+    out = {"A-optimal": qa, "A-optimal, other elbow": arm.mirror_elbow(qa)}
+    p = paper_target(cfg)(t)
+    for k in range(-4, 4):
+        for elbow in (1.0, -1.0):
+            q = arm.fixed_last_link(p, k * math.pi / 4, elbow)
+            if q is not None:
+                out[f"phi = {k}pi/4, q2 {'>' if elbow > 0 else '<'} 0"] = q
+    return out
+
+
+@dataclass(frozen=True)
+class Floor:
+    """The least-torque floor of one constraint set and reading: the refinement levels and where they began."""
+
+    key: str  # constraint set
+    reading: str
+    start: str  # the initial motion of the best coarse optimum
+    levels: tuple[Tracker, ...]  # one per number of intervals, the last the finest
+
+    @property
+    def best(self) -> Tracker:
+        return self.levels[-1]
+
+
+def _admissible(q: np.ndarray, t: np.ndarray, cons: Constraints) -> bool:
+    if cons.qd_max is None:
+        return True
+    return bool(np.all(np.abs(np.gradient(q, t, axis=0)) < 0.95 * np.asarray(cons.qd_max)))
+
+
+def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Sequence[str] = SET_KEYS,
+           readings: Sequence[str] = READINGS, keep: int = 2) -> list[Floor]:
+    """The least-torque floor of every constraint set and reading of the run's arm and path.
+
+    Every admissible start (``starts``) is optimised on ``levels[0]`` intervals; the ``keep`` best go on to
+    ``levels[1]``, the best of those through the remaining levels. The integral reading starts, besides,
+    from the L2 reading's coarse optima.
+    """
+    cfg = as_config(config)
+    window = tuple(cfg.metrics.torque_window)
+    arm, target = PaperArm.from_config(cfg), paper_target(cfg)
+    t = np.linspace(window[0], window[1], int(round((window[1] - window[0]) / 0.01)) + 1)
+    initial = {name: fit_motion(t, q, window, levels[0], DEGREE) for name, q in starts(cfg, window).items()}
+    out = []
+    for key in keys:
+        cons = constraints(cfg, key)
+        coarse_l2: dict[str, Motion] = {}
+        for reading in readings:
+            tried: list[tuple[float, str, list[Tracker]]] = []
+            pool = {name: m for name, m in initial.items() if _admissible(m(t), t, cons)}
+            if reading != "l2":
+                pool.update({f"{name} (L2 optimum)": m for name, m in coarse_l2.items()})
+            for name, m in pool.items():
+                try:
+                    tr = refine(arm, target, m, cons, reading, levels[:1])
+                except ValueError:  # the start cannot be brought inside the set
+                    continue
+                tried.append((tr[-1].value, name, tr))
+            tried.sort(key=lambda item: item[0])
+            if reading == "l2":
+                coarse_l2 = {name: tr[-1].motion for _, name, tr in tried[:keep]}
+            best = None
+            for _, name, tr in tried[:keep]:
+                more = tr + refine(arm, target, tr[-1].motion, cons, reading, levels[1:2])
+                if best is None or more[-1].value < best[2][-1].value:
+                    best = (more[-1].value, name, more)
+            _, name, trs = best
+            trs = trs + refine(arm, target, trs[-1].motion, cons, reading, levels[2:])
+            out.append(Floor(key, reading, name, tuple(trs)))
+    return out
