@@ -151,8 +151,8 @@ def test_golden_torque_norm_table(built, store_path):
         assert row["ours, L2 reading"] == rec["metrics.torque_norm_l2"]
         assert row["ours/paper (integral)"] == pytest.approx(rec["metrics.torque_norm_integral"] / printed, rel=1e-12)
         assert row["ours/paper (L2)"] == pytest.approx(rec["metrics.torque_norm_l2"] / printed, rel=1e-12)
-        assert row["floor, integral reading"] == rec["metrics.floor_torque_norm_integral"]
-        assert row["floor, L2 reading"] == rec["metrics.floor_torque_norm_l2"]
+        assert row["A-optimal tracker, integral reading"] == rec["metrics.floor_torque_norm_integral"]
+        assert row["A-optimal tracker, L2 reading"] == rec["metrics.floor_torque_norm_l2"]
         assert row["max |e^e| [5, 9] [m]"] == rec["metrics.max_abs_ee"]
     md = (out / "index.md").read_text()
     assert "| exp1 | (3.12)-(3.13) | 389 |" in md and "| exp2 | (4.5) | 202.8 |" in md  # as printed in Section 4

@@ -1,7 +1,7 @@
 """Run planned runs on a pool of worker processes (or a Dask cluster); the parent alone writes the store.
 
 Workers call ``execute_run``: it validates the configuration, simulates, computes metrics,
-diagnostics and the torque floor, and returns plain numpy arrays and strings. Anything a run
+diagnostics and the A-optimal perfect tracker's torque norms, and returns plain numpy arrays and strings. Anything a run
 raises is caught there and returned as a ``failed`` record with the error and traceback, so one
 bad run never stops a study. The parent buffers records and commits them to the store in batches
 (see ``store.StoreWriter``).
@@ -80,7 +80,7 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
         (a worker with another tsm_pipeline version would otherwise store mislabelled data).
     config : ``RunConfig.model_dump(mode="json")``.
     simulate_fn : replaces ``tsm_pipeline.simulate`` (tests inject failures with it).
-    floor : add the torque-floor metrics of ``torque_floor.floor_metrics``.
+    floor : add the A-optimal perfect tracker's metrics (metrics.floor_*) of ``floor.floor_metrics``.
 
     Returns
     -------

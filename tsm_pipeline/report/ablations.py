@@ -43,7 +43,7 @@ def _floor_lines(ax, df: pd.DataFrame, metric: str) -> None:
     reading = "L2" if metric == "metrics.torque_norm_l2" else "integral"
     if col and col in df and df[col].notna().any():
         ax.axhline(float(df[col].dropna().iloc[0]), color=FLOOR_COLOR, ls="--", lw=1.0,
-                   label=f"perfect-tracker floor ({reading})")
+                   label=f"A-optimal perfect tracker ({reading})")
 
 
 def _failed_note(df: pd.DataFrame) -> str:
@@ -166,7 +166,7 @@ def epsilon_findings(ok: pd.DataFrame) -> list[str]:
             fl = float(g["metrics.floor_torque_norm_l2"].dropna().iloc[0])
             near = eps[tl2 < 1.05 * fl]
             within = ", ".join(f"{x:g}" for x in near)
-            text += f" against the floor {fl:.4g}" + (f", within 5% of it at epsilon = {within}" if near.size else "")
+            text += f" against the A-optimal perfect tracker's {fl:.4g}" + (f", within 5% of it at epsilon = {within}" if near.size else "")
         out.append(text + ".")
     return out or ["Fewer than two complete epsilon values."]
 

@@ -105,8 +105,9 @@ def _header(ctx: Context, store_path: str, present: list[str], missing: list[str
              "run's window (the `evaluation` section of the run's configuration; table headers and figure titles show "
              f"it), by default the paper's: torque norms over {TW} s in both readings of the paper's torque norm, "
              "the integral reading (1/2) int ||v|| dt printed in Section 4 and the L2 reading "
-             f"(1/2) sqrt(int ||v||^2 dt) of its name, and errors over {EW} s. The floor is the torque of a perfect "
-             "tracker (inverse dynamics along the A-optimal desired motion)."),
+             f"(1/2) sqrt(int ||v||^2 dt) of its name, and errors over {EW} s. The A-optimal perfect "
+             "tracker is the torque of the motion with e = 0 and e^a = 0 (inverse dynamics); the least-torque floors "
+             "are the least torque of any motion that tracks p_d exactly, under the constraint sets of their section."),
     ]
 
 

@@ -12,7 +12,7 @@ report reads
 
 plus ``study_specs()``, each study's specification as ``tsm run`` stored it (its description and
 ``report:`` block), and ``config(run_id)``, read only to recompute what a run lacks (its diagnostics) or what depends
-on its model (``floor(run_id)``: the perfect tracker's ``TorqueFloor.to_frame()``, tau1..tau3).
+on its model (``floor(run_id)``: the A-optimal perfect tracker's ``TorqueFloor.to_frame()``, tau1..tau3).
 """
 
 from __future__ import annotations
@@ -101,7 +101,7 @@ _FLOORS: dict[str, pd.DataFrame] = {}
 
 
 def floor_series(cfg: RunConfig, cache_dir: Path | None = None) -> pd.DataFrame:
-    """Perfect-tracking torque tau*(t) of a run's robot and trajectory (inverse dynamics, not a simulation).
+    """The A-optimal perfect tracker's torque tau*(t) of a run's robot and trajectory (inverse dynamics, not a simulation).
 
     Cached on what it depends on (``floor_key``: robot, friction, objective, trajectory, recording grid),
     in memory and, with ``cache_dir``, on disk (``floor-<sha256 of the key>.npz``): computing the first one

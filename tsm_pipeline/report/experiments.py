@@ -37,7 +37,8 @@ COMPANION = (f"Left: the paper's window t in {EW} s; right: its full-horizon com
              "(the reaching phase).")
 VNORM_NOTE = (" The line is the mean of ||v|| over each 1 ms recording interval (exact, from the running integral "
               "of ||v||); the shaded band reaches the largest ||v|| in that interval at the control rate, so "
-              "chattering shows as a band. Dashed black: ||tau*|| of a perfect tracker (the torque floor).")
+              "chattering shows as a band. Dashed black: ||tau*|| of the A-optimal perfect tracker "
+              "(e = 0, e^a = 0: the torque of the motion the optimal controllers converge to, not a lower bound).")
 
 
 def _paper_figures(ctx: Context, study: str, specs) -> list[Block]:

@@ -88,8 +88,8 @@ TABLE1_COLUMNS = {
     "ours_integral": "ours, integral reading", "ratio_integral": "ours/paper (integral)",
     "ours_L2": "ours, L2 reading", "ratio_L2": "ours/paper (L2)",
     "metrics.max_abs_ee": f"max |e^e| {EW} [m]", "metrics.max_abs_ea": f"max |e^a| {EW} [1/rad]",
-    "floor_integral": "floor, integral reading", "floor_L2": "floor, L2 reading",
-    "paper_over_floor_integral": "paper/floor (integral)", "paper_over_floor_L2": "paper/floor (L2)",
+    "floor_integral": "A-optimal tracker, integral reading", "floor_L2": "A-optimal tracker, L2 reading",
+    "paper_over_floor_integral": "paper/A-optimal (integral)", "paper_over_floor_L2": "paper/A-optimal (L2)",
     "dt": "dt [s]", "status": "status",
 }
 
@@ -98,7 +98,7 @@ def table1(ctx: Context) -> Table:
     rows = [{TABLE1_COLUMNS[k]: v for k, v in r.items() if k in TABLE1_COLUMNS} for r in table1_rows(ctx)]
     return Table(list(TABLE1_COLUMNS.values()), rows,
                  f"Table 1. Torque norms over {TW} s: ours in both readings (docs/interpretation.md) beside the "
-                 "paper's, and the floor of a perfect tracker", key="table1")
+                 "paper's, and the A-optimal perfect tracker (e = 0, e^a = 0)", key="table1")
 
 
 def differences(ctx: Context) -> list[str]:
@@ -112,16 +112,17 @@ def differences(ctx: Context) -> list[str]:
         ratios_l2 = [r["paper_over_floor_L2"] for r in rows]
         lo, hi = min(ratios_l2), max(ratios_l2)
         out.append(
-            f"**Integral reading.** The paper's numbers ({names}) lie below the torque a perfect tracker needs in that "
-            f"reading, (1/2) int_1^9 ||tau*|| dt = {fl:.4g} (paper/floor = "
+            f"**Integral reading.** The paper's numbers ({names}) lie below the torque the A-optimal perfect tracker needs "
+            f"in that reading, (1/2) int_1^9 ||tau*|| dt = {fl:.4g} (paper/A-optimal = "
             f"{', '.join(format(r['paper_over_floor_integral'], '.2f') for r in below)}). "
-            "The floor is the inverse dynamics along the motion with e = 0 and e^a = 0, which the paper says its "
-            "optimal controllers achieve; the arm moves in a vertical plane, so gravity alone makes it large. A "
-            "tracker on another self-motion (e^a != 0) needs a different torque, so for the controllers without "
-            "e^a = 0 the floor is a reference, not a strict bound; in that reading ours need "
+            "It is the inverse dynamics along the motion with e = 0 and e^a = 0, which the paper says its "
+            "optimal controllers achieve, so it is the torque those controllers need once they track; the arm "
+            "moves in a vertical plane, so gravity alone makes it large. A tracker on another self-motion "
+            "(e^a != 0) needs a different torque, less or more (the least-torque floors below), so for the "
+            "controllers without e^a = 0 it is a reference, not a bound; in that reading ours need "
             + ", ".join(f"{r['controller']} {r['ours_integral']:.4g}" for r in rows if r["controller"] not in
                         (C312, C329)) + ". The printed formula therefore cannot have produced the paper's numbers "
-            "for the optimal controllers. In the L2 reading the floor is "
+            "for the optimal controllers. In the L2 reading the A-optimal tracker needs "
             f"{below[0]['floor_L2']:.4g} and the paper's numbers are {lo:.2f}-{hi:.2f} times it: they are consistent "
             f"with the L2 reading, not with the formula printed beside them ({INTERPRETATION}, torque-norm row)."
         )
@@ -129,7 +130,7 @@ def differences(ctx: Context) -> list[str]:
         label, paper = r["controller"], r["paper"]
         over = r["ours_integral"] / r["floor_integral"]
         text = (f"**{label}** ({r['experiment']}): ours {r['ours_integral']:.4g} (integral) / {r['ours_L2']:.4g} (L2) "
-                f"against the paper's {paper:g}; ours is {over:.2f} x the floor.")
+                f"against the paper's {paper:g}; ours is {over:.2f} x the A-optimal perfect tracker.")
         series = step_series(ctx, label, "metrics.torque_norm_l2")
         finest = _finest(series)
         if finest is not None and not math.isnan(r["dt"]):
@@ -146,8 +147,8 @@ def differences(ctx: Context) -> list[str]:
         chat = _f(ctx.representative(r["experiment"], label)["metrics.chattering_index"])
         tv = floor_tv_rate(ctx, r["run_id"])
         if over > 1.3 and chat > CHATTER_FACTOR * tv:
-            text += (f" The excess over the floor is chattering: the total variation of v is {chat:.3g} N m/s "
-                     f"over {EW}, {chat / tv:.2g} x the perfect tracker's {tv:.3g} N m/s.")
+            text += (f" The excess over the A-optimal tracker is chattering: the total variation of v is {chat:.3g} N m/s "
+                     f"over {EW}, {chat / tv:.2g} x the A-optimal perfect tracker's {tv:.3g} N m/s.")
         out.append(text)
     return out
 
@@ -262,7 +263,7 @@ def claims(ctx: Context) -> list[Claim]:
         step = _step_compare(ctx, C329, C45, "metrics.torque_norm_l2")
         if step:
             ev += (f" It depends on the step (L2): {step}. {C329} chatters at every step of the sweep (claim on "
-                   "chattering below); its torque norm reaches the floor only at the finest steps.")
+                   "chattering below); its torque norm reaches the A-optimal tracker's only at the finest steps.")
         test = lambda v: all(v[C329][c] < v[C45][c] for c in READINGS.values())  # noqa: E731
         cols = tuple(READINGS.values())
         out.append(Claim("(3.29)-(3.30) beats (4.5) on torque", "Sec. 4, exp. 2, Fig. 9",
@@ -335,7 +336,7 @@ def claims(ctx: Context) -> list[Claim]:
                    "inside the boundary layer v jumps by about (c/a)(V + W + c') lambda_0 L h / epsilon per step: "
                    f"a total-variation rate (c/a)(V + W + c') lambda_0 L / epsilon ~ {c_a:g} * 107 * {lam0:g} * 3e3 "
                    f"/ {eps:g} ~ {rate} N m/s that does not depend on h. A finer step shrinks the amplitude (hence "
-                   "the torque norm reaches the floor), not the rate.")
+                   "the torque norm reaches the A-optimal tracker's), not the rate.")
         steps = [dt for dt, v in smooth.items() if not math.isnan(v) and v <= CHATTER_FACTOR * tv]
         out.append(Claim("(3.29)-(3.30) eliminates chattering", "Sec. 4, exp. 2 (its stated aim), Remark 5",
                          _verdict(held, _f(r["simulation.dt"]), steps, sorted(smooth, reverse=True)), ev))

@@ -17,11 +17,11 @@ from .tables import status_text
 CONV_METRICS = {"metrics.torque_norm_l2": "torque (L2)", "metrics.torque_norm_integral": "torque (integral)",
                 "metrics.max_abs_ee": "max |e^e|"}
 CONVERGED = 0.01  # relative change between the two finest steps
-CHATTER_FACTOR = 100.0  # chattering: total variation rate above 100 x the perfect tracker's
+CHATTER_FACTOR = 100.0  # chattering: total variation rate above 100 x the A-optimal perfect tracker's
 
 
 def floor_tv_rate(ctx: Context, run_id: str) -> float:
-    """Total variation per second of the perfect tracker's torque over the error window [N m/s]."""
+    """Total variation per second of the A-optimal perfect tracker's torque over the error window [N m/s]."""
     fl = ctx.floor(run_id)
     t = fl.index.to_numpy(float)
     tau = group(fl, "tau")[in_window(t)]

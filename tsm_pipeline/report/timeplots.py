@@ -73,7 +73,7 @@ def _draw(ax_list, kind: str, label: str, ts: pd.DataFrame, color: str, full: bo
     if kind == "vnorm" and floor is not None and len(floor):
         tf = floor.index.to_numpy(float)
         ax_list[0].plot(tf, np.linalg.norm(group(floor, "tau"), axis=1), color=FLOOR_COLOR, ls="--", lw=1.0,
-                        label="perfect tracker $\\|\\tau^*\\|$ (floor)")
+                        label="A-optimal perfect tracker $\\|\\tau^*\\|$")
 
 
 def draw_time(kind: str, runs: Sequence[tuple[str, str, pd.DataFrame]], window: tuple[float, float], title: str,

@@ -102,20 +102,22 @@ DIAGNOSTICS = (
 )
 
 
-# --- the perfect tracker's outputs (``floor.torque_floor`` computes them) -------------------------------------
+# --- the A-optimal perfect tracker's outputs (``floor.torque_floor`` computes them) -------------------------------------
 
-FLOOR_TORQUE = Series("tau", ("tau1", "tau2", "tau3"), ("N m",) * 3, "torque tau* of a perfect tracker, Eq. (2.1)")
+FLOOR_TORQUE = Series("tau", ("tau1", "tau2", "tau3"), ("N m",) * 3, "torque tau* of the A-optimal perfect tracker (e = 0, e^a = 0), Eq. (2.1)")
 
-# Metrics of the floor, stored beside a run's metrics (the floor depends on the run's robot and trajectory).
+# Metrics of the A-optimal perfect tracker, stored beside a run's metrics (it depends on the run's robot and
+# trajectory). Named floor_* since before issue 20: it is no lower bound (a tracker on another self-motion can need
+# less, sim.least_torque), but the names stay so that every stored index reads as before.
 FLOOR_METRICS = (
-    Quantity("floor_torque_norm_integral", "N m s", "the torque_norm_integral of tau*"),
-    Quantity("floor_torque_norm_l2", "N m s^1/2", "the torque_norm_l2 of tau*"),
-    Quantity("floor_peak_torque", "N m", "max ||tau*|| over the run"),
+    Quantity("floor_torque_norm_integral", "N m s", "the torque_norm_integral of the A-optimal perfect tracker tau*"),
+    Quantity("floor_torque_norm_l2", "N m s^1/2", "the torque_norm_l2 of the A-optimal perfect tracker tau*"),
+    Quantity("floor_peak_torque", "N m", "max ||tau*|| of the A-optimal perfect tracker over the run"),
 )
 
 
 def floor_key(config: RunConfig | dict) -> str:
-    """What the floor depends on (robot, friction, objective, trajectory, recording grid), as a cache key."""
+    """What the A-optimal perfect tracker depends on (robot, friction, objective, trajectory, recording grid), as a cache key."""
     d = as_config(config).model_dump(mode="json")
     sim = d["simulation"]
     return json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],

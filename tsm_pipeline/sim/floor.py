@@ -1,4 +1,4 @@
-"""Torque of a perfect tracker: the floor against which every torque norm is compared (docs/interpretation.md).
+"""The A-optimal perfect tracker: the torque of the motion with e = 0 and e^a = 0 (docs/interpretation.md).
 
 Along t, solve the extended inverse kinematics f(q*, X) = (p_d^e(t), 0) (the A-optimal posture on
 the self-motion manifold, e = 0), then
@@ -7,7 +7,9 @@ the self-motion manifold, e = 0), then
     tau* = M qdd* + C qd* + G + D(q*, qd*)                                   (2.1)
 
 with the true model and friction. tau* is what any controller must deliver to track p_d exactly
-with e^a = 0; it is not a lower bound over all joint motions that track p_d.
+with e^a = 0; it is not a lower bound over all joint motions that track p_d: another self-motion can
+need less (``least_torque``, the least-torque perfect tracker). Its names (``torque_floor``,
+``metrics.floor_*``) predate that finding and stay, so that stored indexes and callers read as before.
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ from .contract import FLOOR_TORQUE, frame
 
 @dataclass(frozen=True)
 class TorqueFloor:
-    """Perfect-tracking motion and torque on the recording grid: t (N,), q, qd, qdd, tau (N, 3)."""
+    """The A-optimal perfect tracker's motion and torque on the recording grid: t (N,), q, qd, qdd, tau (N, 3)."""
 
     t: np.ndarray
     q: np.ndarray
@@ -95,7 +97,7 @@ def _rate(dJ, a, qd):
 
 @entry
 def _floor_motion(m, t, period, q_out, qd_out, qdd_out, tau_out):
-    """The perfect-tracking motion and torque at the times t (module docstring), into the arrays.
+    """The A-optimal perfect tracker's motion and torque at the times t (module docstring), into the arrays.
 
     Returns (-1, 0.0), or (the sample where the inverse kinematics failed, its residual).
     """
@@ -121,7 +123,7 @@ def _floor_motion(m, t, period, q_out, qd_out, qdd_out, tau_out):
 
 
 def torque_floor(config: RunConfig | dict) -> TorqueFloor:
-    """Perfect-tracking torque tau*(t) of the run's robot and trajectory on its recording grid."""
+    """The A-optimal perfect tracker's torque tau*(t) of the run's robot and trajectory on its recording grid."""
     cfg = as_config(config)
     sim = cfg.simulation
     t = np.arange(sim.n_steps // sim.record_every + 1) * sim.record_period
@@ -134,7 +136,8 @@ def torque_floor(config: RunConfig | dict) -> TorqueFloor:
 
 
 def floor_metrics(config: RunConfig | dict, window=TORQUE_WINDOW) -> dict[str, float]:
-    """``contract.FLOOR_METRICS`` of a run: both torque-norm readings of tau* over ``window``, the peak of ||tau*||."""
+    """``contract.FLOOR_METRICS`` of a run: both torque-norm readings of the A-optimal tracker's tau* over ``window``,
+    the peak of ||tau*||."""
     fl = torque_floor(config)
     l1, l2 = fl.norms(window)
     return {"floor_torque_norm_integral": l1, "floor_torque_norm_l2": l2,
