@@ -601,8 +601,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler address for --executor dask")
     p.add_argument("--wait", nargs="?", const=True, default=False, type=_WAIT, metavar="SECONDS",
                    help="if another tsm run writes to the store, wait for it (for SECONDS, or without limit)")
-    p.add_argument("--no-floor", action="store_true", help="store runs without the A-optimal perfect tracker's metrics "
-                   "(metrics.floor_*)")
+    p.add_argument("--no-floor", action="store_true",
+                   help="store runs without the A-optimal perfect tracker's metrics (metrics.floor_*)")
     p.add_argument("--sample", type=_number("sample number", 0, fix=" (samples are numbered from 0)"), metavar="K",
                    help="run only Monte Carlo sample K (0-based) of studies with a sample: block (drawn from the "
                    "study seed and K alone: the same ids as in the whole study)")

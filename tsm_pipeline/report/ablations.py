@@ -166,7 +166,8 @@ def epsilon_findings(ok: pd.DataFrame) -> list[str]:
             fl = float(g["metrics.floor_torque_norm_l2"].dropna().iloc[0])
             near = eps[tl2 < 1.05 * fl]
             within = ", ".join(f"{x:g}" for x in near)
-            text += f" against the A-optimal perfect tracker's {fl:.4g}" + (f", within 5% of it at epsilon = {within}" if near.size else "")
+            text += (f" against the A-optimal perfect tracker's {fl:.4g}"
+                     + (f", within 5% of it at epsilon = {within}" if near.size else ""))
         out.append(text + ".")
     return out or ["Fewer than two complete epsilon values."]
 

@@ -101,7 +101,8 @@ _FLOORS: dict[str, pd.DataFrame] = {}
 
 
 def floor_series(cfg: RunConfig, cache_dir: Path | None = None) -> pd.DataFrame:
-    """The A-optimal perfect tracker's torque tau*(t) of a run's robot and trajectory (inverse dynamics, not a simulation).
+    """The A-optimal perfect tracker's torque tau*(t) of a run's robot and trajectory (inverse dynamics, not a
+    simulation).
 
     Cached on what it depends on (``floor_key``: robot, friction, objective, trajectory, recording grid),
     in memory and, with ``cache_dir``, on disk (``floor-<sha256 of the key>.npz``): computing the first one

@@ -112,8 +112,8 @@ def differences(ctx: Context) -> list[str]:
         ratios_l2 = [r["paper_over_floor_L2"] for r in rows]
         lo, hi = min(ratios_l2), max(ratios_l2)
         out.append(
-            f"**Integral reading.** The paper's numbers ({names}) lie below the torque the A-optimal perfect tracker needs "
-            f"in that reading, (1/2) int_1^9 ||tau*|| dt = {fl:.4g} (paper/A-optimal = "
+            f"**Integral reading.** The paper's numbers ({names}) lie below the torque the A-optimal perfect tracker "
+            f"needs in that reading, (1/2) int_1^9 ||tau*|| dt = {fl:.4g} (paper/A-optimal = "
             f"{', '.join(format(r['paper_over_floor_integral'], '.2f') for r in below)}). "
             "It is the inverse dynamics along the motion with e = 0 and e^a = 0, which the paper says its "
             "optimal controllers achieve, so it is the torque those controllers need once they track; the arm "
@@ -147,8 +147,8 @@ def differences(ctx: Context) -> list[str]:
         chat = _f(ctx.representative(r["experiment"], label)["metrics.chattering_index"])
         tv = floor_tv_rate(ctx, r["run_id"])
         if over > 1.3 and chat > CHATTER_FACTOR * tv:
-            text += (f" The excess over the A-optimal tracker is chattering: the total variation of v is {chat:.3g} N m/s "
-                     f"over {EW}, {chat / tv:.2g} x the A-optimal perfect tracker's {tv:.3g} N m/s.")
+            text += (f" The excess over the A-optimal tracker is chattering: the total variation of v is {chat:.3g} "
+                     f"N m/s over {EW}, {chat / tv:.2g} x the A-optimal perfect tracker's {tv:.3g} N m/s.")
         out.append(text)
     return out
 

@@ -67,7 +67,8 @@ def _plot_floors(ax, lines: Sequence[Line], metric: str, joined: bool) -> None:
     style = "--" if joined else "_"
     if shared and not joined:  # a bar at every category of every line, not under the first line's only
         ax.plot(np.concatenate([np.asarray(line["x"], float) for line, _ in floors]),
-                np.concatenate([f for _, f in floors]), style, color=FLOOR_COLOR, ms=14, label="A-optimal perfect tracker")
+                np.concatenate([f for _, f in floors]), style, color=FLOOR_COLOR, ms=14,
+                label="A-optimal perfect tracker")
         return
     for line, f in floors[:1] if shared else floors:
         ax.plot(line["x"], f, style, color=FLOOR_COLOR if shared else line["color"], lw=1, ms=14,

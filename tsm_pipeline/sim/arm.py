@@ -134,5 +134,6 @@ class PaperArm:
         if np.any(np.abs(c2) >= 1.0):
             return None
         q2 = np.copysign(np.arccos(c2), elbow)
-        q1 = np.unwrap(np.arctan2(w[:, 1], w[:, 0]) - np.arctan2(self.X[1] * np.sin(q2), self.X[0] + self.X[1] * np.cos(q2)))
+        q1 = np.unwrap(np.arctan2(w[:, 1], w[:, 0])
+                       - np.arctan2(self.X[1] * np.sin(q2), self.X[0] + self.X[1] * np.cos(q2)))
         return np.column_stack([q1, q2, phi - q1 - q2])

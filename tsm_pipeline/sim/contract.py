@@ -102,9 +102,10 @@ DIAGNOSTICS = (
 )
 
 
-# --- the A-optimal perfect tracker's outputs (``floor.torque_floor`` computes them) -------------------------------------
+# --- the A-optimal perfect tracker's outputs (``floor.torque_floor`` computes them) -----------------------------
 
-FLOOR_TORQUE = Series("tau", ("tau1", "tau2", "tau3"), ("N m",) * 3, "torque tau* of the A-optimal perfect tracker (e = 0, e^a = 0), Eq. (2.1)")
+FLOOR_TORQUE = Series("tau", ("tau1", "tau2", "tau3"), ("N m",) * 3,
+                      "torque tau* of the A-optimal perfect tracker (e = 0, e^a = 0), Eq. (2.1)")
 
 # Metrics of the A-optimal perfect tracker, stored beside a run's metrics (it depends on the run's robot and
 # trajectory). Named floor_* since before issue 20: it is no lower bound (a tracker on another self-motion can need
@@ -117,7 +118,8 @@ FLOOR_METRICS = (
 
 
 def floor_key(config: RunConfig | dict) -> str:
-    """What the A-optimal perfect tracker depends on (robot, friction, objective, trajectory, recording grid), as a cache key."""
+    """What the A-optimal perfect tracker depends on (robot, friction, objective, trajectory, recording grid), as a
+    cache key."""
     d = as_config(config).model_dump(mode="json")
     sim = d["simulation"]
     return json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],

@@ -42,6 +42,7 @@ from .metrics import torque_norms
 
 READINGS = ("l2", "integral")  # the two readings of the paper's torque norm (docs/interpretation.md)
 SMOOTHING_RATE = 0.5  # delta of tanh(qd / delta) per second of knot spacing [rad/s^2]: delta -> 0 with the knots
+MARGIN_RATE = 0.01  # bounds tightened by this times the knot spacing [rad/s, rad/s^2]: room for the next level
 
 
 @dataclass(frozen=True)
@@ -55,6 +56,13 @@ class Constraints:
     q_lower: np.ndarray | None = None
     q_upper: np.ndarray | None = None
     qd_max: np.ndarray | None = None
+
+    def tightened(self, margin: float) -> Constraints:
+        """The same set with every bound moved inwards by ``margin`` (rad, rad/s)."""
+        def move(b, by):
+            return None if b is None else np.asarray(b, float) + by
+        return replace(self, q_lower=move(self.q_lower, margin), q_upper=move(self.q_upper, -margin),
+                       qd_max=move(self.qd_max, -margin))
 
     def holds(self, q: np.ndarray, qd: np.ndarray, slack: float = 0.0) -> bool:
         """Whether the samples q, qd (K, n) respect the bounds, each widened by ``slack`` (rad, rad/s)."""
@@ -492,15 +500,21 @@ def least_torque(arm: SerialArm, target: Callable[[np.ndarray], np.ndarray], ini
 
 
 def refine(arm: SerialArm, target: Callable[[np.ndarray], np.ndarray], initial: Motion, constraints: Constraints,
-           reading: str, levels: Sequence[int], rate: float = SMOOTHING_RATE, **options) -> list[Tracker]:
-    """The least-torque tracker on each number of intervals of ``levels``, each level from the previous optimum,
-    with the smoothing delta = ``rate`` h tied to the knot spacing h (so both errors fall together)."""
+           reading: str, levels: Sequence[int], rate: float = SMOOTHING_RATE, margin_rate: float = MARGIN_RATE,
+           **options) -> list[Tracker]:
+    """The least-torque tracker on each number of intervals of ``levels``, each level from the previous optimum.
+
+    On N intervals of spacing h the smoothing is delta = ``rate`` h and the bounds are tightened by
+    ``margin_rate`` h: both vanish with h, and the tightening leaves the next, finer level room to bring the
+    refined motion onto its new collocation points without leaving the set.
+    """
     out: list[Tracker] = []
     motion = initial
     t0, t1 = initial.window
     for n in levels:
-        tr = least_torque(arm, target, motion, constraints, reading, intervals=n,
-                          smoothing=(rate * (t1 - t0) / n,), **options)
-        out.append(tr)
+        h = (t1 - t0) / n
+        tr = least_torque(arm, target, motion, constraints.tightened(margin_rate * h), reading, intervals=n,
+                          smoothing=(rate * h,), **options)
+        out.append(replace(tr, constraints=constraints))
         motion = tr.motion
     return out

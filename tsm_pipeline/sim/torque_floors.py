@@ -16,7 +16,9 @@ from several motions (``starts``) on a coarse knot grid, keeps the best, and ref
 
 from __future__ import annotations
 
+import json
 import math
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -27,7 +29,7 @@ from ..model.trajectories import desired
 from .arm import PaperArm
 from .compile import trajectory_params
 from .floor import torque_floor
-from .least_torque import READINGS, Constraints, Motion, Tracker, fit_motion, refine
+from .least_torque import READINGS, Constraints, Motion, Tracker, fit_motion, refine, uniform_knots
 
 ELBOW_MARGIN = 0.1  # [rad]: sin q2 >= 0.1, the 2R sub-arm's manipulability X1 X2 |sin q2| at least a tenth of its best
 JOINT_LIMIT = math.radians(150.0)  # [rad]: +-150 deg, a common range of revolute joints (no link folds onto another)
@@ -113,6 +115,7 @@ class Floor:
     reading: str
     start: str  # the initial motion of the best coarse optimum
     levels: tuple[Tracker, ...]  # one per number of intervals, the last the finest
+    cpu_seconds: float = math.nan  # the CPU time of the whole search (every start and level)
 
     @property
     def best(self) -> Tracker:
@@ -126,12 +129,13 @@ def _admissible(q: np.ndarray, t: np.ndarray, cons: Constraints) -> bool:
 
 
 def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Sequence[str] = SET_KEYS,
-           readings: Sequence[str] = READINGS, keep: int = 2) -> list[Floor]:
+           readings: Sequence[str] = READINGS, keep: int = 2,
+           log: Callable[[str], None] | None = None) -> list[Floor]:
     """The least-torque floor of every constraint set and reading of the run's arm and path.
 
     Every admissible start (``starts``) is optimised on ``levels[0]`` intervals; the ``keep`` best go on to
     ``levels[1]``, the best of those through the remaining levels. The integral reading starts, besides,
-    from the L2 reading's coarse optima.
+    from the L2 reading's coarse optima. ``log`` receives a line per finished floor.
     """
     cfg = as_config(config)
     window = tuple(cfg.metrics.torque_window)
@@ -143,10 +147,11 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
         cons = constraints(cfg, key)
         coarse_l2: dict[str, Motion] = {}
         for reading in readings:
-            tried: list[tuple[float, str, list[Tracker]]] = []
+            clock = time.process_time()
             pool = {name: m for name, m in initial.items() if _admissible(m(t), t, cons)}
             if reading != "l2":
                 pool.update({f"{name} (L2 optimum)": m for name, m in coarse_l2.items()})
+            tried: list[tuple[float, str, list[Tracker]]] = []
             for name, m in pool.items():
                 try:
                     tr = refine(arm, target, m, cons, reading, levels[:1])
@@ -156,12 +161,38 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
             tried.sort(key=lambda item: item[0])
             if reading == "l2":
                 coarse_l2 = {name: tr[-1].motion for _, name, tr in tried[:keep]}
-            best = None
-            for _, name, tr in tried[:keep]:
-                more = tr + refine(arm, target, tr[-1].motion, cons, reading, levels[1:2])
-                if best is None or more[-1].value < best[2][-1].value:
-                    best = (more[-1].value, name, more)
-            _, name, trs = best
+            finer = [(name, tr + refine(arm, target, tr[-1].motion, cons, reading, levels[1:2]))
+                     for _, name, tr in tried[:keep]]
+            name, trs = min(finer, key=lambda item: item[1][-1].value)
             trs = trs + refine(arm, target, trs[-1].motion, cons, reading, levels[2:])
-            out.append(Floor(key, reading, name, tuple(trs)))
+            out.append(Floor(key, reading, name, tuple(trs), time.process_time() - clock))
+            if log is not None:
+                log(f"{key:10s} {reading:8s} {trs[-1].value:9.4f} from {name!r} "
+                    f"({len(tried)} starts; by level: {', '.join(f'{tr.value:.4f}' for tr in trs)})")
     return out
+
+
+def floors_key(config: RunConfig | dict) -> str:
+    """What the least-torque floors depend on: the true robot, friction and q(0), the path, the torque window,
+    and the constraint sets' constants (a cache key)."""
+    d = as_config(config).model_dump(mode="json")
+    return json.dumps([d["robot"], d["uncertainty"]["friction"], d["trajectory"], d["metrics"]["torque_window"],
+                       [ELBOW_MARGIN, JOINT_LIMIT, SPEED_LIMIT, DEGREE]], sort_keys=True)
+
+
+def floor_record(fl: Floor) -> dict:
+    """A ``Floor`` as plain data (JSON): every level's numbers and the finest level's motion."""
+    best = fl.best.motion
+    return {"set": fl.key, "reading": fl.reading, "start": fl.start, "cpu_seconds": fl.cpu_seconds,
+            "levels": [{"intervals": tr.motion.intervals, "integral": tr.integral, "l2": tr.l2,
+                        "smoothed": tr.smoothed, "task_error": tr.task_error, "iterations": tr.iterations}
+                       for tr in fl.levels],
+            "motion": {"window": list(best.window), "intervals": best.intervals, "degree": best.degree,
+                       "coefficients": best.coefficients.tolist()}}
+
+
+def motion_of(record: dict) -> Motion:
+    """The finest motion of a ``floor_record``."""
+    m = record["motion"]
+    return Motion(uniform_knots(tuple(m["window"]), m["intervals"], m["degree"]), np.array(m["coefficients"], float),
+                  m["degree"])
