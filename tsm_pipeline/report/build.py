@@ -22,6 +22,8 @@ from .data import RunSource, open_source, unless_unstored
 from .doc import Block, Bullets, Heading, Para, Table, render_html, render_markdown, slug
 from .experiments import experiment_section
 from .findings import summary_section
+from .floors import floors_section
+from .floors import heading as floors_heading
 from .montecarlo import montecarlo_blocks
 from .output import publish, staging
 from .render import Drawing, RenderStats
@@ -181,6 +183,7 @@ def _blocks(ctx: Context, store_path: str, studies: Sequence[str] | None) -> tup
     toc = [f"[{study_info(s).title}](#{slug(s)})" for s in present]
     if any(s in present for s in ("exp1", "exp2")):
         toc.insert(0, "[Summary: Table 1 and the paper's claims](#summary)")
+        toc.insert(1, f"[{floors_heading().text}](#floors)")
     if any(s in present for s in ("exp1", "exp2", "exp3")):
         toc.append("[Theorem 1's hypotheses, tested](#assumptions)")
     if missing:
@@ -190,6 +193,7 @@ def _blocks(ctx: Context, store_path: str, studies: Sequence[str] | None) -> tup
     if any(s in present for s in ("exp1", "exp2")):
         parts["summary"] = lambda: [Heading(2, "Summary: Table 1 and the paper's claims", anchor="summary"),
                                     *_guarded("summary", "The summary", lambda: summary_section(ctx))]
+        parts["floors"] = lambda: [floors_heading(), *_guarded("floors", "This section", lambda: floors_section(ctx))]
     for name in present:
         parts[name] = lambda name=name: _section(name, ctx)
     if any(s in present for s in ("exp1", "exp2", "exp3")):

@@ -25,6 +25,7 @@ from .catalog import (
     label_order,
 )
 from .doc import Block, Bullets, Para, Table, fmt_num
+from .floors import table1_distance
 from .runs import Context
 from .stepsize import CHATTER_FACTOR, floor_tv_rate
 
@@ -79,6 +80,8 @@ def table1_rows(ctx: Context) -> list[dict]:
             row[f"floor_{name}"] = floor
             row[f"paper_over_floor_{name}"] = paper / floor
         row["metrics.max_abs_ee"], row["metrics.max_abs_ea"] = _f(r["metrics.max_abs_ee"]), _f(r["metrics.max_abs_ea"])
+        if r["status"] == "ok":
+            row.update(table1_distance(ctx, r))
         rows.append(row)
     return rows
 
@@ -90,6 +93,8 @@ TABLE1_COLUMNS = {
     "metrics.max_abs_ee": f"max |e^e| {EW} [m]", "metrics.max_abs_ea": f"max |e^a| {EW} [1/rad]",
     "floor_integral": "A-optimal tracker, integral reading", "floor_L2": "A-optimal tracker, L2 reading",
     "paper_over_floor_integral": "paper/A-optimal (integral)", "paper_over_floor_L2": "paper/A-optimal (L2)",
+    "least_set": "least-torque set", "over_least_integral": "ours/least-torque (integral)",
+    "over_least_L2": "ours/least-torque (L2)",
     "dt": "dt [s]", "status": "status",
 }
 
@@ -98,7 +103,8 @@ def table1(ctx: Context) -> Table:
     rows = [{TABLE1_COLUMNS[k]: v for k, v in r.items() if k in TABLE1_COLUMNS} for r in table1_rows(ctx)]
     return Table(list(TABLE1_COLUMNS.values()), rows,
                  f"Table 1. Torque norms over {TW} s: ours in both readings (docs/interpretation.md) beside the "
-                 "paper's, and the A-optimal perfect tracker (e = 0, e^a = 0)", key="table1")
+                 "paper's, the A-optimal perfect tracker (e = 0, e^a = 0), and ours over the least-torque floor of the "
+                 "tightest constraint set the run's motion respects (section Torque floors)", key="table1")
 
 
 def differences(ctx: Context) -> list[str]:

@@ -1,0 +1,380 @@
+"""The torque floors of the paper's setting (issue 20): the least-torque perfect trackers under the nested
+constraint sets of ``sim.torque_floors``, their convergence in the knots, a figure of the optimal motions
+against the A-optimal perfect tracker, every stored run's distance to its applicable floor (and the check
+that none lies below it), and what the gap means for the paper's claim that the objective A lowers the torque.
+
+Cold cost: the optimisation is not repeated here. ``benchmarks/least_torque_floors.py`` ran it once for the
+paper's setting and stored every level's numbers and the finest optimal motions in ``least_torque_paper.json``
+beside this module; the report evaluates those motions again with the exact friction (milliseconds), checks
+that they track p_d and stay inside their set, and uses the numbers of that evaluation. A setting that is
+not the stored one (another robot, friction, q(0), path or torque window) is optimised here on a coarser grid
+(``FALLBACK_LEVELS``, tens of seconds) and cached on disk beside the figures.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import hashlib
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+
+from ..config.schemas import RunConfig
+from ..sim import torque_floors as tf
+from ..sim.arm import PaperArm
+from ..sim.least_torque import evaluate
+from .catalog import EW, FLOOR_COLOR, JOINT_COLORS, OKABE_ITO, TOL, TRACK_TOL, TW, label_order
+from .data import group
+from .doc import Block, Figure, Heading, Para, Table
+from .runs import Context
+
+STUDY_FILE = Path(__file__).with_name("least_torque_paper.json")
+FALLBACK_LEVELS = (16, 32, 64)
+READING_COLUMNS = {"integral": "metrics.torque_norm_integral", "l2": "metrics.torque_norm_l2"}
+READING_NAMES = {"integral": "integral", "l2": "L2"}
+A_OPTIMAL = {"integral": "metrics.floor_torque_norm_integral", "l2": "metrics.floor_torque_norm_l2"}
+SET_LABEL = {c.key: c.label for c in tf.CONSTRAINT_SETS}
+SET_LETTER = {c.key: c.label.split(")")[0] + ")" for c in tf.CONSTRAINT_SETS}
+# The index columns the floors depend on (``torque_floors.floors_key``): runs that agree on them share the floors.
+SETTING_PREFIXES = ("robot.", "uncertainty.friction.", "trajectory.", "metrics.torque_window")
+
+
+@dataclass(frozen=True)
+class Floors:
+    """The verified least-torque floors of one setting."""
+
+    key: str
+    records: tuple[dict, ...]  # ``torque_floors.floor_record``s, with the re-evaluated integral, l2, task error
+    origin: str  # where the motions come from (the stored study, or computed here)
+
+    def record(self, key: str, reading: str) -> dict:
+        return next(r for r in self.records if r["set"] == key and r["reading"] == reading)
+
+    def value(self, key: str, reading: str) -> float:
+        return float(self.record(key, reading)["check"][reading])
+
+
+def _verified(cfg: RunConfig, record: dict) -> dict:
+    """The record with ``check``: its finest motion evaluated again (exact sign(qd), 1 ms grid): both readings,
+    the largest task error, and whether it stays inside its constraint set."""
+    arm, target = PaperArm.from_config(cfg), tf.paper_target(cfg)
+    motion = tf.motion_of(record)
+    t, _, integral, l2, err = evaluate(arm, motion, target)
+    inside = tf.constraints(cfg, record["set"]).holds(motion(t), motion(t, 1), slack=1e-9)
+    return {**record, "check": {"integral": integral, "l2": l2, "task_error": err, "inside": inside}}
+
+
+_MEMO: dict[str, Floors] = {}
+
+
+def setting_floors(cfg: RunConfig, cache_dir: Path | None = None) -> Floors:
+    """The floors of the setting of ``cfg``: the stored study if it is this setting, else computed (and cached)."""
+    key = tf.floors_key(cfg)
+    if key in _MEMO:
+        return _MEMO[key]
+    study = stored_study()
+    if study is not None and study["key"] == key:
+        records, origin = study["floors"], (f"the stored study (`benchmarks/least_torque_floors.py`, "
+                                            f"{study['date']}, {study['cpu_seconds'] / 60:.0f} min of CPU)")
+    else:
+        records = _computed(cfg, key, cache_dir)
+        origin = (f"computed for this setting on {FALLBACK_LEVELS[-1]} intervals (not the stored study of the "
+                  "paper's setting; coarser, so higher by about 1 %)")
+    _MEMO[key] = Floors(key, tuple(_verified(cfg, r) for r in records), origin)
+    return _MEMO[key]
+
+
+@functools.cache
+def stored_study() -> dict | None:
+    with contextlib.suppress(OSError, ValueError):
+        return json.loads(STUDY_FILE.read_text())
+    return None
+
+
+def _computed(cfg: RunConfig, key: str, cache_dir: Path | None) -> list[dict]:
+    name = f"least-torque-{hashlib.sha256(key.encode()).hexdigest()[:20]}.json"
+    path = None if cache_dir is None else cache_dir / name
+    if path is not None:
+        with contextlib.suppress(OSError, ValueError, KeyError):
+            data = json.loads(path.read_text())
+            if data["key"] == key:
+                return data["floors"]
+    records = [tf.floor_record(fl) for fl in tf.floors(cfg, FALLBACK_LEVELS, keep=1)]
+    if path is not None:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(json.dumps({"key": key, "floors": records}))
+        os.replace(tmp, path)
+    return records
+
+
+# --- which floor applies to a run ------------------------------------------------------------------
+
+
+def same_setting(runs: pd.DataFrame, ref: pd.Series) -> pd.Series:
+    """Rows of ``runs`` whose robot, friction, q(0), path and torque window are those of ``ref`` (the floors'
+    setting), compared on the index columns."""
+    cols = [c for c in runs.columns if c.startswith(SETTING_PREFIXES)]
+    same = pd.Series(True, index=runs.index)
+    for c in cols:
+        a, b = runs[c], ref[c]
+        same &= (a == b) | (a.isna() & pd.isna(b))
+    return same
+
+
+def applicable_set(ctx: Context, run_id: str, cfg: RunConfig) -> str:
+    """The tightest constraint set (``torque_floors.SET_KEYS``, nested) that the run's motion respects over its
+    torque window (on the recording grid)."""
+    ts = ctx.ts(run_id, ("q", "qd"))
+    t = ts.index.to_numpy(float)
+    w = tuple(cfg.metrics.torque_window)
+    sel = (t >= w[0] - 1e-12) & (t <= w[1] + 1e-9)
+    q, qd = group(ts, "q")[sel], group(ts, "qd")[sel]
+    best = tf.SET_KEYS[0]
+    for key in tf.SET_KEYS[1:]:
+        if not tf.constraints(cfg, key).holds(q, qd):
+            break
+        best = key
+    return best
+
+
+def distances(ctx: Context, runs: pd.DataFrame, floors: Floors, cfg: RunConfig) -> pd.DataFrame:
+    """Per run of the floors' setting that meets the tolerance: its applicable set and both readings over the
+    applicable floor (< 1: below it)."""
+    rows = []
+    for r in runs.to_dict("records"):
+        key = applicable_set(ctx, r["run_id"], cfg)
+        row = {"study": r["study"], "label": r["label"], "case": r["case"], "run_id": r["run_id"], "set": key}
+        for reading, col in READING_COLUMNS.items():
+            row[reading] = float(r[col])
+            row[f"over_{reading}"] = float(r[col]) / floors.value(key, reading)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def tracking_runs(ctx: Context, ref: pd.Series) -> pd.DataFrame:
+    """Complete runs of the floors' setting that meet the tolerance over their error window."""
+    runs = ctx.runs.drop_duplicates("run_id")
+    ok = (runs["status"] == "ok") & (runs["metrics.max_abs_ee"] <= TRACK_TOL) & same_setting(runs, ref)
+    return runs[ok]
+
+
+# --- the section ---------------------------------------------------------------------------------
+
+
+def reference_run(ctx: Context) -> pd.Series | None:
+    """A run of the paper's setting to take the floors' configuration from (experiment 1 or 2)."""
+    for study in ("exp1", "exp2"):
+        df = ctx.study(study)
+        if len(df):
+            return df.iloc[0]
+    return None
+
+
+def floors_section(ctx: Context) -> list[Block]:
+    ref = reference_run(ctx)
+    if ref is None:
+        return [Para("No run of experiment 1 or 2 in the store: the floors of the paper's setting are not shown.")]
+    cfg = ctx.source.config(ref["run_id"])
+    fl = setting_floors(cfg, ctx.fig_dir / ".cache")
+    aopt = {reading: float(ref[col]) for reading, col in A_OPTIMAL.items()}
+    blocks: list[Block] = [Para(
+        f"The A-optimal perfect tracker (Table 1) is the torque of one exact tracker, the one with e^a = 0. A "
+        "redundant arm can track p_d with another self-motion. The **least-torque perfect tracker** is the joint "
+        f"motion q(t) on the torque window {TW} s with f_e(q(t), X) = p_d(t) exactly that needs the least torque "
+        "in each reading, with the true M, C, G and the friction D of (2.3); its state at the window's start is "
+        "free. It is found by joint-space collocation (quintic B-splines of q, the task as equality constraints, "
+        "a Newton SQP; docs/interpretation.md, \"Torque floors\"), under four nested constraint sets. The motions "
+        f"come from {fl.origin}; the numbers below are the exact re-evaluation of those motions.")]
+    blocks.append(_floors_table(fl, aopt))
+    blocks.append(_convergence_table(fl))
+    png = ctx.figure("least_torque_motion", draw_motions, _figure_data(cfg, fl, ctx.floor(ref["run_id"])))
+    blocks.append(Figure([png], "The least-torque perfect trackers of the L2 reading under (a) and (b) and (d): "
+                                "joint angles (solid) against the A-optimal perfect tracker's (dashed), and "
+                                f"||tau(t)|| of each against the A-optimal tracker's (black dashed) over {TW} s.",
+                         key="least_torque_motion"))
+    runs = tracking_runs(ctx, ref)
+    dist = distances(ctx, runs, fl, cfg) if len(runs) else pd.DataFrame()
+    blocks.append(_distance_table(dist))
+    blocks.append(Para(_check(dist, fl)))
+    blocks.append(Para(_meaning(dist, fl, aopt)))
+    return blocks
+
+
+def _floors_table(fl: Floors, aopt: dict[str, float]) -> Table:
+    rows = []
+    for c in tf.CONSTRAINT_SETS:
+        row = {"constraint set": c.label, "adds": c.adds}
+        for reading in ("l2", "integral"):
+            rec = fl.record(c.key, reading)
+            name = READING_NAMES[reading]
+            row[f"floor, {name}"] = fl.value(c.key, reading)
+            row[f"A-optimal / floor ({name})"] = aopt[reading] / fl.value(c.key, reading)
+            row[f"max |f_e(q) - p_d| ({name}) [m]"] = rec["check"]["task_error"]
+        row["inside its set"] = "yes" if all(fl.record(c.key, r)["check"]["inside"] for r in READING_NAMES) else "NO"
+        row["intervals"] = fl.record(c.key, "l2")["motion"]["intervals"]
+        row["best start (L2)"] = fl.record(c.key, "l2")["start"]
+        row["CPU of the search [s]"] = sum(fl.record(c.key, r).get("cpu_seconds", math.nan) for r in READING_NAMES)
+        rows.append(row)
+    return Table(list(rows[0]), rows, f"The least-torque floors over {TW} s (the tracker's torque, both readings), "
+                 f"the A-optimal perfect tracker ({aopt['l2']:.4g} L2, {aopt['integral']:.4g} integral) over each, "
+                 "how exactly each optimal motion tracks p_d on a 1 ms grid, and the CPU time of its search "
+                 "(every start and refinement level, both readings).", key="least_torque_floors")
+
+
+def _convergence_table(fl: Floors) -> Table:
+    rows = []
+    for rec in fl.records:
+        prev = math.nan
+        for lev in rec["levels"]:
+            v = lev[rec["reading"]]
+            rows.append({"constraint set": SET_LETTER[rec["set"]], "reading": READING_NAMES[rec["reading"]],
+                         "intervals": lev["intervals"], "floor": v,
+                         "change from the coarser level": (v - prev) / prev if math.isfinite(prev) else math.nan,
+                         "max |f_e(q) - p_d| [m]": lev["task_error"], "Newton steps": lev["iterations"]})
+            prev = v
+    return Table(list(rows[0]), rows, "Convergence: each floor on uniform knots doubled from level to level (the "
+                 "smoothing of sign(qd) and the bounds' inward margin shrink with the knot spacing); the change from "
+                 "the coarser level is relative.", formats={"change from the coarser level": _pct},
+                 key="least_torque_convergence")
+
+
+def _pct(x) -> str:
+    return "-" if x is None or not math.isfinite(x) else f"{100 * x:+.3f}%"
+
+
+def _distance_table(dist: pd.DataFrame) -> Table:
+    rows = []
+    if len(dist):
+        for (study, label), g in dist.groupby(["study", "label"], sort=False):
+            rows.append({"study": study, "controller": label, "runs meeting the tolerance": len(g),
+                         "applicable sets": ", ".join(SET_LETTER[k] for k in tf.SET_KEYS if k in set(g["set"])),
+                         "least L2 / its floor": float(g["over_l2"].min()),
+                         "least integral / its floor": float(g["over_integral"].min()),
+                         "median L2 / its floor": float(g["over_l2"].median())})
+        rows.sort(key=lambda r: (r["study"], label_order(r["controller"]), r["controller"]))
+    cols = ["study", "controller", "runs meeting the tolerance", "applicable sets", "least L2 / its floor",
+            "least integral / its floor", "median L2 / its floor"]
+    return Table(cols, rows, f"Every controller's distance to the least-torque floor: the runs of the paper's setting "
+                 f"with max |e^e| <= {TOL} m over their error window ({EW} s by default), each against the floor of "
+                 "the tightest constraint set its motion respects over the torque window (< 1 would be below it).",
+                 key="least_torque_distance")
+
+
+def _check(dist: pd.DataFrame, fl: Floors) -> str:
+    if not len(dist):
+        return "**Check.** No stored run of this setting meets the tolerance: none can be checked against the floors."
+    below = dist[(dist["over_l2"] < 1.0) | (dist["over_integral"] < 1.0)]
+    bad = [r for r in fl.records if not r["check"]["inside"] or r["check"]["task_error"] > 1e-4]
+    text = (f"**Check.** {len(dist)} stored runs of this setting meet the tolerance; "
+            + ("none lies below the floor of its constraint set in either reading (the closest is "
+               f"{min(dist['over_l2'].min(), dist['over_integral'].min()):.3f} x its floor)." if not len(below) else
+               f"{len(below)} lie below the floor of their constraint set: "
+               + ", ".join(f"`{r.run_id}` ({r.study}, {r.label}: {min(r.over_l2, r.over_integral):.3f} x floor "
+                           f"{SET_LETTER[r.set]})" for r in below.itertuples())
+               + ". **The optimiser has not converged** to the least torque of that set (a local optimum, or too "
+                 "few knots): these floors are not lower bounds. (A run that tracks within the tolerance over "
+                 f"{EW} s but not over the whole torque window could also lie below; see docs/interpretation.md.)"))
+    if bad:
+        text += (" **Some stored optimal motions fail their own check** (they leave their set or miss p_d by more "
+                 "than 0.1 mm): " + ", ".join(f"{SET_LETTER[r['set']]} {READING_NAMES[r['reading']]}" for r in bad)
+                 + "; run `benchmarks/least_torque_floors.py` again.")
+    return text
+
+
+def _meaning(dist: pd.DataFrame, fl: Floors, aopt: dict[str, float]) -> str:
+    """What the gap between the A-optimal and the least-torque tracker says about the claim that A lowers the
+    torque."""
+    b, d = (fl.value(k, "l2") for k in ("elbow", "speed"))
+    text = (f"**What the gap means for the paper's claim that A lowers the torque.** On q(0)'s elbow branch the "
+            f"A-optimal perfect tracker needs {aopt['l2'] / b:.2f} x the least torque of an exact tracker in the "
+            f"L2 reading ({aopt['l2']:.4g} against {b:.4g}), and still {aopt['l2'] / d:.2f} x it within a "
+            f"+-150 deg joint range and a {tf.SPEED_LIMIT:.3g} rad/s speed limit ({d:.4g}). The objective A "
+            "(2.9) holds the posture near q(0), which the arm in its vertical plane pays for in gravity torque; "
+            "the least-torque motions lift and fold the links instead. So A does not pick a low-torque "
+            "self-motion: a controller that tracks exactly with e^a = 0 needs the A-optimal tracker's torque, "
+            "and one without e^a = 0 may need less or more, depending on where its self-motion drifts (the "
+            "baselines osc and jt_pd can end below the A-optimal tracker). The paper's claim can only mean that "
+            "A lowers the torque against its own controller without A, (3.25)-(3.26), whose torque is dominated by "
+            "chattering (Table 1), not that A makes the torque small")
+    if len(dist):
+        text += (f": every stored run that meets the tolerance needs at least "
+                 f"{min(dist['over_l2'].min(), dist['over_integral'].min()):.2f} x the least-torque floor of its "
+                 "constraint set")
+    return text + "."
+
+
+# --- the figure ----------------------------------------------------------------------------------
+
+
+def _figure_data(cfg: RunConfig, fl: Floors, aopt_tau: pd.DataFrame) -> dict:
+    """Plain arrays for ``draw_motions``: q(t) and ||tau(t)|| of the L2 floors and of the A-optimal tracker."""
+    arm, target = PaperArm.from_config(cfg), tf.paper_target(cfg)
+    out: dict = {"sets": {}}
+    for key in tf.SET_KEYS:
+        motion = tf.motion_of(fl.record(key, "l2"))
+        t, v, *_ = evaluate(arm, motion, target, dt=0.005)
+        out["sets"][key] = {"label": SET_LABEL[key], "t": t, "q": motion(t), "tau": np.linalg.norm(v, axis=1)}
+    from ..sim.floor import torque_floor  # the A-optimal tracker's motion (its torque is the cached frame)
+
+    a = torque_floor(cfg)
+    w = tuple(cfg.metrics.torque_window)
+    sel = (a.t >= w[0] - 1e-12) & (a.t <= w[1] + 1e-9)
+    tf_ = aopt_tau.index.to_numpy(float)
+    sel_tau = (tf_ >= w[0] - 1e-12) & (tf_ <= w[1] + 1e-9)
+    out["a_optimal"] = {"t": a.t[sel], "q": a.q[sel], "t_tau": tf_[sel_tau],
+                        "tau": np.linalg.norm(group(aopt_tau, "tau")[sel_tau], axis=1)}
+    return out
+
+
+SET_COLORS = {"kinematics": OKABE_ITO["sky_blue"], "elbow": OKABE_ITO["blue"], "range": OKABE_ITO["bluish_green"],
+              "speed": OKABE_ITO["vermillion"]}
+
+
+def draw_motions(data: dict):
+    """2 x 2: q(t) of the least-torque L2 trackers (a), (b), (d) against the A-optimal one, and ||tau(t)||."""
+    fig, axes = plt.subplots(2, 2, figsize=(9.6, 6.4), sharex=True)
+    a = data["a_optimal"]
+    for ax, key in zip(axes.ravel()[:3], ("kinematics", "elbow", "speed"), strict=True):
+        s = data["sets"][key]
+        for i in range(s["q"].shape[1]):
+            ax.plot(s["t"], s["q"][:, i], color=JOINT_COLORS[i], label=f"$q_{i + 1}$")
+            ax.plot(a["t"], a["q"][:, i], color=JOINT_COLORS[i], ls="--", lw=0.9)
+        ax.set_title(f"least torque (L2), {s['label']}")
+        ax.set_ylabel("q [rad]")
+    axes[0, 0].legend(loc="lower left", ncol=3, title="solid: least torque, dashed: A-optimal")
+    ax = axes[1, 1]
+    ax.plot(a["t_tau"], a["tau"], color=FLOOR_COLOR, ls="--", lw=1.0, label="A-optimal perfect tracker")
+    for key, s in data["sets"].items():
+        ax.plot(s["t"], s["tau"], color=SET_COLORS[key], lw=1.0, label=s["label"])
+    ax.set_title("$\\|\\tau(t)\\|$ of each tracker")
+    ax.set_ylabel("$\\|\\tau\\|$ [N m]")
+    ax.legend(loc="upper left")
+    for ax in axes[1]:
+        ax.set_xlabel("t [s]")
+    return fig
+
+
+# --- Table 1's columns -----------------------------------------------------------------------------
+
+
+def table1_distance(ctx: Context, run: pd.Series) -> dict:
+    """Table 1's least-torque columns of one run: its applicable set and both readings over that floor."""
+    cfg = ctx.source.config(run["run_id"])
+    fl = setting_floors(cfg, ctx.fig_dir / ".cache")
+    key = applicable_set(ctx, run["run_id"], cfg)
+    return {"least_set": SET_LETTER[key],
+            **{f"over_least_{READING_NAMES[r]}": float(run[col]) / fl.value(key, r)
+               for r, col in READING_COLUMNS.items()}}
+
+
+def heading() -> Heading:
+    return Heading(2, "Torque floors: the A-optimal and the least-torque perfect trackers", anchor="floors")
+
