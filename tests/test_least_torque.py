@@ -9,7 +9,6 @@ and the A-optimal perfect tracker, an exact tracker the floors must not exceed.
 
 from __future__ import annotations
 
-import json
 import math
 
 import numpy as np
@@ -17,14 +16,14 @@ import pytest
 
 from tsm_pipeline.model import dynamics as dyn
 from tsm_pipeline.model import kinematics as kin
-from tsm_pipeline.report.floors import STUDY_FILE
+from tsm_pipeline.report.floors import stored_study
 from tsm_pipeline.sim import least_torque as lt
 from tsm_pipeline.sim import torque_floors as tf
 from tsm_pipeline.sim.arm import PaperArm
 from tsm_pipeline.sim.floor import floor_metrics
 
 PAPER = {}  # RunConfig() is the paper's Section 4 setting
-STUDY = json.loads(STUDY_FILE.read_text()) if STUDY_FILE.exists() else None
+STUDY = stored_study()  # (numbers, coefficients) of benchmarks/least_torque_floors.py, or None
 
 
 def norms(t: np.ndarray, tau: np.ndarray) -> tuple[float, float]:
@@ -195,17 +194,17 @@ def test_a_start_outside_the_speed_limit_is_refused_with_the_reason():
 # --- the stored floors of the paper's setting ----------------------------------------------------------
 
 
-needs_study = pytest.mark.skipif(STUDY is None, reason="tsm_pipeline/report/least_torque_paper.json not written")
+needs_study = pytest.mark.skipif(STUDY is None, reason="no stored study (benchmarks/least_torque_floors.py)")
 
 
 @pytest.fixture(scope="module")
 def stored():
-    return {(r["set"], r["reading"]): r for r in STUDY["floors"]}
+    return {(r["set"], r["reading"]): r for r in STUDY[0]["floors"]}
 
 
 @needs_study
 def test_the_stored_study_is_of_the_paper_setting_and_complete(stored):
-    assert STUDY["key"] == tf.floors_key(PAPER)
+    assert STUDY[0]["key"] == tf.floors_key(PAPER)
     assert set(stored) == {(k, r) for k in tf.SET_KEYS for r in lt.READINGS}
 
 
@@ -219,7 +218,7 @@ def test_each_stored_floor_is_an_exact_tracker_inside_its_set(stored, key, phi_z
     phi_in_set = cons.holds(q_phi, qd_phi)
     for reading in lt.READINGS:
         rec = stored[(key, reading)]
-        motion = tf.motion_of(rec)
+        motion = tf.motion_of(rec, STUDY[1][tf.record_name(rec)])
         fine = np.linspace(*motion.window, 40001)  # 0.2 ms, about 80 points per collocation interval
         q, qd, qdd = (motion(fine, nu) for nu in range(3))
         assert np.abs(arm.forward(q) - target(fine)).max() < 1e-5  # tracks between the collocation points

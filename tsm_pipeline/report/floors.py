@@ -35,7 +35,8 @@ from .data import group
 from .doc import Block, Figure, Heading, Para, Table
 from .runs import Context
 
-STUDY_FILE = Path(__file__).with_name("least_torque_paper.json")
+STUDY_FILE = Path(__file__).with_name("least_torque_paper.json")  # every level's numbers
+STUDY_MOTIONS = STUDY_FILE.with_suffix(".npz")  # the finest optimal motions: B-spline coefficients by set/reading
 FALLBACK_LEVELS = (16, 32, 64)
 READING_COLUMNS = {"integral": "metrics.torque_norm_integral", "l2": "metrics.torque_norm_l2"}
 READING_NAMES = {"integral": "integral", "l2": "L2"}
@@ -51,7 +52,8 @@ class Floors:
     """The verified least-torque floors of one setting."""
 
     key: str
-    records: tuple[dict, ...]  # ``torque_floors.floor_record``s, with the re-evaluated integral, l2, task error
+    records: tuple[dict, ...]  # ``torque_floors.floor_record``s, with ``check``: the re-evaluated numbers
+    motions: dict  # set/reading -> its finest optimal ``Motion``
     origin: str  # where the motions come from (the stored study, or computed here)
 
     def record(self, key: str, reading: str) -> dict:
@@ -61,11 +63,14 @@ class Floors:
         return float(self.record(key, reading)["check"][reading])
 
 
-def _verified(cfg: RunConfig, record: dict) -> dict:
+    def motion(self, key: str, reading: str):
+        return self.motions[f"{key}/{reading}"]
+
+
+def _verified(cfg: RunConfig, record: dict, motion) -> dict:
     """The record with ``check``: its finest motion evaluated again (exact sign(qd), 1 ms grid): both readings,
     the largest task error, and whether it stays inside its constraint set."""
     arm, target = PaperArm.from_config(cfg), tf.paper_target(cfg)
-    motion = tf.motion_of(record)
     t, _, integral, l2, err = evaluate(arm, motion, target)
     inside = tf.constraints(cfg, record["set"]).holds(motion(t), motion(t, 1), slack=1e-9)
     return {**record, "check": {"integral": integral, "l2": l2, "task_error": err, "inside": inside}}
@@ -80,39 +85,46 @@ def setting_floors(cfg: RunConfig, cache_dir: Path | None = None) -> Floors:
     if key in _MEMO:
         return _MEMO[key]
     study = stored_study()
-    if study is not None and study["key"] == key:
-        records, origin = study["floors"], (f"the stored study (`benchmarks/least_torque_floors.py`, "
-                                            f"{study['date']}, {study['cpu_seconds'] / 60:.0f} min of CPU)")
+    if study is not None and study[0]["key"] == key:
+        (study, arrays), origin = study, (f"the stored study (`benchmarks/least_torque_floors.py`, "
+                                          f"{study[0]['date']}, {study[0]['cpu_seconds'] / 60:.0f} min of CPU)")
+        records = study["floors"]
     else:
-        records = _computed(cfg, key, cache_dir)
+        records, arrays = _computed(cfg, key, cache_dir)
         origin = (f"computed for this setting on {FALLBACK_LEVELS[-1]} intervals (not the stored study of the "
                   "paper's setting; coarser, so higher by about 1 %)")
-    _MEMO[key] = Floors(key, tuple(_verified(cfg, r) for r in records), origin)
+    motions = {tf.record_name(r): tf.motion_of(r, arrays[tf.record_name(r)]) for r in records}
+    _MEMO[key] = Floors(key, tuple(_verified(cfg, r, motions[tf.record_name(r)]) for r in records), motions, origin)
     return _MEMO[key]
 
 
 @functools.cache
-def stored_study() -> dict | None:
-    with contextlib.suppress(OSError, ValueError):
-        return json.loads(STUDY_FILE.read_text())
+def stored_study() -> tuple[dict, dict[str, np.ndarray]] | None:
+    """The stored study of the paper's setting (its numbers, its motions' coefficients), or None."""
+    with contextlib.suppress(OSError, ValueError, KeyError):
+        with np.load(STUDY_MOTIONS) as z:
+            return json.loads(STUDY_FILE.read_text()), {k: z[k] for k in z.files}
     return None
 
 
-def _computed(cfg: RunConfig, key: str, cache_dir: Path | None) -> list[dict]:
+def _computed(cfg: RunConfig, key: str, cache_dir: Path | None) -> tuple[list[dict], dict[str, np.ndarray]]:
     name = f"least-torque-{hashlib.sha256(key.encode()).hexdigest()[:20]}.json"
     path = None if cache_dir is None else cache_dir / name
     if path is not None:
         with contextlib.suppress(OSError, ValueError, KeyError):
             data = json.loads(path.read_text())
             if data["key"] == key:
-                return data["floors"]
-    records = [tf.floor_record(fl) for fl in tf.floors(cfg, FALLBACK_LEVELS, keep=1)]
+                return data["floors"], {k: np.array(v, float) for k, v in data["motions"].items()}
+    fls = tf.floors(cfg, FALLBACK_LEVELS, keep=1)
+    records = [tf.floor_record(fl) for fl in fls]
+    arrays = {tf.record_name(r): fl.best.motion.coefficients for r, fl in zip(records, fls, strict=True)}
     if path is not None:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_suffix(".tmp")
-        tmp.write_text(json.dumps({"key": key, "floors": records}))
+        motions = {k: v.tolist() for k, v in arrays.items()}
+        tmp.write_text(json.dumps({"key": key, "floors": records, "motions": motions}))
         os.replace(tmp, path)
-    return records
+    return records, arrays
 
 
 # --- which floor applies to a run ------------------------------------------------------------------
@@ -319,7 +331,7 @@ def _figure_data(cfg: RunConfig, fl: Floors, aopt_tau: pd.DataFrame) -> dict:
     arm, target = PaperArm.from_config(cfg), tf.paper_target(cfg)
     out: dict = {"sets": {}}
     for key in tf.SET_KEYS:
-        motion = tf.motion_of(fl.record(key, "l2"))
+        motion = fl.motion(key, "l2")
         t, v, *_ = evaluate(arm, motion, target, dt=0.005)
         out["sets"][key] = {"label": SET_LABEL[key], "t": t, "q": motion(t), "tau": np.linalg.norm(v, axis=1)}
     from ..sim.floor import torque_floor  # the A-optimal tracker's motion (its torque is the cached frame)

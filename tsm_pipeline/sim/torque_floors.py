@@ -181,18 +181,23 @@ def floors_key(config: RunConfig | dict) -> str:
 
 
 def floor_record(fl: Floor) -> dict:
-    """A ``Floor`` as plain data (JSON): every level's numbers and the finest level's motion."""
+    """A ``Floor`` as plain data (JSON): every level's numbers and the shape of the finest motion (its coefficients
+    are ``fl.best.motion.coefficients``, kept apart: ``motion_of``)."""
     best = fl.best.motion
     return {"set": fl.key, "reading": fl.reading, "start": fl.start, "cpu_seconds": fl.cpu_seconds,
             "levels": [{"intervals": tr.motion.intervals, "integral": tr.integral, "l2": tr.l2,
                         "smoothed": tr.smoothed, "task_error": tr.task_error, "iterations": tr.iterations}
                        for tr in fl.levels],
-            "motion": {"window": list(best.window), "intervals": best.intervals, "degree": best.degree,
-                       "coefficients": best.coefficients.tolist()}}
+            "motion": {"window": list(best.window), "intervals": best.intervals, "degree": best.degree}}
 
 
-def motion_of(record: dict) -> Motion:
-    """The finest motion of a ``floor_record``."""
+def motion_of(record: dict, coefficients: np.ndarray) -> Motion:
+    """The finest motion of a ``floor_record`` from its coefficients (intervals + degree, n)."""
     m = record["motion"]
-    return Motion(uniform_knots(tuple(m["window"]), m["intervals"], m["degree"]), np.array(m["coefficients"], float),
+    return Motion(uniform_knots(tuple(m["window"]), m["intervals"], m["degree"]), np.asarray(coefficients, float),
                   m["degree"])
+
+
+def record_name(record: dict) -> str:
+    """The name of a record's coefficients in the stored study's arrays: ``set/reading``."""
+    return f"{record['set']}/{record['reading']}"
