@@ -25,7 +25,7 @@ from .catalog import (
     label_order,
 )
 from .doc import Block, Bullets, Para, Table, fmt_num
-from .floors import table1_distance
+from .floors import least_torque_sentence, table1_distance
 from .runs import Context
 from .stepsize import CHATTER_FACTOR, floor_tv_rate
 
@@ -131,6 +131,7 @@ def differences(ctx: Context) -> list[str]:
             "for the optimal controllers. In the L2 reading the A-optimal tracker needs "
             f"{below[0]['floor_L2']:.4g} and the paper's numbers are {lo:.2f}-{hi:.2f} times it: they are consistent "
             f"with the L2 reading, not with the formula printed beside them ({INTERPRETATION}, torque-norm row)."
+            + least_torque_sentence(ctx, below)
         )
     for r in rows:
         label, paper = r["controller"], r["paper"]

@@ -242,20 +242,20 @@ def _floors_table(fl: Floors, aopt: dict[str, float]) -> Table:
 
 
 def _convergence_table(fl: Floors) -> Table:
+    """One row per floor: its value on each number of intervals and the change of the last refinement."""
+    levels = sorted({lev["intervals"] for rec in fl.records for lev in rec["levels"]})
     rows = []
     for rec in fl.records:
-        prev = math.nan
-        for lev in rec["levels"]:
-            v = lev[rec["reading"]]
-            rows.append({"constraint set": SET_LETTER[rec["set"]], "reading": READING_NAMES[rec["reading"]],
-                         "intervals": lev["intervals"], "floor": v,
-                         "change from the coarser level": (v - prev) / prev if math.isfinite(prev) else math.nan,
-                         "max |f_e(q) - p_d| [m]": lev["task_error"], "Newton steps": lev["iterations"]})
-            prev = v
-    return Table(list(rows[0]), rows, "Convergence: each floor on uniform knots doubled from level to level (the "
-                 "smoothing of sign(qd) and the bounds' inward margin shrink with the knot spacing); the change from "
-                 "the coarser level is relative.", formats={"change from the coarser level": _pct},
-                 key="least_torque_convergence")
+        values = {lev["intervals"]: lev[rec["reading"]] for lev in rec["levels"]}
+        last, before = (rec["levels"][i][rec["reading"]] for i in (-1, -2))
+        rows.append({"constraint set": SET_LETTER[rec["set"]], "reading": READING_NAMES[rec["reading"]],
+                     **{f"N = {n}": values.get(n, math.nan) for n in levels},
+                     "last change": (last - before) / before,
+                     "max |f_e(q) - p_d| at the last N [m]": rec["levels"][-1]["task_error"]})
+    return Table(list(rows[0]), rows, "Convergence: each floor on N uniform knot intervals, N doubled from level to "
+                 "level (the smoothing of sign(qd) and the bounds' inward margin shrink with the knot spacing), each "
+                 "level from the previous optimum; the last change is relative.",
+                 formats={"last change": _pct}, key="least_torque_convergence")
 
 
 def _pct(x) -> str:
@@ -313,7 +313,8 @@ def _meaning(dist: pd.DataFrame, fl: Floors, aopt: dict[str, float]) -> str:
             "the least-torque motions lift and fold the links instead. So A does not pick a low-torque "
             "self-motion: a controller that tracks exactly with e^a = 0 needs the A-optimal tracker's torque, "
             "and one without e^a = 0 may need less or more, depending on where its self-motion drifts (the "
-            "baselines osc and jt_pd can end below the A-optimal tracker). The paper's claim can only mean that "
+            "baselines osc and jt_pd end below the A-optimal tracker at their tuned gains, docs/interpretation.md). "
+            "The paper's claim can only mean that "
             "A lowers the torque against its own controller without A, (3.25)-(3.26), whose torque is dominated by "
             "chattering (Table 1), not that A makes the torque small")
     if len(dist):
@@ -361,14 +362,17 @@ def draw_motions(data: dict):
             ax.plot(a["t"], a["q"][:, i], color=JOINT_COLORS[i], ls="--", lw=0.9)
         ax.set_title(f"least torque (L2), {s['label']}")
         ax.set_ylabel("q [rad]")
-    axes[0, 0].legend(loc="lower left", ncol=3, title="solid: least torque, dashed: A-optimal")
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=3,
+               title="solid: the least-torque tracker; dashed: the A-optimal perfect tracker")
     ax = axes[1, 1]
     ax.plot(a["t_tau"], a["tau"], color=FLOOR_COLOR, ls="--", lw=1.0, label="A-optimal perfect tracker")
     for key, s in data["sets"].items():
         ax.plot(s["t"], s["tau"], color=SET_COLORS[key], lw=1.0, label=s["label"])
     ax.set_title("$\\|\\tau(t)\\|$ of each tracker")
     ax.set_ylabel("$\\|\\tau\\|$ [N m]")
-    ax.legend(loc="upper left")
+    ax.set_ylim(0, 1.45 * max(float(np.max(s["tau"])) for s in [a, *data["sets"].values()]))
+    ax.legend(loc="upper left", ncol=2)
     for ax in axes[1]:
         ax.set_xlabel("t [s]")
     return fig
@@ -385,6 +389,26 @@ def table1_distance(ctx: Context, run: pd.Series) -> dict:
     return {"least_set": SET_LETTER[key],
             **{f"over_least_{READING_NAMES[r]}": float(run[col]) / fl.value(key, r)
                for r, col in READING_COLUMNS.items()}}
+
+
+def least_torque_sentence(ctx: Context, below: list[dict]) -> str:
+    """Table 1's integral-reading argument with the least-torque floors: which printed numbers lie below every
+    exact tracker (floor (a)) and which only below the A-optimal one."""
+    ref = reference_run(ctx)
+    if ref is None:
+        return ""
+    fl = setting_floors(ctx.source.config(ref["run_id"]), ctx.fig_dir / ".cache")
+    least = fl.value("kinematics", "integral")
+    under = [f"{r['controller']} {r['paper']:g}" for r in below if r["paper"] < least]
+    over = [f"{r['controller']} {r['paper']:g}" for r in below if r["paper"] >= least]
+    text = (f" No exact tracker needs less than the least-torque floor (a), {least:.4g} in that reading "
+            f"(section Torque floors)")
+    if under:
+        text += f": {', '.join(under)} lie below even that, so no exact tracker over {TW} s needs that little"
+    if over:
+        text += (f"; {', '.join(over)} lies above it, so in that reading it would need a self-motion far from "
+                 "the A-optimal one, which (3.12)-(3.13) does not take (e^a -> 0)")
+    return text + "."
 
 
 def heading() -> Heading:

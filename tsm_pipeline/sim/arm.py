@@ -54,7 +54,8 @@ def smooth_sign(x: np.ndarray, smooth: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PaperArm:
-    """The paper's planar 3R in a vertical plane: true link lengths X, regressor Y, friction d, q(0) (Eq. 2.3)."""
+    """The paper's planar 3R in a vertical plane, on arrays: f_e of (2.5), the torque of (2.1) with M and G of
+    (4.2), (4.4), the Christoffel C and the friction (2.3); true link lengths X, regressor Y, friction d, q(0)."""
 
     X: np.ndarray  # (3,) link lengths [m]
     Y: np.ndarray  # (9,) Y_1..Y_9 of Eqs (4.2), (4.4)

@@ -3,7 +3,7 @@
 On the torque window [t0, t1], over joint motions q(t) of a ``SerialArm`` (any n, m),
 
     minimise   (1/2) sqrt(int ||v||^2 dt)   (the L2 reading)   or   (1/2) int ||v|| dt   (the integral reading)
-    subject to f_e(q(t), X) = p_d(t) on [t0, t1],        v = M qdd + C qd + G + D   (2.1), (2.3)
+    subject to f_e(q(t), X) = p_d(t) on [t0, t1] (2.5),  v = M qdd + C qd + G + D   (2.1), (2.3)
                q_lower <= q(t) <= q_upper,  |qd_i(t)| <= qd_max_i      (``Constraints``; each may be absent)
 
 with the state at t0 free. Joint-space collocation, so nothing breaks where a parameterisation of the
