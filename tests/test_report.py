@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import re
 from pathlib import Path
@@ -14,7 +15,7 @@ from tsm_pipeline import paper
 from tsm_pipeline.config.identity import run_id
 from tsm_pipeline.config.schemas import RunConfig
 from tsm_pipeline.pipeline.runner import execute_run
-from tsm_pipeline.report import build, build_report
+from tsm_pipeline.report import build, build_report, floors
 from tsm_pipeline.report import data as report_data
 from tsm_pipeline.report.data import StoreSource
 from tsm_pipeline.report.doc import Table
@@ -156,6 +157,76 @@ def test_golden_torque_norm_table(built, store_path):
         assert row["max |e^e| [5, 9] [m]"] == rec["metrics.max_abs_ee"]
     md = (out / "index.md").read_text()
     assert "| exp1 | (3.12)-(3.13) | 389 |" in md and "| exp2 | (4.5) | 202.8 |" in md  # as printed in Section 4
+
+
+def _stored_floor(key: str, reading: str) -> float:
+    """The finest level of the stored least-torque study, read straight from its file."""
+    study = json.loads(floors.STUDY_FILE.read_text())
+    rec = next(r for r in study["floors"] if r["set"] == key and r["reading"] == reading)
+    return rec["levels"][-1][reading]
+
+
+def _motion_set(store_path, rid: str) -> str:
+    """The tightest constraint set a stored run's motion respects over [1, 9] s, by the bounds written out."""
+    ts = ResultStore(store_path).timeseries(rid, ("q", "qd"))
+    w = ts[(ts.index >= 1.0) & (ts.index <= 9.0)]
+    q, qd = w[["q1", "q2", "q3"]].to_numpy(), w[["qd1", "qd2", "qd3"]].to_numpy()
+    if (q[:, 1] < 0.1).any():
+        return "(a)"
+    if (np.abs(q) > np.radians(150)).any():
+        return "(b)"
+    return "(c)" if (np.abs(qd) > np.pi).any() else "(d)"
+
+
+needs_study = pytest.mark.skipif(floors.stored_study() is None, reason="no stored least-torque study")
+
+
+@needs_study
+def test_table1_gives_every_run_its_distance_to_the_least_torque_floor(built, store_path):
+    report, _, _ = built
+    idx = _index(store_path)
+    case_of = {c.label: c.case for c in paper.CONTROLLERS}
+    names = {"(a)": "kinematics", "(b)": "elbow", "(c)": "range", "(d)": "speed"}
+    for row in report.table("table1").rows:
+        rec = idx[(idx["study"] == row["experiment"]) & (idx["case"] == case_of[row["controller"]])].iloc[0]
+        assert row["least-torque set"] == _motion_set(store_path, rec["run_id"])
+        for reading, col in (("l2", "L2"), ("integral", "integral")):
+            floor = _stored_floor(names[row["least-torque set"]], reading)
+            assert row[f"ours/least-torque ({col})"] == pytest.approx(rec[f"metrics.torque_norm_{reading}"] / floor,
+                                                                        rel=1e-6)
+
+
+@needs_study
+def test_the_floors_section_shows_the_floors_their_convergence_and_the_check(built, store_path):
+    report, out, _ = built
+    rows = report.table("least_torque_floors").rows
+    assert [r["constraint set"][:3] for r in rows] == ["(a)", "(b)", "(c)", "(d)"]
+    for r, key in zip(rows, ("kinematics", "elbow", "range", "speed"), strict=True):
+        assert r["floor, L2"] == pytest.approx(_stored_floor(key, "l2"), rel=1e-9)  # re-evaluated, reproduced
+        assert r["inside its set"] == "yes"
+    assert [r["floor, L2"] for r in rows] == sorted(r["floor, L2"] for r in rows)  # nested sets: rising floors
+    conv = report.table("least_torque_convergence").rows
+    assert len(conv) == 8 and all(abs(r["last change"]) < 1e-3 for r in conv)
+    dist = report.table("least_torque_distance").rows
+    idx = _index(store_path).drop_duplicates("run_id")
+    tracking = idx[(idx["status"] == "ok") & (idx["metrics.max_abs_ee"] <= paper.TRACKING_TOLERANCE)]
+    assert sum(r["runs meeting the tolerance"] for r in dist) == len(tracking)
+    assert min(r["least L2 / its floor"] for r in dist) > 1.0
+    md = (out / "index.md").read_text()
+    assert "none lies below the floor of its constraint set" in md
+    assert "least_torque_motion.png" in md
+
+
+def test_a_run_below_its_floor_is_reported_as_an_unconverged_optimiser():
+    """The check itself: a floor above a tracking run's torque must be called out, with the run."""
+    fl = floors.Floors("k", tuple({"set": key, "reading": r, "check": {r: 1e3, "inside": True, "task_error": 0.0}}
+                                  for key in ("kinematics", "elbow", "range", "speed") for r in ("l2", "integral")),
+                       {}, "a test")
+    dist = pd.DataFrame([{"study": "exp2", "label": "(4.5)", "case": "eq4.5", "run_id": "abcdef", "set": "speed",
+                          "l2": 169.0, "integral": 470.0, "over_l2": 0.169, "over_integral": 0.47}])
+    text = floors._check(dist, fl)
+    assert "The optimiser has not converged" in text and "`abcdef`" in text
+    assert "none lies below" in floors._check(dist.assign(over_l2=1.2, over_integral=1.1), fl)
 
 
 def test_claims_have_a_verdict_and_a_number(built):

@@ -28,7 +28,6 @@ import pandas as pd
 
 from ..config.schemas import RunConfig
 from ..sim import torque_floors as tf
-from ..sim.arm import PaperArm
 from ..sim.least_torque import evaluate
 from .catalog import EW, FLOOR_COLOR, JOINT_COLORS, OKABE_ITO, TOL, TRACK_TOL, TW, label_order
 from .data import group
@@ -41,7 +40,7 @@ FALLBACK_LEVELS = (16, 32, 64)
 READING_COLUMNS = {"integral": "metrics.torque_norm_integral", "l2": "metrics.torque_norm_l2"}
 READING_NAMES = {"integral": "integral", "l2": "L2"}
 A_OPTIMAL = {"integral": "metrics.floor_torque_norm_integral", "l2": "metrics.floor_torque_norm_l2"}
-SET_LABEL = {c.key: c.label for c in tf.CONSTRAINT_SETS}
+SETS = {c.key: c for c in tf.CONSTRAINT_SETS}
 SET_LETTER = {c.key: c.label.split(")")[0] + ")" for c in tf.CONSTRAINT_SETS}
 # The index columns the floors depend on (``torque_floors.floors_key``): runs that agree on them share the floors.
 SETTING_PREFIXES = ("robot.", "uncertainty.friction.", "trajectory.", "metrics.torque_window")
@@ -49,12 +48,12 @@ SETTING_PREFIXES = ("robot.", "uncertainty.friction.", "trajectory.", "metrics.t
 
 @dataclass(frozen=True)
 class Floors:
-    """The verified least-torque floors of one setting."""
+    """The verified least-torque floors of one setting, and the arrays of its figure."""
 
     key: str
     records: tuple[dict, ...]  # ``torque_floors.floor_record``s, with ``check``: the re-evaluated numbers
-    motions: dict  # set/reading -> its finest optimal ``Motion``
     origin: str  # where the motions come from (the stored study, or computed here)
+    figure: dict[str, np.ndarray]  # ``draw_motions``' arrays: "<set>/t", "<set>/q", "<set>/tau", "a-optimal/..."
 
     def record(self, key: str, reading: str) -> dict:
         return next(r for r in self.records if r["set"] == key and r["reading"] == reading)
@@ -63,39 +62,83 @@ class Floors:
         return float(self.record(key, reading)["check"][reading])
 
 
-    def motion(self, key: str, reading: str):
-        return self.motions[f"{key}/{reading}"]
+def _verified(cfg: RunConfig, records: list[dict], arrays: dict[str, np.ndarray], origin: str) -> Floors:
+    """Every record with ``check``: its finest motion evaluated again (exact sign(qd), 1 ms grid), both readings,
+    the largest task error and whether it stays inside its set; and the figure's arrays (the L2 optima and the
+    A-optimal tracker on a 5 ms grid). This is where the report evaluates the compiled model's expressions."""
+    from ..sim.arm import PaperArm
+    from ..sim.floor import torque_floor
 
-
-def _verified(cfg: RunConfig, record: dict, motion) -> dict:
-    """The record with ``check``: its finest motion evaluated again (exact sign(qd), 1 ms grid): both readings,
-    the largest task error, and whether it stays inside its constraint set."""
     arm, target = PaperArm.from_config(cfg), tf.paper_target(cfg)
-    t, _, integral, l2, err = evaluate(arm, motion, target)
-    inside = tf.constraints(cfg, record["set"]).holds(motion(t), motion(t, 1), slack=1e-9)
-    return {**record, "check": {"integral": integral, "l2": l2, "task_error": err, "inside": inside}}
+    checked, figure = [], {}
+    for rec in records:
+        motion = tf.motion_of(rec, arrays[tf.record_name(rec)])
+        t, _, integral, l2, err = evaluate(arm, motion, target)
+        inside = tf.constraints(cfg, rec["set"]).holds(motion(t), motion(t, 1), slack=1e-9)
+        checked.append({**rec, "check": {"integral": integral, "l2": l2, "task_error": err, "inside": bool(inside)}})
+        if rec["reading"] == "l2":
+            t, v, *_ = evaluate(arm, motion, target, dt=0.005)
+            figure.update({f"{rec['set']}/t": t, f"{rec['set']}/q": motion(t),
+                           f"{rec['set']}/tau": np.linalg.norm(v, axis=1)})
+    a = torque_floor(cfg)
+    w = tuple(cfg.metrics.torque_window)
+    sel = (a.t >= w[0] - 1e-12) & (a.t <= w[1] + 1e-9)
+    figure.update({"a-optimal/t": a.t[sel], "a-optimal/q": a.q[sel],
+                   "a-optimal/tau": np.linalg.norm(a.tau[sel], axis=1)})
+    return Floors(tf.floors_key(cfg), tuple(checked), origin, figure)
 
 
 _MEMO: dict[str, Floors] = {}
 
 
 def setting_floors(cfg: RunConfig, cache_dir: Path | None = None) -> Floors:
-    """The floors of the setting of ``cfg``: the stored study if it is this setting, else computed (and cached)."""
+    """The verified floors of the setting of ``cfg``: the stored study if it is this setting, else computed here.
+
+    Cached in memory and, with ``cache_dir``, on disk, keyed on the setting and the stored study's bytes: a
+    rebuild reads the check back instead of importing the compiled model again.
+    """
     key = tf.floors_key(cfg)
     if key in _MEMO:
         return _MEMO[key]
     study = stored_study()
-    if study is not None and study[0]["key"] == key:
-        (study, arrays), origin = study, (f"the stored study (`benchmarks/least_torque_floors.py`, "
-                                          f"{study[0]['date']}, {study[0]['cpu_seconds'] / 60:.0f} min of CPU)")
-        records = study["floors"]
-    else:
-        records, arrays = _computed(cfg, key, cache_dir)
-        origin = (f"computed for this setting on {FALLBACK_LEVELS[-1]} intervals (not the stored study of the "
-                  "paper's setting; coarser, so higher by about 1 %)")
-    motions = {tf.record_name(r): tf.motion_of(r, arrays[tf.record_name(r)]) for r in records}
-    _MEMO[key] = Floors(key, tuple(_verified(cfg, r, motions[tf.record_name(r)]) for r in records), motions, origin)
-    return _MEMO[key]
+    stored = study is not None and study[0]["key"] == key
+    digest = hashlib.sha256(key.encode() + (STUDY_FILE.read_bytes() + STUDY_MOTIONS.read_bytes() if stored else b""))
+    path = None if cache_dir is None else cache_dir / f"least-torque-{digest.hexdigest()[:20]}.npz"
+    fl = _load(path, key)
+    if fl is None:
+        if stored:
+            records, arrays = study[0]["floors"], study[1]
+            origin = (f"the stored study (`benchmarks/least_torque_floors.py`, {study[0]['date']}, "
+                      f"{study[0]['cpu_seconds'] / 60:.0f} min of CPU)")
+        else:
+            records, arrays = _computed(cfg)
+            origin = (f"computed for this setting on {FALLBACK_LEVELS[-1]} intervals (not the stored study of the "
+                      "paper's setting; coarser, so higher by about 1 %)")
+        fl = _verified(cfg, records, arrays, origin)
+        _save(path, fl)
+    _MEMO[key] = fl
+    return fl
+
+
+def _load(path: Path | None, key: str) -> Floors | None:
+    if path is None:
+        return None
+    with contextlib.suppress(OSError, ValueError, KeyError):
+        with np.load(path, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            if meta["key"] == key:
+                return Floors(key, tuple(meta["records"]), meta["origin"],
+                              {k: z[k] for k in z.files if k != "meta"})
+    return None
+
+
+def _save(path: Path | None, fl: Floors) -> None:
+    if path is None:
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp.npz")
+    np.savez(tmp, meta=json.dumps({"key": fl.key, "records": list(fl.records), "origin": fl.origin}), **fl.figure)
+    os.replace(tmp, path)
 
 
 @functools.cache
@@ -107,24 +150,11 @@ def stored_study() -> tuple[dict, dict[str, np.ndarray]] | None:
     return None
 
 
-def _computed(cfg: RunConfig, key: str, cache_dir: Path | None) -> tuple[list[dict], dict[str, np.ndarray]]:
-    name = f"least-torque-{hashlib.sha256(key.encode()).hexdigest()[:20]}.json"
-    path = None if cache_dir is None else cache_dir / name
-    if path is not None:
-        with contextlib.suppress(OSError, ValueError, KeyError):
-            data = json.loads(path.read_text())
-            if data["key"] == key:
-                return data["floors"], {k: np.array(v, float) for k, v in data["motions"].items()}
+def _computed(cfg: RunConfig) -> tuple[list[dict], dict[str, np.ndarray]]:
+    """The floors of a setting that is not the stored one, optimised on ``FALLBACK_LEVELS``."""
     fls = tf.floors(cfg, FALLBACK_LEVELS, keep=1)
     records = [tf.floor_record(fl) for fl in fls]
-    arrays = {tf.record_name(r): fl.best.motion.coefficients for r, fl in zip(records, fls, strict=True)}
-    if path is not None:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(".tmp")
-        motions = {k: v.tolist() for k, v in arrays.items()}
-        tmp.write_text(json.dumps({"key": key, "floors": records, "motions": motions}))
-        os.replace(tmp, path)
-    return records, arrays
+    return records, {tf.record_name(r): fl.best.motion.coefficients for r, fl in zip(records, fls, strict=True)}
 
 
 # --- which floor applies to a run ------------------------------------------------------------------
@@ -207,7 +237,7 @@ def floors_section(ctx: Context) -> list[Block]:
         f"come from {fl.origin}; the numbers below are the exact re-evaluation of those motions.")]
     blocks.append(_floors_table(fl, aopt))
     blocks.append(_convergence_table(fl))
-    png = ctx.figure("least_torque_motion", draw_motions, _figure_data(cfg, fl, ctx.floor(ref["run_id"])))
+    png = ctx.figure("least_torque_motion", draw_motions, fl.figure, {k: c.label for k, c in SETS.items()})
     blocks.append(Figure([png], "The least-torque perfect trackers of the L2 reading under (a) and (b) and (d): "
                                 "joint angles (solid) against the A-optimal perfect tracker's (dashed), and "
                                 f"||tau(t)|| of each against the A-optimal tracker's (black dashed) over {TW} s.",
@@ -327,51 +357,31 @@ def _meaning(dist: pd.DataFrame, fl: Floors, aopt: dict[str, float]) -> str:
 # --- the figure ----------------------------------------------------------------------------------
 
 
-def _figure_data(cfg: RunConfig, fl: Floors, aopt_tau: pd.DataFrame) -> dict:
-    """Plain arrays for ``draw_motions``: q(t) and ||tau(t)|| of the L2 floors and of the A-optimal tracker."""
-    arm, target = PaperArm.from_config(cfg), tf.paper_target(cfg)
-    out: dict = {"sets": {}}
-    for key in tf.SET_KEYS:
-        motion = fl.motion(key, "l2")
-        t, v, *_ = evaluate(arm, motion, target, dt=0.005)
-        out["sets"][key] = {"label": SET_LABEL[key], "t": t, "q": motion(t), "tau": np.linalg.norm(v, axis=1)}
-    from ..sim.floor import torque_floor  # the A-optimal tracker's motion (its torque is the cached frame)
-
-    a = torque_floor(cfg)
-    w = tuple(cfg.metrics.torque_window)
-    sel = (a.t >= w[0] - 1e-12) & (a.t <= w[1] + 1e-9)
-    tf_ = aopt_tau.index.to_numpy(float)
-    sel_tau = (tf_ >= w[0] - 1e-12) & (tf_ <= w[1] + 1e-9)
-    out["a_optimal"] = {"t": a.t[sel], "q": a.q[sel], "t_tau": tf_[sel_tau],
-                        "tau": np.linalg.norm(group(aopt_tau, "tau")[sel_tau], axis=1)}
-    return out
-
-
 SET_COLORS = {"kinematics": OKABE_ITO["sky_blue"], "elbow": OKABE_ITO["blue"], "range": OKABE_ITO["bluish_green"],
               "speed": OKABE_ITO["vermillion"]}
 
 
-def draw_motions(data: dict):
+def draw_motions(figure: dict[str, np.ndarray], labels: dict[str, str]):
     """2 x 2: q(t) of the least-torque L2 trackers (a), (b), (d) against the A-optimal one, and ||tau(t)||."""
     fig, axes = plt.subplots(2, 2, figsize=(9.6, 6.4), sharex=True)
-    a = data["a_optimal"]
+    ta, qa = figure["a-optimal/t"], figure["a-optimal/q"]
     for ax, key in zip(axes.ravel()[:3], ("kinematics", "elbow", "speed"), strict=True):
-        s = data["sets"][key]
-        for i in range(s["q"].shape[1]):
-            ax.plot(s["t"], s["q"][:, i], color=JOINT_COLORS[i], label=f"$q_{i + 1}$")
-            ax.plot(a["t"], a["q"][:, i], color=JOINT_COLORS[i], ls="--", lw=0.9)
-        ax.set_title(f"least torque (L2), {s['label']}")
+        t, q = figure[f"{key}/t"], figure[f"{key}/q"]
+        for i in range(q.shape[1]):
+            ax.plot(t, q[:, i], color=JOINT_COLORS[i], label=f"$q_{i + 1}$")
+            ax.plot(ta, qa[:, i], color=JOINT_COLORS[i], ls="--", lw=0.9)
+        ax.set_title(f"least torque (L2), {labels[key]}")
         ax.set_ylabel("q [rad]")
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="outside lower center", ncol=3,
+    handles, names = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=3,
                title="solid: the least-torque tracker; dashed: the A-optimal perfect tracker")
     ax = axes[1, 1]
-    ax.plot(a["t_tau"], a["tau"], color=FLOOR_COLOR, ls="--", lw=1.0, label="A-optimal perfect tracker")
-    for key, s in data["sets"].items():
-        ax.plot(s["t"], s["tau"], color=SET_COLORS[key], lw=1.0, label=s["label"])
+    ax.plot(ta, figure["a-optimal/tau"], color=FLOOR_COLOR, ls="--", lw=1.0, label="A-optimal perfect tracker")
+    for key, label in labels.items():
+        ax.plot(figure[f"{key}/t"], figure[f"{key}/tau"], color=SET_COLORS[key], lw=1.0, label=label)
     ax.set_title("$\\|\\tau(t)\\|$ of each tracker")
     ax.set_ylabel("$\\|\\tau\\|$ [N m]")
-    ax.set_ylim(0, 1.45 * max(float(np.max(s["tau"])) for s in [a, *data["sets"].values()]))
+    ax.set_ylim(0, 1.45 * max(float(np.max(figure[k])) for k in figure if k.endswith("/tau")))
     ax.legend(loc="upper left", ncol=2)
     for ax in axes[1]:
         ax.set_xlabel("t [s]")

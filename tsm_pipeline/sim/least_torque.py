@@ -29,16 +29,19 @@ sign (sign(0) = 0) on a fine grid. Pure functions of arrays and parameters; no I
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.interpolate import BSpline
 
-from .arm import SerialArm
 from .metrics import torque_norms
+
+if TYPE_CHECKING:  # the arm's module imports the compiled model; this one runs without it (the report's check)
+    from .arm import SerialArm
 
 READINGS = ("l2", "integral")  # the two readings of the paper's torque norm (docs/interpretation.md)
 SMOOTHING_RATE = 0.5  # delta of tanh(qd / delta) per second of knot spacing [rad/s^2]: delta -> 0 with the knots
@@ -94,7 +97,7 @@ class Motion:
 
     def __call__(self, t: np.ndarray, nu: int = 0) -> np.ndarray:
         """The nu-th time derivative of q at the times t, (K, n)."""
-        return BSpline(self.knots, self.coefficients, self.degree, extrapolate=False)(np.asarray(t, float), nu)
+        return _bspline()(self.knots, self.coefficients, self.degree, extrapolate=False)(np.asarray(t, float), nu)
 
 
 @dataclass(frozen=True)
@@ -121,6 +124,14 @@ class Tracker:
 # --- B-spline collocation ------------------------------------------------------------------------
 
 
+def _bspline():
+    """scipy's BSpline, imported where a spline is evaluated: scipy.interpolate takes 0.25 s to import, which a
+    report that reads its floors back from its cache does not need."""
+    from scipy.interpolate import BSpline
+
+    return BSpline
+
+
 def uniform_knots(window: tuple[float, float], intervals: int, degree: int) -> np.ndarray:
     """Clamped uniform knots on ``window``: ``intervals`` pieces, end knots repeated degree + 1 times."""
     inner = np.linspace(window[0], window[1], intervals + 1)
@@ -137,7 +148,7 @@ def _band(knots: np.ndarray, degree: int, x: np.ndarray) -> tuple[np.ndarray, li
     """For each x: the first of its degree + 1 nonzero basis functions, and their values and 2 derivatives."""
     nc = len(knots) - degree - 1
     first = np.clip(np.searchsorted(knots, x, side="right") - degree - 1, 0, nc - degree - 1)
-    basis = BSpline(knots, np.eye(nc), degree, extrapolate=False)
+    basis = _bspline()(knots, np.eye(nc), degree, extrapolate=False)
     cols = first[:, None] + np.arange(degree + 1)
     rows = np.arange(x.size)[:, None]
     return first, [np.nan_to_num(basis(x, nu))[rows, cols] for nu in range(3)]
@@ -347,6 +358,14 @@ class _Problem:
         return sp.vstack(parts, format="csr"), np.concatenate(rhs)
 
 
+def _kkt_solve(K: sp.spmatrix, rhs: np.ndarray) -> np.ndarray | None:
+    """K^-1 rhs by sparse LU, or None where K is singular (the caller shortens or damps the step instead)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", spla.MatrixRankWarning)
+        sol = spla.spsolve(K.tocsc(), rhs)
+    return sol if np.all(np.isfinite(sol)) else None
+
+
 def _project(prob: _Problem, x, G, g, iters: int = 40):
     """The nearest point of the task manifold inside G x < g, or None: Newton steps on h(x) = 0 of least norm
     in the metric I + 1e-4 G^T diag(1/slack^2) G (coefficients close to a bound hardly move), each shortened
@@ -357,8 +376,10 @@ def _project(prob: _Problem, x, G, g, iters: int = 40):
             return x
         slack = g - G @ x
         W = sp.identity(x.size) + 1e-4 * (G.T @ sp.diags(1.0 / slack**2) @ G)
-        K = sp.bmat([[W, B.T], [B, None]], format="csc")
-        dx = spla.spsolve(K, np.concatenate([np.zeros(x.size), -h]))[:x.size]
+        sol = _kkt_solve(sp.bmat([[W, B.T], [B, None]]), np.concatenate([np.zeros(x.size), -h]))
+        if sol is None:
+            return None
+        dx = sol[:x.size]
         Gdx = G @ dx
         out = Gdx > 0
         x = x + (min(1.0, 0.9 * float(np.min(slack[out] / Gdx[out]))) if out.any() else 1.0) * dx
@@ -391,8 +412,12 @@ def _solve(prob: _Problem, x, reading, smooth, G, g, mu, tol, max_iter):
         scale = sp.diags(np.maximum(scale, 1e-6 * scale.max()))
         while True:
             its += 1
-            K = sp.bmat([[H + damping * scale, B.T], [B, None]], format="csc")
-            sol = spla.spsolve(K, -np.concatenate([grad, h]))
+            sol = _kkt_solve(sp.bmat([[H + damping * scale, B.T], [B, None]]), -np.concatenate([grad, h]))
+            if sol is None:  # singular: damp more
+                damping = max(damping * 10.0, 1e-8)
+                if damping > 1e8:
+                    return x, its
+                continue
             dx, lam_new = sol[:x.size], sol[x.size:]
             Gdx = G @ dx
             out = Gdx > 0
@@ -418,7 +443,7 @@ def fit_motion(t: np.ndarray, q: np.ndarray, window: tuple[float, float], interv
     """The least-squares B-spline of ``q`` (K, n) sampled at ``t`` (the optimiser's initial motion)."""
     knots = uniform_knots(window, intervals, degree)
     sel = (t >= window[0] - 1e-12) & (t <= window[1] + 1e-12)
-    basis = BSpline.design_matrix(np.clip(t[sel], window[0], window[1]), knots, degree)
+    basis = _bspline().design_matrix(np.clip(t[sel], window[0], window[1]), knots, degree)
     normal = (basis.T @ basis).tocsc()
     return Motion(knots, spla.spsolve(normal, basis.T @ q[sel]).reshape(-1, q.shape[1]), degree)
 

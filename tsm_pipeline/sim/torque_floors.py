@@ -25,11 +25,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config.schemas import RunConfig, as_config
-from ..model.trajectories import desired
-from .arm import PaperArm
-from .compile import trajectory_params
-from .floor import torque_floor
 from .least_torque import READINGS, Constraints, Motion, Tracker, fit_motion, refine, uniform_knots
+
+# The arm, the path and the A-optimal tracker import the compiled model: they are imported where they are used,
+# so that the report reads the constraint sets and the stored study without numba.
 
 ELBOW_MARGIN = 0.1  # [rad]: sin q2 >= 0.1, the 2R sub-arm's manipulability X1 X2 |sin q2| at least a tenth of its best
 JOINT_LIMIT = math.radians(150.0)  # [rad]: +-150 deg, a common range of revolute joints (no link folds onto another)
@@ -81,6 +80,9 @@ def constraints(config: RunConfig | dict, key: str) -> Constraints:
 
 def paper_target(config: RunConfig | dict) -> Callable[[np.ndarray], np.ndarray]:
     """p_d(t) of the run's trajectory at many t, (K, 2) [m]."""
+    from ..model.trajectories import desired
+    from .compile import trajectory_params
+
     kind, params = trajectory_params(as_config(config))
 
     def target(t: np.ndarray) -> np.ndarray:
@@ -92,6 +94,9 @@ def paper_target(config: RunConfig | dict) -> Callable[[np.ndarray], np.ndarray]
 def starts(config: RunConfig | dict, window: tuple[float, float], dt: float = 0.01) -> dict[str, np.ndarray]:
     """Initial motions on a grid of step ``dt`` over ``window``: the A-optimal tracker, its mirror on the other
     elbow branch, and the motions that hold the last link at phi = k pi/4 on either branch where reachable."""
+    from .arm import PaperArm
+    from .floor import torque_floor
+
     cfg = as_config(config)
     arm = PaperArm.from_config(cfg)
     fl = torque_floor(cfg)
@@ -137,6 +142,8 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
     ``levels[1]``, the best of those through the remaining levels. The integral reading starts, besides,
     from the L2 reading's coarse optima. ``log`` receives a line per finished floor.
     """
+    from .arm import PaperArm
+
     cfg = as_config(config)
     window = tuple(cfg.metrics.torque_window)
     arm, target = PaperArm.from_config(cfg), paper_target(cfg)
