@@ -241,3 +241,14 @@ def test_the_stored_floors_rise_with_the_constraints_and_have_converged(stored):
         for k in tf.SET_KEYS:
             last, before = (lev[reading] for lev in stored[(k, reading)]["levels"][-1:-3:-1])
             assert abs(last - before) <= 1e-3 * before, (k, reading, last, before)
+
+
+@needs_study
+@pytest.mark.slow
+def test_the_search_reproduces_the_stored_study_on_its_coarse_levels(stored):
+    """floors() on 16 and 32 intervals for set (d), L2: the same start and the same numbers as the stored study."""
+    (fl,) = tf.floors(PAPER, (16, 32), keys=("speed",), readings=("l2",))
+    rec = stored[("speed", "l2")]
+    assert fl.start == rec["start"]
+    for tr, lev in zip(fl.levels, rec["levels"][:2], strict=True):
+        assert tr.l2 == pytest.approx(lev["l2"], rel=1e-9) and tr.integral == pytest.approx(lev["integral"], rel=1e-9)

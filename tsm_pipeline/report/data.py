@@ -210,6 +210,7 @@ class CachedSource:
         self.config = functools.lru_cache(maxsize=None)(source.config)
         self.floor = functools.lru_cache(maxsize=8)(source.floor)
         self.study_specs = getattr(source, "study_specs", dict)  # a source without stored specs has none
+        self.cache_dir = getattr(source, "cache_dir", None)  # what is kept between builds (the floors' checks)
 
     def index(self) -> pd.DataFrame:
         if self._index is None:

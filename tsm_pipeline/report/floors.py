@@ -29,7 +29,7 @@ import pandas as pd
 from ..config.schemas import RunConfig
 from ..sim import torque_floors as tf
 from ..sim.least_torque import evaluate
-from .catalog import EW, FLOOR_COLOR, JOINT_COLORS, OKABE_ITO, TOL, TRACK_TOL, TW, label_order
+from .catalog import C323, C325, EW, FLOOR_COLOR, JOINT_COLORS, OKABE_ITO, TOL, TRACK_TOL, TW, label_order
 from .data import group
 from .doc import Block, Figure, Heading, Para, Table
 from .runs import Context
@@ -225,7 +225,7 @@ def floors_section(ctx: Context) -> list[Block]:
     if ref is None:
         return [Para("No run of experiment 1 or 2 in the store: the floors of the paper's setting are not shown.")]
     cfg = ctx.source.config(ref["run_id"])
-    fl = setting_floors(cfg, ctx.fig_dir / ".cache")
+    fl = setting_floors(cfg, ctx.source.cache_dir)
     aopt = {reading: float(ref[col]) for reading, col in A_OPTIMAL.items()}
     blocks: list[Block] = [Para(
         f"The A-optimal perfect tracker (Table 1) is the torque of one exact tracker, the one with e^a = 0. A "
@@ -333,25 +333,31 @@ def _check(dist: pd.DataFrame, fl: Floors) -> str:
 
 def _meaning(dist: pd.DataFrame, fl: Floors, aopt: dict[str, float]) -> str:
     """What the gap between the A-optimal and the least-torque tracker says about the claim that A lowers the
-    torque."""
+    torque, with the objective ablation's pair (the boundary-layer law with and without A) if it is stored."""
     b, d = (fl.value(k, "l2") for k in ("elbow", "speed"))
     text = (f"**What the gap means for the paper's claim that A lowers the torque.** On q(0)'s elbow branch the "
             f"A-optimal perfect tracker needs {aopt['l2'] / b:.2f} x the least torque of an exact tracker in the "
             f"L2 reading ({aopt['l2']:.4g} against {b:.4g}), and still {aopt['l2'] / d:.2f} x it within a "
             f"+-150 deg joint range and a {tf.SPEED_LIMIT:.3g} rad/s speed limit ({d:.4g}). The objective A "
             "(2.9) holds the posture near q(0), which the arm in its vertical plane pays for in gravity torque; "
-            "the least-torque motions lift and fold the links instead. So A does not pick a low-torque "
-            "self-motion: a controller that tracks exactly with e^a = 0 needs the A-optimal tracker's torque, "
-            "and one without e^a = 0 may need less or more, depending on where its self-motion drifts (the "
-            "baselines osc and jt_pd end below the A-optimal tracker at their tuned gains, docs/interpretation.md). "
-            "The paper's claim can only mean that "
-            "A lowers the torque against its own controller without A, (3.25)-(3.26), whose torque is dominated by "
-            "chattering (Table 1), not that A makes the torque small")
+            "the least-torque motions lift and fold the links instead (the figure). So A does not select a "
+            "low-torque self-motion: an exact tracker with e^a = 0 needs the A-optimal tracker's torque, and a "
+            "controller without e^a = 0 may need less or more depending on where its self-motion drifts (osc "
+            "and jt_pd end below the A-optimal tracker at their tuned gains, docs/interpretation.md). What the "
+            "paper can claim is relative: A lowers the torque against the same law without A.")
     if len(dist):
-        text += (f": every stored run that meets the tolerance needs at least "
+        pair = {lab: dist.loc[(dist["study"] == "ablation_objective") & (dist["label"] == lab), "over_l2"]
+                for lab in (C323, f"{C325} with (3.23)")}
+        if all(len(v) for v in pair.values()):
+            w, wo = (float(v.median()) for v in pair.values())
+            text += (f" In that sense the stored runs agree: with the boundary layer (3.23) the law with A needs "
+                     f"{w:.3f} x the floor of its set and the law without A {wo:.3f} x (objective ablation, "
+                     "median over its X_hat errors), a difference of "
+                     f"{abs(w - wo) / wo:.1%} against the {1 - 1 / (aopt['l2'] / d):.0%} that the posture could save.")
+        text += (f" Every stored run that meets the tolerance needs at least "
                  f"{min(dist['over_l2'].min(), dist['over_integral'].min()):.2f} x the least-torque floor of its "
-                 "constraint set")
-    return text + "."
+                 "constraint set.")
+    return text
 
 
 # --- the figure ----------------------------------------------------------------------------------
@@ -394,7 +400,7 @@ def draw_motions(figure: dict[str, np.ndarray], labels: dict[str, str]):
 def table1_distance(ctx: Context, run: pd.Series) -> dict:
     """Table 1's least-torque columns of one run: its applicable set and both readings over that floor."""
     cfg = ctx.source.config(run["run_id"])
-    fl = setting_floors(cfg, ctx.fig_dir / ".cache")
+    fl = setting_floors(cfg, ctx.source.cache_dir)
     key = applicable_set(ctx, run["run_id"], cfg)
     return {"least_set": SET_LETTER[key],
             **{f"over_least_{READING_NAMES[r]}": float(run[col]) / fl.value(key, r)
@@ -407,7 +413,7 @@ def least_torque_sentence(ctx: Context, below: list[dict]) -> str:
     ref = reference_run(ctx)
     if ref is None:
         return ""
-    fl = setting_floors(ctx.source.config(ref["run_id"]), ctx.fig_dir / ".cache")
+    fl = setting_floors(ctx.source.config(ref["run_id"]), ctx.source.cache_dir)
     least = fl.value("kinematics", "integral")
     under = [f"{r['controller']} {r['paper']:g}" for r in below if r["paper"] < least]
     over = [f"{r['controller']} {r['paper']:g}" for r in below if r["paper"] >= least]
