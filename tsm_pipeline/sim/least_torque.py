@@ -111,7 +111,7 @@ class Tracker:
     l2: float  # (1/2) sqrt(int ||v||^2 dt) [N m s^1/2]
     smoothed: float  # the minimised reading with the last smoothing of sign(qd)
     task_error: float  # max ||f_e(q(t)) - p_d(t)|| on the evaluation grid [m]
-    iterations: int  # Gauss-Newton steps over the whole continuation
+    iterations: int  # KKT solves (Newton steps, rejected ones included) over the whole continuation
     t: np.ndarray = field(repr=False)  # the evaluation grid [s]
     tau: np.ndarray = field(repr=False)  # v on it (K, n) [N m]
 
@@ -154,7 +154,7 @@ def _band(knots: np.ndarray, degree: int, x: np.ndarray) -> tuple[np.ndarray, li
     return first, [np.nan_to_num(basis(x, nu))[rows, cols] for nu in range(3)]
 
 
-def _scatter(first: np.ndarray, blocks: np.ndarray, n: int, nc: int, rows_per_point: int | None = None):
+def _scatter(first: np.ndarray, blocks: np.ndarray, n: int, nc: int) -> sp.csr_matrix:
     """Sparse matrix from per-point blocks on the point's degree + 1 coefficients.
 
     ``blocks`` (P, kk, r, n): rows p r + a, columns (first_p + j) n + b (a Jacobian of per-point vectors);
@@ -180,9 +180,9 @@ def _scatter(first: np.ndarray, blocks: np.ndarray, n: int, nc: int, rows_per_po
 _H1, _H2 = 1e-6, 1e-4  # finite-difference steps of first and second derivatives in q [rad] and qd [rad/s]
 
 
-def _torque_model(arm: SerialArm, z: np.ndarray, smooth: float, rho_of=None):
-    """v(z) at the points z = (q, qd, qdd) (P, 3n), its Jacobian T = dv/dz (P, n, 3n), and, with ``rho_of``
-    (v -> per-point weights rho (P, n)), the Hessian of rho . v(z) (P, 3n, 3n) at fixed rho.
+def _torque_model(arm: SerialArm, z: np.ndarray, smooth: float, rho_of: Callable[[np.ndarray], np.ndarray]):
+    """v(z) at the points z = (q, qd, qdd) (P, 3n), its Jacobian T = dv/dz (P, n, 3n), and the Hessian of
+    rho . v(z) (P, 3n, 3n) at the fixed weights rho = ``rho_of(v)`` (P, n).
 
     Central differences in q and qd; v is affine in qdd (M(q) qdd), so steps in qdd are exact. The second
     derivatives skip the pairs that vanish (qdd with qdd, qd with qdd: M does not depend on qd).
@@ -200,19 +200,18 @@ def _torque_model(arm: SerialArm, z: np.ndarray, smooth: float, rho_of=None):
         e[i] = 1.0
         pert.append(e)
     pairs = []
-    if rho_of is not None:
-        h2 = np.r_[np.full(2 * n, _H2), np.ones(n)]
-        block = np.arange(n3) // n  # 0: q, 1: qd, 2: qdd
-        for i in range(n3):
-            for j in range(i, n3):
-                if block[i] == 2 and block[j] >= 1 or (block[i] == 1 and block[j] == 2):
-                    continue
-                pairs.append((i, j))
-                for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)) if i != j else ((1, 0), (-1, 0)):
-                    e = np.zeros(n3)
-                    e[i] += si * h2[i]
-                    e[j] += sj * h2[j]
-                    pert.append(e)
+    h2 = np.r_[np.full(2 * n, _H2), np.ones(n)]
+    block = np.arange(n3) // n  # 0: q, 1: qd, 2: qdd
+    for i in range(n3):
+        for j in range(i, n3):
+            if block[j] == 2 and block[i] >= 1:  # qd-qdd and qdd-qdd: zero
+                continue
+            pairs.append((i, j))
+            for si, sj in ((1, 1), (1, -1), (-1, 1), (-1, -1)) if i != j else ((1, 0), (-1, 0)):
+                e = np.zeros(n3)
+                e[i] += si * h2[i]
+                e[j] += sj * h2[j]
+                pert.append(e)
     pert = np.array(pert)
     zz = (z[None, :, :] + pert[:, None, :]).reshape(-1, n3)
     v = arm.torque(zz[:, :n], zz[:, n:2 * n], zz[:, 2 * n:], smooth).reshape(len(pert), P, n)
@@ -222,8 +221,6 @@ def _torque_model(arm: SerialArm, z: np.ndarray, smooth: float, rho_of=None):
         T[:, :, i] = (v[1 + 2 * i] - v[2 + 2 * i]) / (2 * _H1)
     for i in range(2 * n, n3):
         T[:, :, i] = v[1 + 4 * n + (i - 2 * n)] - v0
-    if rho_of is None:
-        return v0, T, None
     rho = rho_of(v0)
     f = np.einsum("kpa,pa->kp", v, rho)
     R = np.zeros((P, n3, n3))
@@ -253,10 +250,9 @@ class _Problem:
         nodes, weights = np.polynomial.legendre.leggauss(self.gauss)
         left, right = kn[k:-k - 1], kn[k + 1:-k]
         half = 0.5 * (right - left)
-        x = (0.5 * (left + right))[:, None] + half[:, None] * nodes[None, :]
-        object.__setattr__(self, "x", x.ravel())
-        object.__setattr__(self, "w", (half[:, None] * weights[None, :]).ravel())
-        object.__setattr__(self, "cost_band", _band(kn, k, self.x))
+        quad = (0.5 * (left + right))[:, None] + half[:, None] * nodes[None, :]  # the quadrature points
+        object.__setattr__(self, "w", (half[:, None] * weights[None, :]).ravel())  # and their weights
+        object.__setattr__(self, "cost_band", _band(kn, k, quad.ravel()))
         s = greville(kn, k)
         object.__setattr__(self, "s", s)
         object.__setattr__(self, "p_d", np.asarray(self.target(s), float))

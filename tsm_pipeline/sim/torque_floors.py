@@ -7,8 +7,8 @@ For the paper's planar 3R (``arm.PaperArm``) on the run's torque window (``metri
     (c) range        and every joint within +-JOINT_LIMIT
     (d) speed        and every joint speed within +-SPEED_LIMIT
 
-Each set contains the next, so the floors rise from (a) to (d), and a motion that respects a set is bounded
-by its floor and by those of the sets before it. The problem is not convex: ``floors`` starts the optimiser
+Each set adds a constraint to the one before, so the sets shrink and the floors rise from (a) to (d); a motion
+that respects a set is bounded by its floor and by those of the sets before it. The problem is not convex: ``floors`` starts the optimiser
 from several motions (``starts``) on a coarse knot grid, keeps the best, and refines it
 (``least_torque.refine``). The numbers are the least torque found, not a proof that none is lower
 (docs/interpretation.md, "Torque floors").
@@ -128,6 +128,7 @@ class Floor:
 
 
 def _admissible(q: np.ndarray, t: np.ndarray, cons: Constraints) -> bool:
+    """Whether a start sampled at t respects the speed limits with 5 % to spare (the bounds on q are clipped)."""
     if cons.qd_max is None:
         return True
     return bool(np.all(np.abs(np.gradient(q, t, axis=0)) < 0.95 * np.asarray(cons.qd_max)))
