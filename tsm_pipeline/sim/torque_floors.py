@@ -8,9 +8,9 @@ For the paper's planar 3R (``arm.PaperArm``) on the run's torque window (``metri
     (d) speed        and every joint speed within +-SPEED_LIMIT
 
 Each set adds a constraint to the one before, so the sets shrink and the floors rise from (a) to (d); a motion
-that respects a set is bounded by its floor and by those of the sets before it. The problem is not convex: ``floors`` starts the optimiser
-from several motions (``starts``) on a coarse knot grid, keeps the best, and refines it
-(``least_torque.refine``). The numbers are the least torque found, not a proof that none is lower
+that respects a set is bounded by its floor and by those of the sets before it. The problem is not convex:
+``floors`` starts the optimiser from several motions (``starts``) on a coarse knot grid, keeps the best, and
+refines it (``least_torque.refine``). The numbers are the least torque found, not a proof that none is lower
 (docs/interpretation.md, "Torque floors").
 """
 
