@@ -30,7 +30,7 @@ from ..config.schemas import RunConfig
 from ..sim import torque_floors as tf
 from ..sim.least_torque import evaluate
 from .catalog import C323, C325, EW, FLOOR_COLOR, JOINT_COLORS, OKABE_ITO, TOL, TRACK_TOL, TW, label_order
-from .data import group
+from .data import SeriesNotStored, group
 from .doc import Block, Figure, Heading, Para, Table
 from .runs import Context
 
@@ -173,8 +173,11 @@ def same_setting(runs: pd.DataFrame, ref: pd.Series) -> pd.Series:
 
 def applicable_set(ctx: Context, run_id: str, cfg: RunConfig) -> str:
     """The tightest constraint set (``torque_floors.SET_KEYS``, nested) that the run's motion respects over its
-    torque window (on the recording grid)."""
-    ts = ctx.ts(run_id, ("q", "qd"))
+    torque window (on the recording grid); (a), which bounds every exact tracker, if its motion is not stored."""
+    try:
+        ts = ctx.ts(run_id, ("q", "qd"))
+    except SeriesNotStored:  # a metrics-only run (recording: series: none)
+        return tf.SET_KEYS[0]
     t = ts.index.to_numpy(float)
     w = tuple(cfg.metrics.torque_window)
     sel = (t >= w[0] - 1e-12) & (t <= w[1] + 1e-9)
@@ -306,7 +309,8 @@ def _distance_table(dist: pd.DataFrame) -> Table:
             "least integral / its floor", "median L2 / its floor"]
     return Table(cols, rows, f"Every controller's distance to the least-torque floor: the runs of the paper's setting "
                  f"with max |e^e| <= {TOL} m over their error window ({EW} s by default), each against the floor of "
-                 "the tightest constraint set its motion respects over the torque window (< 1 would be below it).",
+                 "the tightest constraint set its motion respects over the torque window ((a) if its motion is not "
+                 "stored; < 1 would be below it).",
                  key="least_torque_distance")
 
 
