@@ -113,7 +113,8 @@ def setting_floors(cfg: RunConfig, cache_dir: Path | None = None) -> Floors:
         else:
             records, arrays = _computed(cfg)
             origin = (f"computed for this setting on {FALLBACK_LEVELS[-1]} intervals (not the stored study of the "
-                      "paper's setting; coarser, so higher by about 1 %)")
+                      "paper's setting; coarser: 1-3 % higher, and missing p_d by up to a few mm between its "
+                      "collocation points, 78 s of CPU once, then cached)")
         fl = _verified(cfg, records, arrays, origin)
         _save(path, fl)
     _MEMO[key] = fl
@@ -318,7 +319,7 @@ def _check(dist: pd.DataFrame, fl: Floors) -> str:
     if not len(dist):
         return "**Check.** No stored run of this setting meets the tolerance: none can be checked against the floors."
     below = dist[(dist["over_l2"] < 1.0) | (dist["over_integral"] < 1.0)]
-    bad = [r for r in fl.records if not r["check"]["inside"] or r["check"]["task_error"] > 1e-4]
+    bad = [r for r in fl.records if not r["check"]["inside"] or r["check"]["task_error"] > TRACK_TOL]
     text = (f"**Check.** {len(dist)} stored runs of this setting meet the tolerance; "
             + ("none lies below the floor of its constraint set in either reading (the closest is "
                f"{min(dist['over_l2'].min(), dist['over_integral'].min()):.3f} x its floor)." if not len(below) else
@@ -329,9 +330,10 @@ def _check(dist: pd.DataFrame, fl: Floors) -> str:
                  "few knots): these floors are not lower bounds. (A run that tracks within the tolerance over "
                  f"{EW} s but not over the whole torque window could also lie below; see docs/interpretation.md.)"))
     if bad:
-        text += (" **Some stored optimal motions fail their own check** (they leave their set or miss p_d by more "
-                 "than 0.1 mm): " + ", ".join(f"{SET_LETTER[r['set']]} {READING_NAMES[r['reading']]}" for r in bad)
-                 + "; run `benchmarks/least_torque_floors.py` again.")
+        text += (" **Some optimal motions fail their own check** (they leave their set, or miss p_d by more than "
+                 f"the runs' tolerance {TOL} m): "
+                 + ", ".join(f"{SET_LETTER[r['set']]} {READING_NAMES[r['reading']]}" for r in bad)
+                 + ". Their floors need more knots (`benchmarks/least_torque_floors.py` for the paper's setting).")
     return text
 
 
