@@ -227,6 +227,8 @@ def test_a_run_below_its_floor_is_reported_as_an_unconverged_optimiser():
     text = floors._check(dist, fl)
     assert "The optimiser has not converged" in text and "`abcdef`" in text
     assert "none lies below" in floors._check(dist.assign(over_l2=1.2, over_integral=1.1), fl)
+    records = (*fl.records[:-1], {**fl.records[-1], "check": {"integral": 1e3, "inside": False, "task_error": 0.0}})
+    assert "fail their own check" in floors._check(dist, floors.Floors("k", records, "a test", {}))
 
 
 def test_claims_have_a_verdict_and_a_number(built):
