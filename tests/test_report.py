@@ -221,7 +221,7 @@ def test_a_run_below_its_floor_is_reported_as_an_unconverged_optimiser():
     """The check itself: a floor above a tracking run's torque must be called out, with the run."""
     fl = floors.Floors("k", tuple({"set": key, "reading": r, "check": {r: 1e3, "inside": True, "task_error": 0.0}}
                                   for key in ("kinematics", "elbow", "range", "speed") for r in ("l2", "integral")),
-                       {}, "a test")
+                       "a test", {})
     dist = pd.DataFrame([{"study": "exp2", "label": "(4.5)", "case": "eq4.5", "run_id": "abcdef", "set": "speed",
                           "l2": 169.0, "integral": 470.0, "over_l2": 0.169, "over_integral": 0.47}])
     text = floors._check(dist, fl)
