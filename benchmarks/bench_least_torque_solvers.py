@@ -27,7 +27,7 @@ WINDOW, N, DELTA = (1.0, 2.5), 12, 0.0625
 
 
 def main() -> None:
-    cfg = {"metrics": {"torque_window": list(WINDOW)}}
+    cfg = {"evaluation": {"torque_window": list(WINDOW)}}
     arm, target, cons = PaperArm.from_config(cfg), tf.paper_target(cfg), tf.constraints(cfg, "elbow")
     q = tf.starts(cfg, WINDOW)["A-optimal"]
     start = lt.fit_motion(np.linspace(*WINDOW, q.shape[0]), q, WINDOW, N, 5)

@@ -161,7 +161,7 @@ def test_holding_the_last_link_level_needs_the_issues_torque(phi_zero):
 def test_the_optimiser_beats_both_exact_trackers_on_a_short_window():
     """Over [1, 2.5] s on q(0)'s branch: the optimum tracks between its collocation points, its torque is the
     model's, and it needs less than the A-optimal and the phi = 0 trackers on the same window."""
-    cfg = {"metrics": {"torque_window": [1.0, 2.5]}}
+    cfg = {"evaluation": {"torque_window": [1.0, 2.5]}}
     arm, target, cons = PaperArm.from_config(cfg), tf.paper_target(cfg), tf.constraints(cfg, "elbow")
     window = (1.0, 2.5)
     start = tf.starts(cfg, window)["A-optimal"]

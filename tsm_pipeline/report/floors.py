@@ -43,7 +43,7 @@ A_OPTIMAL = {"integral": "metrics.floor_torque_norm_integral", "l2": "metrics.fl
 SETS = {c.key: c for c in tf.CONSTRAINT_SETS}
 SET_LETTER = {c.key: c.label.split(")")[0] + ")" for c in tf.CONSTRAINT_SETS}
 # The index columns the floors depend on (``torque_floors.floors_key``): runs that agree on them share the floors.
-SETTING_PREFIXES = ("robot.", "uncertainty.friction.", "trajectory.", "metrics.torque_window")
+SETTING_PREFIXES = ("robot.", "uncertainty.friction.", "trajectory.", "evaluation.torque_window")
 
 
 @dataclass(frozen=True)
@@ -81,7 +81,7 @@ def _verified(cfg: RunConfig, records: list[dict], arrays: dict[str, np.ndarray]
             figure.update({f"{rec['set']}/t": t, f"{rec['set']}/q": motion(t),
                            f"{rec['set']}/tau": np.linalg.norm(v, axis=1)})
     a = torque_floor(cfg)
-    w = tuple(cfg.metrics.torque_window)
+    w = tuple(cfg.evaluation.torque_window)
     sel = (a.t >= w[0] - 1e-12) & (a.t <= w[1] + 1e-9)
     figure.update({"a-optimal/t": a.t[sel], "a-optimal/q": a.q[sel],
                    "a-optimal/tau": np.linalg.norm(a.tau[sel], axis=1)})
@@ -180,7 +180,7 @@ def applicable_set(ctx: Context, run_id: str, cfg: RunConfig) -> str:
     except SeriesNotStored:  # a metrics-only run (recording: series: none)
         return tf.SET_KEYS[0]
     t = ts.index.to_numpy(float)
-    w = tuple(cfg.metrics.torque_window)
+    w = tuple(cfg.evaluation.torque_window)
     sel = (t >= w[0] - 1e-12) & (t <= w[1] + 1e-9)
     q, qd = group(ts, "q")[sel], group(ts, "qd")[sel]
     best = tf.SET_KEYS[0]

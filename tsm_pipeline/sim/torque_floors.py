@@ -1,6 +1,6 @@
 """The least-torque floors of a run's arm and path: ``least_torque`` under four nested constraint sets.
 
-For the paper's planar 3R (``arm.PaperArm``) on the run's torque window (``metrics.torque_window``):
+For the paper's planar 3R (``arm.PaperArm``) on the run's torque window (``evaluation.torque_window``):
 
     (a) kinematics   f_e(q(t), X) = p_d(t) only
     (b) elbow        and the elbow branch of q(0): sign(q2(0)) q2(t) >= ELBOW_MARGIN
@@ -146,7 +146,7 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
     from .arm import PaperArm
 
     cfg = as_config(config)
-    window = tuple(cfg.metrics.torque_window)
+    window = tuple(cfg.evaluation.torque_window)
     arm, target = PaperArm.from_config(cfg), paper_target(cfg)
     t = np.linspace(window[0], window[1], int(round((window[1] - window[0]) / 0.01)) + 1)
     initial = {name: fit_motion(t, q, window, levels[0], DEGREE) for name, q in starts(cfg, window).items()}
@@ -184,7 +184,7 @@ def floors_key(config: RunConfig | dict) -> str:
     """What the least-torque floors depend on: the true robot, friction and q(0), the path, the torque window,
     and the constraint sets' constants (a cache key)."""
     d = as_config(config).model_dump(mode="json")
-    return json.dumps([d["robot"], d["uncertainty"]["friction"], d["trajectory"], d["metrics"]["torque_window"],
+    return json.dumps([d["robot"], d["uncertainty"]["friction"], d["trajectory"], d["evaluation"]["torque_window"],
                        [ELBOW_MARGIN, JOINT_LIMIT, SPEED_LIMIT, DEGREE]], sort_keys=True)
 
 
