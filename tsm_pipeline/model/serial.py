@@ -1,0 +1,401 @@
+"""Generic compiled core of a serial chain of n revolute joints: kinematics, RNEA, CRBA, forward dynamics.
+
+The chain's constants and workspace are the records of ``model.chain`` (``Chain``, ``ChainData``).
+Everything is computed in the base frame, with spatial vectors about the base origin O
+(``model.spatial``: angular part first). Joint i turns about the line through p_i along z_i, so its
+motion axis is S_i = (z_i, p_i x z_i), and (Featherstone, *Rigid Body Dynamics Algorithms*, 2008):
+
+- velocity and acceleration of link i (RNEA forward pass), V_0 = 0, A_0 = (0, -g):
+      V_i = V_(i-1) + S_i qd_i,   A_i = A_(i-1) + S_i qdd_i + (V_i x S_i) qd_i;
+- link i's force and the joint torque (backward pass):
+      F_i = I_i A_i + V_i x* (I_i V_i),   tau_i = S_i . sum_(k >= i) F_k,
+  which is Eq. (2.1)'s M(q) qdd + C(q, qd) qd + G(q) (G at qd = qdd = 0, C qd + G at qdd = 0);
+- M by the composite-rigid-body algorithm: M_ij = S_i . (sum_(k >= j) I_k) S_j for i <= j.
+
+Each link's inertia about O is computed once per posture (``link_inertias``), so the composite
+inertias are plain sums and every pass is 3-vector arithmetic: no 6x6 matrix is formed. The
+end-effector Jacobian is the base-aligned frame Jacobian (Pinocchio's LOCAL_WORLD_ALIGNED): column k
+is (z_k x (p_e - p_k); z_k), linear rows first. A planar arm is the case of z axes (``chain.planar_chain``).
+
+Kernels (``kernel``: inlined into their caller) take the records and write into ``ChainData``; the
+entries (``entry``: called from Python) and the allocating functions at the end wrap them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .chain import Chain, chain_data, friction_coefficients
+from .jit import entry, kernel, leaf
+from .spatial import (
+    IDENTITY,
+    NO_INERTIA,
+    ZERO,
+    add,
+    add_inertia,
+    axpy,
+    body_inertia,
+    cross,
+    dot,
+    inertia10,
+    inertia_times,
+    mat3,
+    mat33,
+    mat_mul,
+    mat_vec,
+    put3,
+    put_mat3,
+    rotate_about,
+    rotate_sym,
+    row3,
+    sub,
+    vec3,
+)
+
+# ---------------------------------------------------------------------------------------------
+# Kinematics.
+
+
+@kernel
+def forward_kinematics(chain, data, q):
+    """Every joint frame (data.R, data.p), axis z and s = p x z, and the end-effector frame at q.
+
+    base_T_i = base_T_(i-1) * placement_i * Rot(axis_i, q_i); the axis is fixed by its own rotation,
+    so z_i = R_(i-1) joint_R_i axis_i.
+    """
+    R, p = IDENTITY, ZERO
+    for i in range(chain.n):
+        B = mat_mul(R, mat3(chain.joint_R, i))
+        p = add(p, mat_vec(R, row3(chain.joint_p, i)))
+        a = row3(chain.axis, i)
+        z = mat_vec(B, a)
+        R = rotate_about(B, z, a, math.cos(q[i]), math.sin(q[i]))
+        put_mat3(data.R, i, R)
+        put3(data.p, i, p)
+        put3(data.z, i, z)
+        put3(data.s, i, cross(p, z))
+    E = mat_mul(R, mat33(chain.ee_R))
+    pe = add(p, mat_vec(R, vec3(chain.ee_p)))
+    for r in range(3):
+        data.ee_p[r] = pe[r]
+        for c in range(3):
+            data.ee_R[r, c] = E[3 * r + c]
+
+
+@kernel
+def link_inertias(chain, data):
+    """Each link's centre of mass c_i and spatial inertia about the base origin (data.Io), after forward_kinematics."""
+    for i in range(chain.n):
+        R = mat3(data.R, i)
+        c = add(row3(data.p, i), mat_vec(R, row3(chain.com, i)))
+        Ic = chain.inertia
+        S = rotate_sym(R, (Ic[i, 0, 0], Ic[i, 1, 1], Ic[i, 2, 2], Ic[i, 0, 1], Ic[i, 0, 2], Ic[i, 1, 2]))
+        put3(data.c, i, c)
+        I = body_inertia(chain.mass[i], c, S)
+        for k in range(10):
+            data.Io[i, k] = I[k]
+
+
+@kernel
+def frame_jacobian(chain, data):
+    """data.J: the end-effector's base-aligned frame Jacobian (6, n), linear rows first, after forward_kinematics.
+
+    Column k is (z_k x (p_e - p_k); z_k), so J qd = (velocity of the end-effector point; angular velocity).
+    """
+    pe = vec3(data.ee_p)
+    for k in range(chain.n):
+        z = row3(data.z, k)
+        v = cross(z, sub(pe, row3(data.p, k)))
+        for r in range(3):
+            data.J[r, k] = v[r]
+            data.J[3 + r, k] = z[r]
+
+
+@kernel
+def frame_bias_acceleration(chain, data, qd):
+    """data.a_ee = J-dot qd: the end-effector's classical acceleration at qdd = 0 (linear; angular).
+
+    After forward_kinematics. The spatial acceleration A = sum_i (V_i x S_i) qd_i of the RNEA's forward
+    pass without gravity gives the acceleration of the end-effector point p_e as
+    a_O + alpha x p_e + omega x v_e, with v_e = v_O + omega x p_e (Pinocchio's classical acceleration).
+    """
+    w, v, al, a = ZERO, ZERO, ZERO, ZERO
+    for i in range(chain.n):
+        z, s = row3(data.z, i), row3(data.s, i)
+        w = axpy(w, qd[i], z)
+        v = axpy(v, qd[i], s)
+        al = axpy(al, qd[i], cross(w, z))
+        a = axpy(a, qd[i], add(cross(w, s), cross(v, z)))
+    pe = vec3(data.ee_p)
+    lin = add(add(a, cross(al, pe)), cross(w, add(v, cross(w, pe))))
+    for r in range(3):
+        data.a_ee[r] = lin[r]
+        data.a_ee[3 + r] = al[r]
+
+
+@kernel
+def kinematic_hessian(chain, data):
+    """data.dJ[:, k, l] = d J[:, k] / d q_l, after frame_jacobian.
+
+    dz_k/dq_l = z_l x z_k for l < k and 0 otherwise, and d p_e/dq_l = z_l x (p_e - p_l), so the linear
+    rows are z_min(k,l) x J_lin[:, max(k, l)] and the angular rows z_l x z_k for l < k, else 0.
+    """
+    n = chain.n
+    for k in range(n):
+        for l in range(n):
+            lo, hi = min(k, l), max(k, l)
+            zl = row3(data.z, lo)
+            lin = cross(zl, (data.J[0, hi], data.J[1, hi], data.J[2, hi]))
+            ang = cross(zl, row3(data.z, k)) if l < k else ZERO
+            for r in range(3):
+                data.dJ[r, k, l] = lin[r]
+                data.dJ[3 + r, k, l] = ang[r]
+
+
+# ---------------------------------------------------------------------------------------------
+# Dynamics, Eq. (2.1).
+
+
+@kernel
+def rnea(chain, data, qd, qdd, gravity):
+    """data.tau = M(q) qdd + C(q, qd) qd + gravity * G(q) by recursive Newton-Euler (module docstring), Eq. (2.1).
+
+    After forward_kinematics and link_inertias at q; ``gravity`` scales the gravity field (1.0 or 0.0).
+    """
+    n = chain.n
+    g = chain.gravity
+    w, v, al = ZERO, ZERO, ZERO
+    a = (-gravity * g[0], -gravity * g[1], -gravity * g[2])
+    for i in range(n):
+        z, s = row3(data.z, i), row3(data.s, i)
+        w = axpy(w, qd[i], z)
+        v = axpy(v, qd[i], s)
+        al = axpy(axpy(al, qdd[i], z), qd[i], cross(w, z))
+        a = axpy(axpy(a, qdd[i], s), qd[i], add(cross(w, s), cross(v, z)))
+        I = inertia10(data.Io, i)
+        hn, hf = inertia_times(I, w, v)  # momentum
+        fn, ff = inertia_times(I, al, a)
+        fn = add(fn, add(cross(w, hn), cross(v, hf)))
+        ff = add(ff, cross(w, hf))
+        for r in range(3):
+            data.f[i, r] = fn[r]
+            data.f[i, 3 + r] = ff[r]
+    Fn, Ff = ZERO, ZERO
+    for i in range(n - 1, -1, -1):
+        Fn = add(Fn, (data.f[i, 0], data.f[i, 1], data.f[i, 2]))
+        Ff = add(Ff, (data.f[i, 3], data.f[i, 4], data.f[i, 5]))
+        data.tau[i] = dot(row3(data.z, i), Fn) + dot(row3(data.s, i), Ff)
+
+
+@kernel
+def crba(chain, data):
+    """data.M = M(q) of Eq. (2.1) by the composite-rigid-body algorithm (module docstring), after link_inertias."""
+    Ic = NO_INERTIA
+    for j in range(chain.n - 1, -1, -1):
+        Ic = add_inertia(Ic, inertia10(data.Io, j))
+        Fn, Ff = inertia_times(Ic, row3(data.z, j), row3(data.s, j))
+        for i in range(j + 1):
+            m = dot(row3(data.z, i), Fn) + dot(row3(data.s, i), Ff)
+            data.M[i, j] = m
+            data.M[j, i] = m
+
+
+@kernel
+def cholesky(A, L, n):
+    """L L^T = A for a symmetric positive definite A (n, n): L in the lower triangle of L (L may be A)."""
+    for j in range(n):
+        d = A[j, j]
+        for k in range(j):
+            d -= L[j, k] * L[j, k]
+        d = math.sqrt(d)
+        L[j, j] = d
+        for i in range(j + 1, n):
+            x = A[i, j]
+            for k in range(j):
+                x -= L[i, k] * L[j, k]
+            L[i, j] = x / d
+
+
+@kernel
+def cholesky_solve(L, b, n):
+    """b <- (L L^T)^-1 b in place, L the lower Cholesky factor."""
+    for i in range(n):
+        x = b[i]
+        for k in range(i):
+            x -= L[i, k] * b[k]
+        b[i] = x / L[i, i]
+    for i in range(n - 1, -1, -1):
+        x = b[i]
+        for k in range(i + 1, n):
+            x -= L[k, i] * b[k]
+        b[i] = x / L[i, i]
+
+
+@leaf
+def _sign(x):
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+@kernel
+def friction(q, qd, params, out):
+    """D_i = d0_i (q_i - q_i(0)) + d1_i qd_i + (d2_i + d3_i exp(-d4_i ||qd||^2)) sign(qd_i), Eq. (2.3).
+
+    ``params`` = (d, q_init): d (5, n) the constants per joint (``chain.friction_coefficients``), q_init
+    q(0). sign(0) = 0 (docs/interpretation.md). With one set of constants it is ``dynamics.friction_terms``.
+    """
+    d, q_init = params
+    nrm = 0.0
+    for i in range(q.shape[0]):
+        nrm += qd[i] * qd[i]
+    d4, ex = 0.0, 1.0
+    for i in range(q.shape[0]):
+        if d[4, i] != d4:  # one exp while the joints share d4
+            d4, ex = d[4, i], math.exp(-d[4, i] * nrm)
+        out[i] = d[0, i] * (q[i] - q_init[i]) + d[1, i] * qd[i] + (d[2, i] + d[3, i] * ex) * _sign(qd[i])
+
+
+@kernel
+def forward_dynamics(chain, data, q, qd, tau, fric, params, qdd):
+    """qdd = M^-1 (tau - C qd - G - D) at (q, qd) under the torque tau, Eq. (2.1), into ``qdd``.
+
+    D = fric(q, qd, params, out) is the friction callback (``friction`` for Eq. (2.3)). CRBA for M,
+    RNEA at qdd = 0 for C qd + G, a Cholesky solve; data.M and data.L hold M and its factor.
+    """
+    n = chain.n
+    forward_kinematics(chain, data, q)
+    link_inertias(chain, data)
+    crba(chain, data)
+    rnea(chain, data, qd, data.zero, 1.0)
+    fric(q, qd, params, data.D)
+    for i in range(n):
+        qdd[i] = tau[i] - data.tau[i] - data.D[i]
+    cholesky(data.M, data.L, n)
+    cholesky_solve(data.L, qdd, n)
+
+
+@kernel
+def rk4_step(chain, data, q, qd, tau, h, fric, params):
+    """One classical RK4 step of the plant (2.1) under a constant torque tau (zero-order hold); q, qd in place.
+
+    Stage i evaluates forward_dynamics at (q + c_i h u_(i-1), u_i), u_0 = qd, u_i = qd + c_i h k_(i-1),
+    c = (0, 1/2, 1/2, 1), as ``dynamics.rk4_step``; the stages live in data.k, data.u and data.qs.
+    """
+    n = chain.n
+    for st in range(4):
+        c = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
+        for i in range(n):
+            if st == 0:
+                data.qs[i], data.u[0, i] = q[i], qd[i]
+            else:
+                data.qs[i] = q[i] + c * data.u[st - 1, i]
+                data.u[st, i] = qd[i] + c * data.k[st - 1, i]
+        forward_dynamics(chain, data, data.qs, data.u[st], tau, fric, params, data.k[st])
+    w = h / 6.0
+    for i in range(n):
+        q[i] += w * (data.u[0, i] + 2.0 * data.u[1, i] + 2.0 * data.u[2, i] + data.u[3, i])
+        qd[i] += w * (data.k[0, i] + 2.0 * data.k[1, i] + 2.0 * data.k[2, i] + data.k[3, i])
+
+
+# ---------------------------------------------------------------------------------------------
+# Entries: compiled functions that Python calls (results in the ChainData record).
+
+
+@entry
+def kinematics_into(chain, data, q, qd):
+    """Frames, data.J, data.a_ee = J-dot qd and data.dJ = dJ/dq of the end-effector at (q, qd)."""
+    forward_kinematics(chain, data, q)
+    frame_jacobian(chain, data)
+    frame_bias_acceleration(chain, data, qd)
+    kinematic_hessian(chain, data)
+
+
+@entry
+def rnea_into(chain, data, q, qd, qdd, gravity):
+    """data.tau = M qdd + C qd + gravity * G at (q, qd, qdd), Eq. (2.1)."""
+    forward_kinematics(chain, data, q)
+    link_inertias(chain, data)
+    rnea(chain, data, qd, qdd, gravity)
+
+
+@entry
+def crba_into(chain, data, q):
+    """data.M = M(q) and data.L its Cholesky factor."""
+    forward_kinematics(chain, data, q)
+    link_inertias(chain, data)
+    crba(chain, data)
+    cholesky(data.M, data.L, chain.n)
+
+
+@entry
+def forward_dynamics_into(chain, data, q, qd, tau, d, q_init, qdd):
+    """qdd of Eq. (2.1) with the friction (2.3) of constants d (5, n) and q(0) = q_init."""
+    forward_dynamics(chain, data, q, qd, tau, friction, (d, q_init), qdd)
+
+
+@entry
+def rk4_step_into(chain, data, q, qd, tau, d, q_init, h):
+    """One RK4 step of (2.1) with the friction (2.3) of constants d (5, n); q, qd updated in place."""
+    rk4_step(chain, data, q, qd, tau, h, friction, (d, q_init))
+
+
+# ---------------------------------------------------------------------------------------------
+# Allocating API: what users and tests call.
+
+
+def _state(chain: Chain, *vectors):
+    return [np.ascontiguousarray(v, dtype=float).reshape(chain.n) for v in vectors]
+
+
+def frames(chain: Chain, q) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(R (n, 3, 3), p (n, 3), ee_R (3, 3), ee_p (3,)): every joint frame and the end-effector frame at q."""
+    data = chain_data(chain)
+    (q,) = _state(chain, q)
+    kinematics_into(chain, data, q, np.zeros(chain.n))
+    return data.R, data.p, data.ee_R, data.ee_p
+
+
+def jacobians(chain: Chain, q, qd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(J (6, n), J-dot qd (6,), dJ/dq (6, n, n)) of the end-effector, base-aligned, linear rows first."""
+    data = chain_data(chain)
+    q, qd = _state(chain, q, qd)
+    kinematics_into(chain, data, q, qd)
+    return data.J, data.a_ee, data.dJ
+
+
+def inverse_dynamics(chain: Chain, q, qd, qdd, gravity: bool = True) -> np.ndarray:
+    """tau = M qdd + C qd + G (without friction), Eq. (2.1). Returns (n,) in N m."""
+    data = chain_data(chain)
+    q, qd, qdd = _state(chain, q, qd, qdd)
+    rnea_into(chain, data, q, qd, qdd, 1.0 if gravity else 0.0)
+    return data.tau
+
+
+def mass_matrix(chain: Chain, q) -> np.ndarray:
+    """M(q) of Eq. (2.1) by CRBA. Returns (n, n) in kg m^2."""
+    data = chain_data(chain)
+    (q,) = _state(chain, q)
+    crba_into(chain, data, q)
+    return data.M
+
+
+def gravity_torque(chain: Chain, q) -> np.ndarray:
+    """G(q) of Eq. (2.1). Returns (n,) in N m."""
+    return inverse_dynamics(chain, q, np.zeros(chain.n), np.zeros(chain.n))
+
+
+def coriolis_times_qd(chain: Chain, q, qd) -> np.ndarray:
+    """C(q, qd) qd of Eq. (2.1). Returns (n,) in N m."""
+    return inverse_dynamics(chain, q, qd, np.zeros(chain.n), gravity=False)
+
+
+def accelerations(chain: Chain, q, qd, tau, d=None, q_init=None) -> np.ndarray:
+    """qdd of Eq. (2.1) under tau with friction (2.3): d (5,) or (5, n), default none; q(0) default q. Returns (n,)."""
+    data = chain_data(chain)
+    q, qd, tau = _state(chain, q, qd, tau)
+    (q_init,) = _state(chain, q if q_init is None else q_init)
+    d = friction_coefficients(np.zeros(5) if d is None else d, chain.n)
+    qdd = np.zeros(chain.n)
+    forward_dynamics_into(chain, data, q, qd, tau, d, q_init, qdd)
+    return qdd
