@@ -34,8 +34,13 @@ Chain = namedtuple(
         "gravity",  # (3,) gravitational acceleration in the base frame [m/s^2]
         "ee_R",  # (3, 3) rotation of the end-effector frame in the last joint's frame
         "ee_p",  # (3,) translation of the end-effector frame in the last joint's frame [m]
+        # derived by the builders, so the kernels take the short path of the common joints
+        "axis_kind",  # (n,) int: RX, RY, RZ (the axis is +x, +y or +z exactly) or UNALIGNED
+        "rotated",  # (n,) bool: joint_R[i] is not the identity
     ],
 )
+
+RX, RY, RZ, UNALIGNED = 0, 1, 2, 3
 
 ChainData = namedtuple(
     "ChainData",
@@ -54,6 +59,7 @@ ChainData = namedtuple(
         "tau",  # (n,) joint torques of the last RNEA [N m]
         "M",  # (n, n) joint-space inertia matrix [kg m^2]
         "L",  # (n, n) its Cholesky factor (lower triangle)
+        "Li",  # (n,) 1 / diag(L)
         "J",  # (6, n) end-effector Jacobian, base-aligned: rows (linear; angular)
         "a_ee",  # (6,) J-dot qd: the end-effector's classical acceleration at qdd = 0 (linear; angular)
         "dJ",  # (6, n, n) dJ[:, k, l] = d J[:, k] / d q_l
@@ -61,9 +67,11 @@ ChainData = namedtuple(
         "f",  # (n, 6) spatial force of each link in the RNEA (moment about the base origin; force)
         "D",  # (n,) friction torque [N m]
         "zero",  # (n,) zeros (qdd = 0)
-        "k",  # (4, n) RK4 stage accelerations [rad/s^2]
-        "u",  # (4, n) RK4 stage velocities [rad/s]
         "qs",  # (n,) RK4 stage posture [rad]
+        "vs",  # (n,) RK4 stage velocity [rad/s]
+        "qdd",  # (n,) RK4 stage acceleration [rad/s^2]
+        "dq",  # (n,) RK4 weighted sum of the stage velocities [rad/s]
+        "dv",  # (n,) RK4 weighted sum of the stage accelerations [rad/s^2]
     ],
 )
 
@@ -139,8 +147,11 @@ def serial_chain(
         axis[i] = a / np.linalg.norm(a)
         mass[i], com[i], inertia[i] = _body(inertias[i], f"link {i}")
     ee_R, ee_p = (np.eye(3), np.zeros(3)) if ee_placement is None else _placement(ee_placement, "ee_placement")
+    axis_kind = np.array([next((k for k in (RX, RY, RZ) if np.array_equal(a, np.eye(3)[k])), UNALIGNED) for a in axis],
+                         dtype=np.int64)
+    rotated = np.array([not np.array_equal(R, np.eye(3)) for R in joint_R], dtype=bool)
     return Chain(n=n, joint_R=joint_R, joint_p=joint_p, axis=axis, mass=mass, com=com, inertia=inertia,
-                 gravity=_array(gravity, (3,), "gravity"), ee_R=ee_R, ee_p=ee_p)
+                 gravity=_array(gravity, (3,), "gravity"), ee_R=ee_R, ee_p=ee_p, axis_kind=axis_kind, rotated=rotated)
 
 
 def planar_chain(lengths, masses, coms, inertias, gravity=9.81) -> Chain:
@@ -170,9 +181,9 @@ def chain_data(chain: Chain) -> ChainData:
     return ChainData(
         R=np.zeros((n, 3, 3)), p=np.zeros((n, 3)), z=np.zeros((n, 3)), s=np.zeros((n, 3)),
         ee_R=np.eye(3), ee_p=np.zeros(3), c=np.zeros((n, 3)), Io=np.zeros((n, 10)),
-        tau=np.zeros(n), M=np.zeros((n, n)), L=np.zeros((n, n)), J=np.zeros((6, n)), a_ee=np.zeros(6),
+        tau=np.zeros(n), M=np.zeros((n, n)), L=np.zeros((n, n)), Li=np.zeros(n), J=np.zeros((6, n)), a_ee=np.zeros(6),
         dJ=np.zeros((6, n, n)), f=np.zeros((n, 6)), D=np.zeros(n), zero=np.zeros(n),
-        k=np.zeros((4, n)), u=np.zeros((4, n)), qs=np.zeros(n),
+        qs=np.zeros(n), vs=np.zeros(n), qdd=np.zeros(n), dq=np.zeros(n), dv=np.zeros(n),
     )
 
 

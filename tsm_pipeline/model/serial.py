@@ -27,7 +27,7 @@ import math
 
 import numpy as np
 
-from .chain import Chain, chain_data, friction_coefficients
+from .chain import RX, RY, RZ, Chain, chain_data, friction_coefficients
 from .jit import entry, kernel, leaf
 from .spatial import (
     IDENTITY,
@@ -55,23 +55,96 @@ from .spatial import (
 )
 
 # ---------------------------------------------------------------------------------------------
+# One joint, one link: the building blocks of the passes.
+
+
+@kernel
+def joint_frame(chain, i, R, p, qi):
+    """(R_i, p_i, z_i): joint i's frame and axis from its parent's frame (R, p), at the joint angle qi.
+
+    base_T_i = base_T_parent * placement_i * Rot(axis_i, q_i); the rotation fixes its axis, so
+    z_i = R joint_R_i axis_i. RX, RY and RZ joints and unrotated placements take a short path.
+    """
+    p = add(p, mat_vec(R, row3(chain.joint_p, i)))
+    B = mat_mul(R, mat3(chain.joint_R, i)) if chain.rotated[i] else R
+    c, s = math.cos(qi), math.sin(qi)
+    kind = chain.axis_kind[i]
+    if kind == RZ:  # columns (c b0 + s b1, c b1 - s b0, b2)
+        z = (B[2], B[5], B[8])
+        R = (c * B[0] + s * B[1], c * B[1] - s * B[0], B[2], c * B[3] + s * B[4], c * B[4] - s * B[3], B[5],
+             c * B[6] + s * B[7], c * B[7] - s * B[6], B[8])
+    elif kind == RX:  # (b0, c b1 + s b2, c b2 - s b1)
+        z = (B[0], B[3], B[6])
+        R = (B[0], c * B[1] + s * B[2], c * B[2] - s * B[1], B[3], c * B[4] + s * B[5], c * B[5] - s * B[4],
+             B[6], c * B[7] + s * B[8], c * B[8] - s * B[7])
+    elif kind == RY:  # (c b0 - s b2, b1, c b2 + s b0)
+        z = (B[1], B[4], B[7])
+        R = (c * B[0] - s * B[2], B[1], c * B[2] + s * B[0], c * B[3] - s * B[5], B[4], c * B[5] + s * B[3],
+             c * B[6] - s * B[8], B[7], c * B[8] + s * B[6])
+    else:
+        a = row3(chain.axis, i)
+        z = mat_vec(B, a)
+        R = rotate_about(B, z, a, c, s)
+    return R, p, z
+
+
+@kernel
+def link_inertia(chain, i, R, p):
+    """(c_i, I_i): link i's centre of mass and its spatial inertia about the base origin, in joint frame (R, p)."""
+    c = add(p, mat_vec(R, row3(chain.com, i)))
+    Ic = chain.inertia
+    S = rotate_sym(R, (Ic[i, 0, 0], Ic[i, 1, 1], Ic[i, 2, 2], Ic[i, 0, 1], Ic[i, 0, 2], Ic[i, 1, 2]))
+    return c, body_inertia(chain.mass[i], c, S)
+
+
+@kernel
+def motion_step(w, v, al, a, z, s, qdi, qddi):
+    """V_i = V_(i-1) + S_i qd_i and A_i = A_(i-1) + S_i qdd_i + (V_i x S_i) qd_i for S_i = (z, s) (module docstring).
+
+    V = (w, v), A = (al, a); (w, v) x (z, s) = (w x z, w x s + v x z).
+    """
+    w = axpy(w, qdi, z)
+    v = axpy(v, qdi, s)
+    al = axpy(axpy(al, qddi, z), qdi, cross(w, z))
+    a = axpy(axpy(a, qddi, s), qdi, add(cross(w, s), cross(v, z)))
+    return w, v, al, a
+
+
+@kernel
+def link_force(I, w, v, al, a):
+    """F = I A + V x* (I V), the force that moves a body of inertia I at velocity V = (w, v), acceleration A = (al, a).
+
+    (w, v) x* (n, f) = (w x n + v x f, w x f).
+    """
+    hn, hf = inertia_times(I, w, v)  # momentum
+    fn, ff = inertia_times(I, al, a)
+    return add(fn, add(cross(w, hn), cross(v, hf))), add(ff, cross(w, hf))
+
+
+@leaf
+def put6(a, i, n, f):
+    """a[i, :] = (n, f)."""
+    a[i, 0], a[i, 1], a[i, 2] = n
+    a[i, 3], a[i, 4], a[i, 5] = f
+
+
+@leaf
+def put10(a, i, I):
+    """a[i, :] = I (a 10-tuple)."""
+    for k in range(10):
+        a[i, k] = I[k]
+
+
+# ---------------------------------------------------------------------------------------------
 # Kinematics.
 
 
 @kernel
 def forward_kinematics(chain, data, q):
-    """Every joint frame (data.R, data.p), axis z and s = p x z, and the end-effector frame at q.
-
-    base_T_i = base_T_(i-1) * placement_i * Rot(axis_i, q_i); the axis is fixed by its own rotation,
-    so z_i = R_(i-1) joint_R_i axis_i.
-    """
+    """Every joint frame (data.R, data.p), axis z and s = p x z, and the end-effector frame at q (``joint_frame``)."""
     R, p = IDENTITY, ZERO
     for i in range(chain.n):
-        B = mat_mul(R, mat3(chain.joint_R, i))
-        p = add(p, mat_vec(R, row3(chain.joint_p, i)))
-        a = row3(chain.axis, i)
-        z = mat_vec(B, a)
-        R = rotate_about(B, z, a, math.cos(q[i]), math.sin(q[i]))
+        R, p, z = joint_frame(chain, i, R, p, q[i])
         put_mat3(data.R, i, R)
         put3(data.p, i, p)
         put3(data.z, i, z)
@@ -82,20 +155,6 @@ def forward_kinematics(chain, data, q):
         data.ee_p[r] = pe[r]
         for c in range(3):
             data.ee_R[r, c] = E[3 * r + c]
-
-
-@kernel
-def link_inertias(chain, data):
-    """Each link's centre of mass c_i and spatial inertia about the base origin (data.Io), after forward_kinematics."""
-    for i in range(chain.n):
-        R = mat3(data.R, i)
-        c = add(row3(data.p, i), mat_vec(R, row3(chain.com, i)))
-        Ic = chain.inertia
-        S = rotate_sym(R, (Ic[i, 0, 0], Ic[i, 1, 1], Ic[i, 2, 2], Ic[i, 0, 1], Ic[i, 0, 2], Ic[i, 1, 2]))
-        put3(data.c, i, c)
-        I = body_inertia(chain.mass[i], c, S)
-        for k in range(10):
-            data.Io[i, k] = I[k]
 
 
 @kernel
@@ -123,11 +182,7 @@ def frame_bias_acceleration(chain, data, qd):
     """
     w, v, al, a = ZERO, ZERO, ZERO, ZERO
     for i in range(chain.n):
-        z, s = row3(data.z, i), row3(data.s, i)
-        w = axpy(w, qd[i], z)
-        v = axpy(v, qd[i], s)
-        al = axpy(al, qd[i], cross(w, z))
-        a = axpy(a, qd[i], add(cross(w, s), cross(v, z)))
+        w, v, al, a = motion_step(w, v, al, a, row3(data.z, i), row3(data.s, i), qd[i], 0.0)
     pe = vec3(data.ee_p)
     lin = add(add(a, cross(al, pe)), cross(w, add(v, cross(w, pe))))
     for r in range(3):
@@ -159,31 +214,29 @@ def kinematic_hessian(chain, data):
 
 
 @kernel
+def link_inertias(chain, data):
+    """Each link's centre of mass (data.c) and spatial inertia about the base origin (data.Io), after FK."""
+    for i in range(chain.n):
+        c, I = link_inertia(chain, i, mat3(data.R, i), row3(data.p, i))
+        put3(data.c, i, c)
+        put10(data.Io, i, I)
+
+
+@kernel
 def rnea(chain, data, qd, qdd, gravity):
     """data.tau = M(q) qdd + C(q, qd) qd + gravity * G(q) by recursive Newton-Euler (module docstring), Eq. (2.1).
 
     After forward_kinematics and link_inertias at q; ``gravity`` scales the gravity field (1.0 or 0.0).
     """
-    n = chain.n
     g = chain.gravity
     w, v, al = ZERO, ZERO, ZERO
     a = (-gravity * g[0], -gravity * g[1], -gravity * g[2])
-    for i in range(n):
-        z, s = row3(data.z, i), row3(data.s, i)
-        w = axpy(w, qd[i], z)
-        v = axpy(v, qd[i], s)
-        al = axpy(axpy(al, qdd[i], z), qd[i], cross(w, z))
-        a = axpy(axpy(a, qdd[i], s), qd[i], add(cross(w, s), cross(v, z)))
-        I = inertia10(data.Io, i)
-        hn, hf = inertia_times(I, w, v)  # momentum
-        fn, ff = inertia_times(I, al, a)
-        fn = add(fn, add(cross(w, hn), cross(v, hf)))
-        ff = add(ff, cross(w, hf))
-        for r in range(3):
-            data.f[i, r] = fn[r]
-            data.f[i, 3 + r] = ff[r]
+    for i in range(chain.n):
+        w, v, al, a = motion_step(w, v, al, a, row3(data.z, i), row3(data.s, i), qd[i], qdd[i])
+        fn, ff = link_force(inertia10(data.Io, i), w, v, al, a)
+        put6(data.f, i, fn, ff)
     Fn, Ff = ZERO, ZERO
-    for i in range(n - 1, -1, -1):
+    for i in range(chain.n - 1, -1, -1):
         Fn = add(Fn, (data.f[i, 0], data.f[i, 1], data.f[i, 2]))
         Ff = add(Ff, (data.f[i, 3], data.f[i, 4], data.f[i, 5]))
         data.tau[i] = dot(row3(data.z, i), Fn) + dot(row3(data.s, i), Ff)
@@ -203,34 +256,75 @@ def crba(chain, data):
 
 
 @kernel
-def cholesky(A, L, n):
-    """L L^T = A for a symmetric positive definite A (n, n): L in the lower triangle of L (L may be A)."""
+def dynamics_terms(chain, data, q, qd):
+    """The terms of Eq. (2.1) at (q, qd): data.M = M(q) and data.tau = C(q, qd) qd + G(q), in two sweeps.
+
+    forward_kinematics (without the end-effector), link_inertias, rnea at qdd = 0 and crba fused: one
+    sweep from the base computes each frame, inertia and link force, one from the tip accumulates the
+    composite inertias (for M) and the forces (for the torques). Writes data.R, p, z, s, c, Io, f.
+    """
+    n = chain.n
+    g = chain.gravity
+    R, p = IDENTITY, ZERO
+    w, v, al, a = ZERO, ZERO, ZERO, (-g[0], -g[1], -g[2])
+    for i in range(n):
+        R, p, z = joint_frame(chain, i, R, p, q[i])
+        s = cross(p, z)
+        c, I = link_inertia(chain, i, R, p)
+        w, v, al, a = motion_step(w, v, al, a, z, s, qd[i], 0.0)
+        fn, ff = link_force(I, w, v, al, a)
+        put_mat3(data.R, i, R)
+        put3(data.p, i, p)
+        put3(data.z, i, z)
+        put3(data.s, i, s)
+        put3(data.c, i, c)
+        put10(data.Io, i, I)
+        put6(data.f, i, fn, ff)
+    Ic, Fn, Ff = NO_INERTIA, ZERO, ZERO
+    for j in range(n - 1, -1, -1):
+        z, s = row3(data.z, j), row3(data.s, j)
+        Fn = add(Fn, (data.f[j, 0], data.f[j, 1], data.f[j, 2]))
+        Ff = add(Ff, (data.f[j, 3], data.f[j, 4], data.f[j, 5]))
+        data.tau[j] = dot(z, Fn) + dot(s, Ff)
+        Ic = add_inertia(Ic, inertia10(data.Io, j))
+        Cn, Cf = inertia_times(Ic, z, s)
+        for i in range(j + 1):
+            m = dot(row3(data.z, i), Cn) + dot(row3(data.s, i), Cf)
+            data.M[i, j] = m
+            data.M[j, i] = m
+
+
+@kernel
+def cholesky(A, L, Li, n):
+    """L L^T = A (n, n) symmetric positive definite, into the lower triangle of L (L may be A); Li = 1 / diag(L)."""
     for j in range(n):
         d = A[j, j]
         for k in range(j):
             d -= L[j, k] * L[j, k]
         d = math.sqrt(d)
         L[j, j] = d
+        r = 1.0 / d
+        Li[j] = r
         for i in range(j + 1, n):
             x = A[i, j]
             for k in range(j):
                 x -= L[i, k] * L[j, k]
-            L[i, j] = x / d
+            L[i, j] = x * r
 
 
 @kernel
-def cholesky_solve(L, b, n):
-    """b <- (L L^T)^-1 b in place, L the lower Cholesky factor."""
+def cholesky_solve(L, Li, b, n):
+    """b <- (L L^T)^-1 b in place, L the lower Cholesky factor and Li = 1 / diag(L) (``cholesky``)."""
     for i in range(n):
         x = b[i]
         for k in range(i):
             x -= L[i, k] * b[k]
-        b[i] = x / L[i, i]
+        b[i] = x * Li[i]
     for i in range(n - 1, -1, -1):
         x = b[i]
         for k in range(i + 1, n):
             x -= L[k, i] * b[k]
-        b[i] = x / L[i, i]
+        b[i] = x * Li[i]
 
 
 @leaf
@@ -264,38 +358,40 @@ def forward_dynamics(chain, data, q, qd, tau, fric, params, qdd):
     RNEA at qdd = 0 for C qd + G, a Cholesky solve; data.M and data.L hold M and its factor.
     """
     n = chain.n
-    forward_kinematics(chain, data, q)
-    link_inertias(chain, data)
-    crba(chain, data)
-    rnea(chain, data, qd, data.zero, 1.0)
+    dynamics_terms(chain, data, q, qd)
     fric(q, qd, params, data.D)
     for i in range(n):
         qdd[i] = tau[i] - data.tau[i] - data.D[i]
-    cholesky(data.M, data.L, n)
-    cholesky_solve(data.L, qdd, n)
+    cholesky(data.M, data.L, data.Li, n)
+    cholesky_solve(data.L, data.Li, qdd, n)
 
 
 @kernel
 def rk4_step(chain, data, q, qd, tau, h, fric, params):
     """One classical RK4 step of the plant (2.1) under a constant torque tau (zero-order hold); q, qd in place.
 
-    Stage i evaluates forward_dynamics at (q + c_i h u_(i-1), u_i), u_0 = qd, u_i = qd + c_i h k_(i-1),
-    c = (0, 1/2, 1/2, 1), as ``dynamics.rk4_step``; the stages live in data.k, data.u and data.qs.
+    The stages are those of ``dynamics.rk4_step``: forward_dynamics at (q, qd) gives a, at
+    (q + h/2 qd, qd + h/2 a) b, at (q + h/2 (qd + h/2 a), qd + h/2 b) c, and so on; data.qs, data.vs
+    hold the stage's state, data.qdd its acceleration, data.dq, data.dv the weighted sums (1, 2, 2, 1).
     """
     n = chain.n
+    qs, vs, qdd, dq, dv = data.qs, data.vs, data.qdd, data.dq, data.dv
+    for i in range(n):
+        qs[i], vs[i], dq[i], dv[i] = q[i], qd[i], 0.0, 0.0
     for st in range(4):
-        c = 0.0 if st == 0 else (0.5 * h if st < 3 else h)
+        forward_dynamics(chain, data, qs, vs, tau, fric, params, qdd)
+        w = 1.0 if st == 0 or st == 3 else 2.0
+        c = 0.5 * h if st < 2 else h  # to the next stage
         for i in range(n):
-            if st == 0:
-                data.qs[i], data.u[0, i] = q[i], qd[i]
-            else:
-                data.qs[i] = q[i] + c * data.u[st - 1, i]
-                data.u[st, i] = qd[i] + c * data.k[st - 1, i]
-        forward_dynamics(chain, data, data.qs, data.u[st], tau, fric, params, data.k[st])
+            dq[i] += w * vs[i]
+            dv[i] += w * qdd[i]
+            if st < 3:
+                qs[i] = q[i] + c * vs[i]
+                vs[i] = qd[i] + c * qdd[i]
     w = h / 6.0
     for i in range(n):
-        q[i] += w * (data.u[0, i] + 2.0 * data.u[1, i] + 2.0 * data.u[2, i] + data.u[3, i])
-        qd[i] += w * (data.k[0, i] + 2.0 * data.k[1, i] + 2.0 * data.k[2, i] + data.k[3, i])
+        q[i] += w * dq[i]
+        qd[i] += w * dv[i]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -325,7 +421,7 @@ def crba_into(chain, data, q):
     forward_kinematics(chain, data, q)
     link_inertias(chain, data)
     crba(chain, data)
-    cholesky(data.M, data.L, chain.n)
+    cholesky(data.M, data.L, data.Li, chain.n)
 
 
 @entry
