@@ -59,16 +59,16 @@ from .spatial import (
 
 
 @kernel
-def joint_frame(chain, i, R, p, qi):
+def joint_frame(R, p, Rj, pj, a, kind, rotated, qi):
     """(R_i, p_i, z_i): joint i's frame and axis from its parent's frame (R, p), at the joint angle qi.
 
-    base_T_i = base_T_parent * placement_i * Rot(axis_i, q_i); the rotation fixes its axis, so
-    z_i = R joint_R_i axis_i. RX, RY and RZ joints and unrotated placements take a short path.
+    (Rj, pj) is the joint's placement in its parent, a its axis, ``kind`` RX, RY, RZ or UNALIGNED;
+    base_T_i = base_T_parent * placement_i * Rot(a, q_i), and the rotation fixes its axis, so
+    z_i = R Rj a. RX, RY and RZ joints and unrotated placements take a short path.
     """
-    p = add(p, mat_vec(R, row3(chain.joint_p, i)))
-    B = mat_mul(R, mat3(chain.joint_R, i)) if chain.rotated[i] else R
+    p = add(p, mat_vec(R, pj))
+    B = mat_mul(R, Rj) if rotated else R
     c, s = math.cos(qi), math.sin(qi)
-    kind = chain.axis_kind[i]
     if kind == RZ:  # columns (c b0 + s b1, c b1 - s b0, b2)
         z = (B[2], B[5], B[8])
         R = (c * B[0] + s * B[1], c * B[1] - s * B[0], B[2], c * B[3] + s * B[4], c * B[4] - s * B[3], B[5],
@@ -82,19 +82,33 @@ def joint_frame(chain, i, R, p, qi):
         R = (c * B[0] - s * B[2], B[1], c * B[2] + s * B[0], c * B[3] - s * B[5], B[4], c * B[5] + s * B[3],
              c * B[6] - s * B[8], B[7], c * B[8] + s * B[6])
     else:
-        a = row3(chain.axis, i)
         z = mat_vec(B, a)
         R = rotate_about(B, z, a, c, s)
     return R, p, z
 
 
 @kernel
-def link_inertia(chain, i, R, p):
-    """(c_i, I_i): link i's centre of mass and its spatial inertia about the base origin, in joint frame (R, p)."""
-    c = add(p, mat_vec(R, row3(chain.com, i)))
-    Ic = chain.inertia
-    S = rotate_sym(R, (Ic[i, 0, 0], Ic[i, 1, 1], Ic[i, 2, 2], Ic[i, 0, 1], Ic[i, 0, 2], Ic[i, 1, 2]))
-    return c, body_inertia(chain.mass[i], c, S)
+def next_frame(chain, i, R, p, qi):
+    """``joint_frame`` of the chain's joint i."""
+    return joint_frame(R, p, mat3(chain.joint_R, i), row3(chain.joint_p, i), row3(chain.axis, i),
+                       chain.axis_kind[i], chain.rotated[i], qi)
+
+
+@kernel
+def link_inertia(R, p, m, com, Ic):
+    """(c, I): a link's centre of mass and its spatial inertia about the base origin, in its joint's frame (R, p).
+
+    m, com (in the joint frame) and Ic (about the centre of mass, joint axes, a symmetric 6-tuple) are the link's.
+    """
+    c = add(p, mat_vec(R, com))
+    return c, body_inertia(m, c, rotate_sym(R, Ic))
+
+
+@kernel
+def link_of(chain, i):
+    """(m, com, Ic) of the chain's link i (Ic as a symmetric 6-tuple)."""
+    I = chain.inertia
+    return chain.mass[i], row3(chain.com, i), (I[i, 0, 0], I[i, 1, 1], I[i, 2, 2], I[i, 0, 1], I[i, 0, 2], I[i, 1, 2])
 
 
 @kernel
@@ -121,14 +135,14 @@ def link_force(I, w, v, al, a):
     return add(fn, add(cross(w, hn), cross(v, hf))), add(ff, cross(w, hf))
 
 
-@leaf
+@kernel
 def put6(a, i, n, f):
     """a[i, :] = (n, f)."""
     a[i, 0], a[i, 1], a[i, 2] = n
     a[i, 3], a[i, 4], a[i, 5] = f
 
 
-@leaf
+@kernel
 def put10(a, i, I):
     """a[i, :] = I (a 10-tuple)."""
     for k in range(10):
@@ -144,7 +158,7 @@ def forward_kinematics(chain, data, q):
     """Every joint frame (data.R, data.p), axis z and s = p x z, and the end-effector frame at q (``joint_frame``)."""
     R, p = IDENTITY, ZERO
     for i in range(chain.n):
-        R, p, z = joint_frame(chain, i, R, p, q[i])
+        R, p, z = next_frame(chain, i, R, p, q[i])
         put_mat3(data.R, i, R)
         put3(data.p, i, p)
         put3(data.z, i, z)
@@ -217,7 +231,8 @@ def kinematic_hessian(chain, data):
 def link_inertias(chain, data):
     """Each link's centre of mass (data.c) and spatial inertia about the base origin (data.Io), after FK."""
     for i in range(chain.n):
-        c, I = link_inertia(chain, i, mat3(data.R, i), row3(data.p, i))
+        m, com, Ic = link_of(chain, i)
+        c, I = link_inertia(mat3(data.R, i), row3(data.p, i), m, com, Ic)
         put3(data.c, i, c)
         put10(data.Io, i, I)
 
@@ -268,16 +283,14 @@ def dynamics_terms(chain, data, q, qd):
     R, p = IDENTITY, ZERO
     w, v, al, a = ZERO, ZERO, ZERO, (-g[0], -g[1], -g[2])
     for i in range(n):
-        R, p, z = joint_frame(chain, i, R, p, q[i])
+        R, p, z = next_frame(chain, i, R, p, q[i])
         s = cross(p, z)
-        c, I = link_inertia(chain, i, R, p)
+        m, com, Ic = link_of(chain, i)
+        c, I = link_inertia(R, p, m, com, Ic)
         w, v, al, a = motion_step(w, v, al, a, z, s, qd[i], 0.0)
         fn, ff = link_force(I, w, v, al, a)
-        put_mat3(data.R, i, R)
-        put3(data.p, i, p)
         put3(data.z, i, z)
         put3(data.s, i, s)
-        put3(data.c, i, c)
         put10(data.Io, i, I)
         put6(data.f, i, fn, ff)
     Ic, Fn, Ff = NO_INERTIA, ZERO, ZERO
@@ -357,13 +370,18 @@ def forward_dynamics(chain, data, q, qd, tau, fric, params, qdd):
     D = fric(q, qd, params, out) is the friction callback (``friction`` for Eq. (2.3)). CRBA for M,
     RNEA at qdd = 0 for C qd + G, a Cholesky solve; data.M and data.L hold M and its factor.
     """
-    n = chain.n
     dynamics_terms(chain, data, q, qd)
     fric(q, qd, params, data.D)
+    solve_accelerations(data.M, data.L, data.Li, tau, data.tau, data.D, qdd, chain.n)
+
+
+@kernel
+def solve_accelerations(M, L, Li, tau, bias, D, qdd, n):
+    """qdd = M^-1 (tau - bias - D) by Cholesky (into L, Li)."""
     for i in range(n):
-        qdd[i] = tau[i] - data.tau[i] - data.D[i]
-    cholesky(data.M, data.L, data.Li, n)
-    cholesky_solve(data.L, data.Li, qdd, n)
+        qdd[i] = tau[i] - bias[i] - D[i]
+    cholesky(M, L, Li, n)
+    cholesky_solve(L, Li, qdd, n)
 
 
 @kernel
@@ -378,8 +396,10 @@ def rk4_step(chain, data, q, qd, tau, h, fric, params):
     qs, vs, qdd, dq, dv = data.qs, data.vs, data.qdd, data.dq, data.dv
     for i in range(n):
         qs[i], vs[i], dq[i], dv[i] = q[i], qd[i], 0.0, 0.0
-    for st in range(4):
-        forward_dynamics(chain, data, qs, vs, tau, fric, params, qdd)
+    for st in range(4):  # forward_dynamics, written out: as a kernel call here it costs ~20% (numba refcounts data)
+        dynamics_terms(chain, data, qs, vs)
+        fric(qs, vs, params, data.D)
+        solve_accelerations(data.M, data.L, data.Li, tau, data.tau, data.D, qdd, n)
         w = 1.0 if st == 0 or st == 3 else 2.0
         c = 0.5 * h if st < 2 else h  # to the next stage
         for i in range(n):

@@ -12,7 +12,7 @@ The functions are leaves (``model.jit.leaf``): LLVM inlines them, so tuples stay
 
 from __future__ import annotations
 
-from .jit import leaf
+from .jit import kernel, leaf
 
 ZERO = (0.0, 0.0, 0.0)
 IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -49,13 +49,13 @@ def cross(a, b):
     return a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]
 
 
-@leaf
+@kernel
 def row3(a, i):
     """The 3-vector a[i, :] of an (n, 3) array."""
     return a[i, 0], a[i, 1], a[i, 2]
 
 
-@leaf
+@kernel
 def put3(a, i, v):
     """a[i, :] = v."""
     a[i, 0] = v[0]
@@ -63,14 +63,14 @@ def put3(a, i, v):
     a[i, 2] = v[2]
 
 
-@leaf
+@kernel
 def mat3(a, i):
     """The rotation a[i] of an (n, 3, 3) array, as a row-major 9-tuple."""
     return (a[i, 0, 0], a[i, 0, 1], a[i, 0, 2], a[i, 1, 0], a[i, 1, 1], a[i, 1, 2],
             a[i, 2, 0], a[i, 2, 1], a[i, 2, 2])
 
 
-@leaf
+@kernel
 def put_mat3(a, i, R):
     """a[i] = R (a row-major 9-tuple)."""
     for r in range(3):
@@ -78,13 +78,13 @@ def put_mat3(a, i, R):
             a[i, r, c] = R[3 * r + c]
 
 
-@leaf
+@kernel
 def vec3(a):
     """The 3-vector of a (3,) array."""
     return a[0], a[1], a[2]
 
 
-@leaf
+@kernel
 def mat33(a):
     """The rotation of a (3, 3) array, as a row-major 9-tuple."""
     return a[0, 0], a[0, 1], a[0, 2], a[1, 0], a[1, 1], a[1, 2], a[2, 0], a[2, 1], a[2, 2]
@@ -163,7 +163,7 @@ def body_inertia(m, c, Ic):
             Ic[3] - m * c[0] * c[1], Ic[4] - m * c[0] * c[2], Ic[5] - m * c[1] * c[2])
 
 
-@leaf
+@kernel
 def inertia10(a, i):
     """The spatial inertia a[i, :] of an (n, 10) array."""
     return (a[i, 0], a[i, 1], a[i, 2], a[i, 3], a[i, 4], a[i, 5], a[i, 6], a[i, 7], a[i, 8], a[i, 9])
