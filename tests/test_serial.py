@@ -301,6 +301,11 @@ def test_mass_matrix_is_spd_and_the_christoffel_c_of_its_derivatives_is_the_rnea
         M = se.mass_matrix(chain, q)
         np.testing.assert_array_equal(M, M.T)
         assert np.linalg.eigvalsh(M).min() > 0.0
+        A, Li, b = M.copy(), np.zeros(n), qd.copy()
+        se.cholesky(A, A, Li, n)  # in place
+        np.testing.assert_allclose(np.tril(A), np.linalg.cholesky(M), rtol=1e-12, atol=1e-14 * np.abs(M).max())
+        se.cholesky_solve(A, Li, b, n)
+        np.testing.assert_allclose(M @ b, qd, rtol=1e-10, atol=1e-12 * np.abs(qd).max())
         dM = np.stack([(se.mass_matrix(chain, q + e) - se.mass_matrix(chain, q - e)) / (2 * h)
                        for e in np.eye(n) * h], axis=2)  # dM[i, j, k] = dM_ij/dq_k
         Gamma = 0.5 * (dM + dM.transpose(0, 2, 1) - dM.transpose(2, 0, 1))

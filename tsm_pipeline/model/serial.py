@@ -260,14 +260,14 @@ def rnea(chain, data, qd, qdd, gravity):
 @kernel
 def crba(chain, data):
     """data.M = M(q) of Eq. (2.1) by the composite-rigid-body algorithm (module docstring), after link_inertias."""
-    Ic = NO_INERTIA
+    composite = NO_INERTIA
     for j in range(chain.n - 1, -1, -1):
-        Ic = add_inertia(Ic, inertia10(data.Io, j))
-        Fn, Ff = inertia_times(Ic, row3(data.z, j), row3(data.s, j))
+        composite = add_inertia(composite, inertia10(data.Io, j))
+        Fn, Ff = inertia_times(composite, row3(data.z, j), row3(data.s, j))
         for i in range(j + 1):
-            m = dot(row3(data.z, i), Fn) + dot(row3(data.s, i), Ff)
-            data.M[i, j] = m
-            data.M[j, i] = m
+            mij = dot(row3(data.z, i), Fn) + dot(row3(data.s, i), Ff)
+            data.M[i, j] = mij
+            data.M[j, i] = mij
 
 
 @kernel
@@ -276,7 +276,7 @@ def dynamics_terms(chain, data, q, qd):
 
     forward_kinematics (without the end-effector), link_inertias, rnea at qdd = 0 and crba fused: one
     sweep from the base computes each frame, inertia and link force, one from the tip accumulates the
-    composite inertias (for M) and the forces (for the torques). Writes data.R, p, z, s, c, Io, f.
+    composite inertias (for M) and the forces (for the torques). Writes data.z, s, Io, f (not the frames R, p, c).
     """
     n = chain.n
     g = chain.gravity
@@ -285,26 +285,26 @@ def dynamics_terms(chain, data, q, qd):
     for i in range(n):
         R, p, z = next_frame(chain, i, R, p, q[i])
         s = cross(p, z)
-        m, com, Ic = link_of(chain, i)
-        c, I = link_inertia(R, p, m, com, Ic)
+        mass, com, Ic = link_of(chain, i)
+        _, I = link_inertia(R, p, mass, com, Ic)
         w, v, al, a = motion_step(w, v, al, a, z, s, qd[i], 0.0)
         fn, ff = link_force(I, w, v, al, a)
         put3(data.z, i, z)
         put3(data.s, i, s)
         put10(data.Io, i, I)
         put6(data.f, i, fn, ff)
-    Ic, Fn, Ff = NO_INERTIA, ZERO, ZERO
+    composite, Fn, Ff = NO_INERTIA, ZERO, ZERO
     for j in range(n - 1, -1, -1):
         z, s = row3(data.z, j), row3(data.s, j)
         Fn = add(Fn, (data.f[j, 0], data.f[j, 1], data.f[j, 2]))
         Ff = add(Ff, (data.f[j, 3], data.f[j, 4], data.f[j, 5]))
         data.tau[j] = dot(z, Fn) + dot(s, Ff)
-        Ic = add_inertia(Ic, inertia10(data.Io, j))
-        Cn, Cf = inertia_times(Ic, z, s)
+        composite = add_inertia(composite, inertia10(data.Io, j))
+        Cn, Cf = inertia_times(composite, z, s)
         for i in range(j + 1):
-            m = dot(row3(data.z, i), Cn) + dot(row3(data.s, i), Cf)
-            data.M[i, j] = m
-            data.M[j, i] = m
+            mij = dot(row3(data.z, i), Cn) + dot(row3(data.s, i), Cf)
+            data.M[i, j] = mij
+            data.M[j, i] = mij
 
 
 @kernel
