@@ -66,7 +66,6 @@ ChainData = namedtuple(
         # scratch
         "f",  # (n, 6) spatial force of each link in the RNEA (moment about the base origin; force)
         "D",  # (n,) friction torque [N m]
-        "zero",  # (n,) zeros (qdd = 0)
         "qs",  # (n,) RK4 stage posture [rad]
         "vs",  # (n,) RK4 stage velocity [rad/s]
         "qdd",  # (n,) RK4 stage acceleration [rad/s^2]
@@ -163,7 +162,9 @@ def planar_chain(lengths, masses, coms, inertias, gravity=9.81) -> Chain:
     paper's arm moves in a vertical plane (``model.dynamics.regressor_from_physical``), or a 3-vector.
     """
     lengths = np.asarray(lengths, dtype=float)
-    n = lengths.shape[0]
+    n = lengths.shape[0] if lengths.ndim == 1 else 0
+    if n < 1:
+        raise ValueError(f"lengths must list one link length per joint (n >= 1), got {lengths.tolist()}")
     masses, coms = np.broadcast_to(np.asarray(masses, float), (n,)), np.broadcast_to(np.asarray(coms, float), (n,))
     inertias = np.asarray(inertias, dtype=float)
     if inertias.shape == (n,):
@@ -182,7 +183,7 @@ def chain_data(chain: Chain) -> ChainData:
         R=np.zeros((n, 3, 3)), p=np.zeros((n, 3)), z=np.zeros((n, 3)), s=np.zeros((n, 3)),
         ee_R=np.eye(3), ee_p=np.zeros(3), c=np.zeros((n, 3)), Io=np.zeros((n, 10)),
         tau=np.zeros(n), M=np.zeros((n, n)), L=np.zeros((n, n)), Li=np.zeros(n), J=np.zeros((6, n)), a_ee=np.zeros(6),
-        dJ=np.zeros((6, n, n)), f=np.zeros((n, 6)), D=np.zeros(n), zero=np.zeros(n),
+        dJ=np.zeros((6, n, n)), f=np.zeros((n, 6)), D=np.zeros(n),
         qs=np.zeros(n), vs=np.zeros(n), qdd=np.zeros(n), dq=np.zeros(n), dv=np.zeros(n),
     )
 
