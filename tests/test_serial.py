@@ -7,8 +7,8 @@
   unaligned axes, full inertias), Pinocchio built by hand from the same parameters gives the same
   frames, M (CRBA), inverse dynamics (RNEA), G, C qd, forward dynamics (ABA), frame Jacobian and
   classical acceleration at 100 random states to 1e-10.
-- Finite differences of the forward kinematics give J, of J give dJ/dq, of M along qd give the
-  Christoffel C, whose product with qd is the RNEA's C qd.
+- Finite differences of the forward kinematics give J, of J give dJ/dq, of M give the Christoffel
+  symbols, whose C times qd is the RNEA's C qd.
 - Without friction and torque, RK4 conserves energy to its order: the drift shrinks ~h^4.
 """
 
