@@ -288,7 +288,7 @@ def huge_spec(project: Path) -> Path:
     eps = [round(0.001 * (i + 1), 3) for i in range(101)]
     cs = [round(1.1 + 0.001 * i, 3) for i in range(100)]
     spec.write_text(f"name: huge\nbase: {{simulation: {{t_final: 0.05}}, "
-                    f"metrics: {{torque_window: [0, 0.05], error_window: [0, 0.05]}}}}"
+                    f"evaluation: {{torque_window: [0, 0.05], error_window: [0, 0.05]}}}}"
                     f"\ngrid: {{controller.epsilon: {eps}, "
                     f"controller.c: {cs}}}\n")
     return spec

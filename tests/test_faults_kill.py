@@ -32,7 +32,7 @@ SEEDS = list(range(1, 25))  # noise-free runs: the seed only makes 24 distinct i
 # which diverge at t = 1.29 ms, so both complete statuses go through the kills.
 SPEC = f"""\
 name: killed
-base: {{simulation: {{t_final: 3.0}}, metrics: {{torque_window: [0, 3.0], error_window: [0, 3.0]}}}}
+base: {{simulation: {{t_final: 3.0}}, evaluation: {{torque_window: [0, 3.0], error_window: [0, 3.0]}}}}
 grid: {{simulation.seed: {SEEDS}}}
 cases:
   tsm: {{controller: {{kind: tsm, switching: boundary_layer}}}}

@@ -146,7 +146,7 @@ def test_diverging_runs_are_recorded_as_diverged_with_the_time(tmp_path):
 
 SPEC = """\
 name: {name}
-base: {{simulation: {{t_final: 1.0}}, metrics: {{torque_window: [0, 0.5], error_window: [0, 0.5]}}}}
+base: {{simulation: {{t_final: 1.0}}, evaluation: {{torque_window: [0, 0.5], error_window: [0, 0.5]}}}}
 grid: {{controller.epsilon: [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.1, 0.11, 0.12]}}
 """
 
@@ -219,7 +219,9 @@ def test_the_report_built_while_tsm_run_writes_sees_only_complete_runs(tmp_path)
             return idx
 
     writer = tsm_run(spec, "--store", store.path)
-    while not store.exists():
+    deadline = time.monotonic() + 120
+    while not store.exists():  # a writer that stops before its first commit fails the test, not hangs it
+        assert writer.poll() is None and time.monotonic() < deadline, writer.communicate()[1]
         time.sleep(0.02)
     reports = 0
     while writer.poll() is None and reports < 3:
