@@ -235,3 +235,19 @@ def test_every_link_of_a_generated_report_resolves_inside_its_folder(tiny_store,
     assert not bad, "\n".join(bad)
     assert (out / "interpretation.md").read_text(encoding="utf-8") == \
         (ROOT / "docs" / "interpretation.md").read_text(encoding="utf-8")
+
+
+def test_a_report_of_another_setting_does_not_optimise_floors_unasked(tiny_store, tmp_path, monkeypatch):
+    """exp1 at another torque window: the floors section says how to compute its floors instead of spending minutes
+    on them, and Table 1 leaves their columns empty (tsm report --compute-floors opts in)."""
+    from tsm_pipeline.report import floors
+    from tsm_pipeline.report.build import build
+
+    def refuse(cfg):
+        raise AssertionError("the report optimised a floor it was not asked to")
+
+    monkeypatch.setattr(floors, "_computed", refuse)
+    report = build(tiny_store, tmp_path / "out", studies=["exp1"], processes=1)
+    text = (tmp_path / "out" / "index.md").read_text(encoding="utf-8")
+    assert "tsm report --compute-floors" in text and "failed to build" not in text
+    assert all("over_least_L2" not in row for row in report.table("table1").rows)

@@ -391,7 +391,8 @@ def cmd_report(args) -> int:
     if not store.exists():
         print(f"no store at {store.path} yet: the report lists the command that runs each study", file=sys.stderr)
     try:
-        print(build_report(store.path, out, args.studies or None, pdf=args.pdf, processes=args.jobs))
+        print(build_report(store.path, out, args.studies or None, pdf=args.pdf, processes=args.jobs,
+                           compute_floors=args.compute_floors))
     except OSError as exc:  # the folder filled up or became read-only while the report was written
         if exc.filename is None or not Path(exc.filename).resolve().is_relative_to(out.resolve()):
             raise
@@ -654,6 +655,9 @@ def build_parser() -> argparse.ArgumentParser:
                    type=_given("report folder", f"a folder, e.g. --out {DEFAULT_REPORTS} (the default)"),
                    help=f"output folder, created with its parents if missing (default {DEFAULT_REPORTS}/)")
     p.add_argument("--pdf", action="store_true", help="also write a PDF copy of every figure")
+    p.add_argument("--compute-floors", action="store_true",
+                   help="optimise the least-torque floors of a setting of the paper's experiments other than the "
+                   "shipped one (about 80 s of CPU per setting, then cached); without it such a setting has none")
     p.add_argument("--jobs", "-j", type=_JOBS, default=None, metavar="N",
                    help="processes that draw the figures (default: the CPUs, at most 4); unchanged figures are "
                         "not drawn again")

@@ -161,13 +161,14 @@ def _guarded(label: str, what: str, build: Callable[[], list[Block]]) -> list[Bl
 
 
 def assemble(source: RunSource, out_dir: str | Path, studies: Sequence[str] | None = None, pdf: bool = False,
-             processes: int | None = None, previous: Path | None = None) -> Report:
+             processes: int | None = None, previous: Path | None = None, compute_floors: bool = False) -> Report:
     """Build the report's blocks and figures from ``source`` (figures are written under out_dir/figures, PDF
     copies if ``pdf``; ``processes`` draw them and unchanged figures are taken from ``previous``, see
-    ``render.Drawing``)."""
+    ``render.Drawing``; ``compute_floors``: see ``build_report``)."""
     out = Path(out_dir)
     with Drawing(out / "figures", pdf, processes, previous) as drawing:
-        ctx = Context.from_source(source, out / "figures", list(studies) if studies else None, drawing)
+        ctx = Context.from_source(source, out / "figures", list(studies) if studies else None, drawing,
+                                  compute_floors)
         blocks, present, missing = _blocks(ctx, source.path, studies)
         stats = drawing.finish()
     return Report(blocks, out, present, missing, list(ctx.figures), stats)
@@ -214,12 +215,13 @@ def _blocks(ctx: Context, store_path: str, studies: Sequence[str] | None) -> tup
 
 
 def build(store_path: str | Path, out_dir: str | Path = DEFAULT_REPORTS, studies: Sequence[str] | None = None,
-          source: RunSource | None = None, pdf: bool = False, processes: int | None = None) -> Report:
+          source: RunSource | None = None, pdf: bool = False, processes: int | None = None,
+          compute_floors: bool = False) -> Report:
     """Assemble the report and write index.html and index.md; return the Report (see ``build_report``)."""
     out = Path(out_dir)
     src = source if source is not None else open_source(store_path, out / "figures" / ".cache")
     with staging(out) as stage:  # readers and concurrent reports see whole files only
-        report = assemble(src, stage, studies, pdf, processes, previous=out / "figures")
+        report = assemble(src, stage, studies, pdf, processes, previous=out / "figures", compute_floors=compute_floors)
         (stage / "index.html").write_text(render_html(TITLE, report.blocks), encoding="utf-8")
         (stage / "index.md").write_text(render_markdown(report.blocks), encoding="utf-8")
         copy_interpretation(stage)
@@ -237,7 +239,8 @@ def copy_interpretation(out: Path) -> None:
 
 
 def build_report(store_path: str | Path, out_dir: str | Path = DEFAULT_REPORTS, studies: Sequence[str] | None = None,
-                 source: RunSource | None = None, pdf: bool = False, processes: int | None = None) -> Path:
+                 source: RunSource | None = None, pdf: bool = False, processes: int | None = None,
+                 compute_floors: bool = False) -> Path:
     """Build the report of a result store.
 
     Parameters
@@ -251,9 +254,13 @@ def build_report(store_path: str | Path, out_dir: str | Path = DEFAULT_REPORTS, 
     pdf : write a PDF copy beside every PNG.
     processes : worker processes that draw the figures (default: the CPUs, at most 4; 1 draws in this process).
         A figure whose inputs did not change since the last build into ``out_dir`` is not drawn again.
+    compute_floors : optimise the least-torque floors (section "Torque floors", Table 1) of a setting of the paper's
+        experiments other than the one shipped with the package (another robot, friction, q(0), path or torque
+        window): about 80 s of CPU per setting, cached beside the figures. Without it such a setting gets no
+        least-torque floor, and the report says how to compute it.
 
     Returns
     -------
     Path of ``index.html``.
     """
-    return build(store_path, out_dir, studies, source, pdf, processes).html_path
+    return build(store_path, out_dir, studies, source, pdf, processes, compute_floors).html_path

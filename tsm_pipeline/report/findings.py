@@ -153,7 +153,7 @@ def differences(ctx: Context) -> list[str]:
                     text += " So the gap to the paper is not a step artefact; this report does not explain it."
         chat = _f(ctx.representative(r["experiment"], label)["metrics.chattering_index"])
         tv = floor_tv_rate(ctx, r["run_id"])
-        if over > 1.3 and chat > CHATTER_FACTOR * tv:
+        if over > 1.3 and tv > 0 and chat > CHATTER_FACTOR * tv:  # tv = 0: the run ends before the error window
             text += (f" The excess over the A-optimal tracker is chattering: the total variation of v is {chat:.3g} "
                      f"N m/s over {EW}, {chat / tv:.2g} x the A-optimal perfect tracker's {tv:.3g} N m/s.")
         out.append(text)

@@ -7,8 +7,11 @@ Cold cost: the optimisation is not repeated here. ``benchmarks/least_torque_floo
 paper's setting and stored every level's numbers and the finest optimal motions in ``least_torque_paper.json``
 beside this module; the report evaluates those motions again with the exact friction (milliseconds), checks
 that they track p_d and stay inside their set, and uses the numbers of that evaluation. A setting that is
-not the stored one (another robot, friction, q(0), path or torque window) is optimised here on a coarser grid
-(``FALLBACK_LEVELS``, tens of seconds) and cached on disk beside the figures.
+not the stored one (another robot, friction, q(0), path or torque window) is optimised on a coarser grid
+(``FALLBACK_LEVELS``, about 80 s of CPU) only when the report is asked to (``tsm report --compute-floors``),
+then cached on disk beside the figures; otherwise the section says that its floors are not computed, and how
+to compute them, and Table 1 leaves their columns empty: a report build never starts minutes of optimisation
+unasked.
 """
 
 from __future__ import annotations
@@ -91,8 +94,9 @@ def _verified(cfg: RunConfig, records: list[dict], arrays: dict[str, np.ndarray]
 _MEMO: dict[str, Floors] = {}
 
 
-def setting_floors(cfg: RunConfig, cache_dir: Path | None = None) -> Floors:
-    """The verified floors of the setting of ``cfg``: the stored study if it is this setting, else computed here.
+def setting_floors(cfg: RunConfig, cache_dir: Path | None = None, compute: bool = False) -> Floors | None:
+    """The verified floors of the setting of ``cfg``: the stored study if it is this setting, else computed here
+    when ``compute`` (or found in the disk cache of an earlier build that computed them), else None.
 
     Cached in memory and, with ``cache_dir``, on disk, keyed on the setting and the stored study's bytes: a
     rebuild reads the check back instead of importing the compiled model again.
@@ -110,6 +114,8 @@ def setting_floors(cfg: RunConfig, cache_dir: Path | None = None) -> Floors:
             records, arrays = study[0]["floors"], study[1]
             origin = (f"the stored study (`benchmarks/least_torque_floors.py`, {study[0]['date']}, "
                       f"{study[0]['cpu_seconds'] / 60:.0f} min of CPU)")
+        elif not compute:
+            return None
         else:
             records, arrays = _computed(cfg)
             origin = (f"computed for this setting on {FALLBACK_LEVELS[-1]} intervals (not the stored study of the "
@@ -229,7 +235,13 @@ def floors_section(ctx: Context) -> list[Block]:
     if ref is None:
         return [Para("No run of experiment 1 or 2 in the store: the floors of the paper's setting are not shown.")]
     cfg = ctx.source.config(ref["run_id"])
-    fl = setting_floors(cfg, ctx.source.cache_dir)
+    fl = setting_floors(cfg, ctx.source.cache_dir, ctx.compute_floors)
+    if fl is None:
+        return [Para("The least-torque floors are stored for the paper's Section 4 setting only (computed once, "
+                     "`benchmarks/least_torque_floors.py`); the runs of experiment 1 here have another setting (robot, "
+                     "friction, q(0), path or torque window), so its floors are not shown and Table 1 leaves their "
+                     "columns empty. `tsm report --compute-floors` optimises them for this setting (about 80 s of "
+                     "CPU, then cached beside the figures).")]
     aopt = {reading: float(ref[col]) for reading, col in A_OPTIMAL.items()}
     blocks: list[Block] = [Para(
         f"The A-optimal perfect tracker (Table 1) is the torque of one exact tracker, the one with e^a = 0. A "
@@ -406,7 +418,9 @@ def draw_motions(figure: dict[str, np.ndarray], labels: dict[str, str]):
 def table1_distance(ctx: Context, run: pd.Series) -> dict:
     """Table 1's least-torque columns of one run: its applicable set and both readings over that floor."""
     cfg = ctx.source.config(run["run_id"])
-    fl = setting_floors(cfg, ctx.source.cache_dir)
+    fl = setting_floors(cfg, ctx.source.cache_dir, ctx.compute_floors)
+    if fl is None:
+        return {}
     key = applicable_set(ctx, run["run_id"], cfg)
     return {"least_set": SET_LETTER[key],
             **{f"over_least_{READING_NAMES[r]}": float(run[col]) / fl.value(key, r)
@@ -419,7 +433,9 @@ def least_torque_sentence(ctx: Context, below: list[dict]) -> str:
     ref = reference_run(ctx)
     if ref is None:
         return ""
-    fl = setting_floors(ctx.source.config(ref["run_id"]), ctx.source.cache_dir)
+    fl = setting_floors(ctx.source.config(ref["run_id"]), ctx.source.cache_dir, ctx.compute_floors)
+    if fl is None:
+        return ""
     least = fl.value("kinematics", "integral")
     under = [f"{r['controller']} {r['paper']:g}" for r in below if r["paper"] < least]
     over = [f"{r['controller']} {r['paper']:g}" for r in below if r["paper"] >= least]

@@ -255,6 +255,7 @@ class Context:
     figures: list[str] = field(default_factory=list)  # every figure stem asked for
     drawing: Drawing | None = None  # draws each figure asked for while the sections are built (render.Drawing)
     specs: dict[str, dict] = field(default_factory=dict)  # study -> its stored specification, if any
+    compute_floors: bool = False  # optimise the least-torque floors of a setting that has no stored study (minutes)
     _structures: dict[str, Structure] = field(default_factory=dict, repr=False)
     _studies: dict[str, pd.DataFrame] = field(default_factory=dict, repr=False)
     _styles: dict[str, dict[str, CaseStyle]] = field(default_factory=dict, repr=False)
@@ -290,13 +291,14 @@ class Context:
 
     @classmethod
     def from_source(cls, source: RunSource, fig_dir: Path, studies: list[str] | None = None,
-                    drawing: Drawing | None = None) -> Context:
+                    drawing: Drawing | None = None, compute_floors: bool = False) -> Context:
         cached = source if isinstance(source, CachedSource) else CachedSource(source)
         idx = cached.index()
         if studies is not None:
             idx = idx[idx["study"].isin(studies)]
         runs = pd.concat([idx, derived_columns(idx)], axis=1)
-        return cls(cached, runs.reset_index(drop=True), fig_dir, specs=cached.study_specs(), drawing=drawing)
+        return cls(cached, runs.reset_index(drop=True), fig_dir, specs=cached.study_specs(), drawing=drawing,
+                   compute_floors=compute_floors)
 
     def study(self, name: str) -> pd.DataFrame:
         """Rows of one study, in the paper's controller order (computed once; do not modify it in place)."""
