@@ -49,7 +49,7 @@ from _kernels import plant_steps  # noqa: E402
 
 from tsm_pipeline import _jit_cache, simulate  # noqa: E402
 from tsm_pipeline.config.schemas import as_config  # noqa: E402
-from tsm_pipeline.sim.compile import compile_config  # noqa: E402
+from tsm_pipeline.sim.compile import compile_config, compiled_law  # noqa: E402
 from tsm_pipeline.sim.reference import solve_reference  # noqa: E402
 
 FULL = 9.0  # s, the paper's scenario
@@ -169,7 +169,8 @@ def rhs_us() -> float:
 def _make_rhs():
     from tsm_pipeline.sim.reference import make_closed_loop
 
-    return make_closed_loop(compile_config(as_config(_config(CONTROLLERS[0][2], 0.01))))
+    cfg = as_config(_config(CONTROLLERS[0][2], 0.01))
+    return make_closed_loop(compile_config(cfg), compiled_law(cfg))
 
 
 def main() -> None:

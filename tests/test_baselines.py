@@ -24,10 +24,12 @@ from tsm_pipeline.control.redundancy import (
     pinv_times,
     pseudo_inverse,
 )
+from tsm_pipeline.controllers.jt_pd import JtPd
+from tsm_pipeline.controllers.osc import Osc
 from tsm_pipeline.model import dynamics as dyn
 from tsm_pipeline.model import kinematics as kin
 from tsm_pipeline.model.kinematics import link_trig, tail_sums
-from tsm_pipeline.model.records import JT_PD, OSC, vec
+from tsm_pipeline.model.records import vec
 from tsm_pipeline.sim.compile import compile_config
 
 X_HAT = np.array([0.5, 0.28, 0.35])  # Section 4's estimate
@@ -122,11 +124,11 @@ def _osc_numpy(q, qd, e, ed, pdd, X, Y, Kp, Kd, Kdn, kA, torque_null=False):
 def test_osc_law_matches_numpy(null_space, rng):
     gains = {"K_p": 300.0, "K_d": 35.0, "K_dn": 4.0, "k_A": 200.0}
     run, obj = _records({"kind": "osc", "null_space": null_space, **gains})
-    assert run.kind == OSC
+    assert isinstance(run.ctl, Osc)
     for _ in range(10):
         q, qd = _random_state(rng)
         e, ed, pdd = rng.normal(0, 0.05, 2), rng.normal(0, 0.1, 2), rng.normal(0, 0.2, 2)
-        v = osc_law(vec(q), vec(qd), (*e, 0.0), (*ed, 0.0), vec(pdd), _tails(q, X_HAT), run.osc, obj)
+        v = osc_law(vec(q), vec(qd), (*e, 0.0), (*ed, 0.0), vec(pdd), _tails(q, X_HAT), run.ctl, obj)
         expected = _osc_numpy(q, qd, e, ed, pdd, X_HAT, Y_N, *gains.values(), torque_null=null_space == "torque")
         np.testing.assert_allclose(v, expected, rtol=1e-7, atol=1e-7)
 
@@ -134,7 +136,7 @@ def test_osc_law_matches_numpy(null_space, rng):
 def test_osc_with_zero_gains_is_the_computed_torque_of_the_desired_acceleration(rng):
     """Zero gains, exact model: v = M qdd_r + C qd + G with qdd_r = J# (p_d'' - J-dot qd), independent of e."""
     run, obj = _records({"kind": "osc"}, **EXACT)
-    zero = run.osc._replace(Kp=0.0, Kd=0.0, Kdn=0.0, kA=0.0)
+    zero = run.ctl._replace(Kp=0.0, Kd=0.0, Kdn=0.0, kA=0.0)
     for _ in range(10):
         q, qd = _random_state(rng)
         pdd = rng.normal(0, 0.2, 2)
@@ -147,10 +149,10 @@ def test_osc_with_zero_gains_is_the_computed_torque_of_the_desired_acceleration(
 
 def test_damped_osc_differs_from_exact_by_the_damping():
     run, obj = _records({"kind": "osc", "pseudo_inverse": "damped", "mu": 0.1})
-    exact = _records({"kind": "osc"})[0].osc
-    assert run.osc.mu2 == pytest.approx(0.01) and exact.mu2 == 0.0
+    exact = _records({"kind": "osc"})[0].ctl
+    assert run.ctl.mu2 == pytest.approx(0.01) and exact.mu2 == 0.0
     args = (vec(Q0), (0.1, 0.2, 0.3), (0.01, 0.02, 0.0), (0.0, 0.1, 0.0), (0.1, 0.0), _tails(Q0, X_HAT))
-    assert np.abs(np.subtract(osc_law(*args, run.osc, obj), osc_law(*args, exact, obj))).max() > 1.0
+    assert np.abs(np.subtract(osc_law(*args, run.ctl, obj), osc_law(*args, exact, obj))).max() > 1.0
 
 
 def _jt_pd_numpy(q, qd, e, ed, pt, X, Y, Kp, Kv, Kq, kN):
@@ -168,12 +170,12 @@ def _jt_pd_numpy(q, qd, e, ed, pt, X, Y, Kp, Kv, Kq, kN):
 def test_jt_pd_law_matches_numpy(rng):
     gains = {"K_p": 3000.0, "K_v": 80.0, "K_q": 2.0, "k_N": 50.0}
     run, obj = _records({"kind": "jt_pd", **gains})
-    assert run.kind == JT_PD
+    assert isinstance(run.ctl, JtPd)
     for _ in range(10):
         q, qd = _random_state(rng)
         e, ed = rng.normal(0, 0.05, 2), rng.normal(0, 0.1, 2)
         pt = (np.zeros(2), rng.normal(0, 0.2, 2), rng.normal(0, 0.2, 2))
-        v = jt_pd_law(vec(q), vec(qd), (*e, 0.0), (*ed, 0.0), tuple(vec(p) for p in pt), _tails(q, X_HAT), run.jtpd,
+        v = jt_pd_law(vec(q), vec(qd), (*e, 0.0), (*ed, 0.0), tuple(vec(p) for p in pt), _tails(q, X_HAT), run.ctl,
                       obj)
         np.testing.assert_allclose(v, _jt_pd_numpy(q, qd, e, ed, pt, X_HAT, Y_N, *gains.values()), rtol=1e-7,
                                    atol=1e-7)
@@ -182,7 +184,7 @@ def test_jt_pd_law_matches_numpy(rng):
 def test_jt_pd_with_zero_gains_at_a_set_point_is_gravity_compensation(rng):
     """At a set point the feed-forward vanishes: with zero gains v = G_hat(q), whatever e and qd are."""
     run, obj = _records({"kind": "jt_pd"})
-    zero = run.jtpd._replace(Kp=0.0, Kv=0.0, Kq=0.0, k_null=0.0)
+    zero = run.ctl._replace(Kp=0.0, Kv=0.0, Kq=0.0, k_null=0.0)
     for _ in range(10):
         q, qd = _random_state(rng)
         pt = (vec(rng.normal(0, 1, 2)), (0.0, 0.0), (0.0, 0.0))
@@ -211,8 +213,8 @@ def test_each_baseline_controller_sees_only_the_estimated_model(kind, rng):
         run = compile_config(as_config({"controller": {"kind": kind}, "uncertainty": unc, "robot": robot or {}}))
         trig = link_trig(vec(seen.q))
         if kind == "osc":
-            return np.array(osc_controller(trig, seen, pt[2], run.model, run.osc))
-        return np.array(jt_pd_controller(trig, seen, pt, run.model, run.jtpd))
+            return np.array(osc_controller(trig, seen, pt[2], run.model, run.ctl))
+        return np.array(jt_pd_controller(trig, seen, pt, run.model, run.ctl))
 
     x_hat, y_hat = (0.45, 0.3, 0.33), tuple(0.9 * np.array([*Y_N, 2.0, 2.0]))
     for _ in range(5):

@@ -37,7 +37,7 @@ def _tsm_law(m, bnd, tsm, q, qd, e, ed, integral, pdd, J_hat):
 
 def _tsm_inputs(cfg_dict, rng):
     run = compile_config(as_config(cfg_dict))
-    m, bnd, tsm = run.model, run.bounds, run.tsm
+    m, bnd, tsm = run.model, run.bounds, run.ctl
     nt = 3 if tsm.with_objective else 2
     q = Q0 + rng.normal(0, 0.3, 3)
     qd = rng.normal(0, 0.5, 3)
@@ -95,7 +95,7 @@ def test_baseline_reference_acceleration_is_the_exact_derivative(rng):
     """d/dt qd_r of (4.5) is analytic; it matches the central difference of qd_r along a joint path."""
     cfg = as_config({"controller": {"kind": "zergeroglu"}})
     run = compile_config(cfg)
-    m, zp = run.model, run.zerg
+    m, zp = run.model, run.ctl
 
     def path(t):  # a smooth joint motion and its velocity
         w = np.array([0.7, -1.1, 1.3])
@@ -120,7 +120,7 @@ def test_baseline_null_space_term_descends_the_objective():
                          "objective": {"q_rest": [0.0, 0.0, 0.0]},
                          "trajectory": {"kind": "setpoint", "point": [0.6, -0.2]}})
         run = compile_config(cfg)
-        m, zp = run.model, run.zerg
+        m, zp = run.model, run.ctl
         q = vec(Q0)
         tails = tail_sums(link_trig(q), vec(X_N))
         p = (tails[0][0], tails[1][0])  # the set point is the current position: e^e = 0
@@ -134,6 +134,6 @@ def test_baseline_null_space_term_descends_the_objective():
 def test_exact_baseline_model_matches_the_plant():
     """With Y_hat = Y (experiment 2), Theta Y_hat is the plant's continuous part: the default Y_hat is exact."""
     run = compile_config(as_config({"controller": {"kind": "zergeroglu"}}))
-    m, zp = run.model, run.zerg
+    m, zp = run.model, run.ctl
     np.testing.assert_array_equal(zp.Y_hat, [*Y_N, 2.0, 2.0])
     np.testing.assert_array_equal(m.objective.cK, CK)

@@ -11,7 +11,15 @@ import pandas as pd
 import pytest
 from pydantic import ValidationError
 
-from tsm_pipeline.config.identity import _ADDED_FIELDS, _RENAMED_FIELDS, _V1_FIELDS, canonical_json, run_id, v1_path
+from tsm_pipeline.config.identity import (
+    _ADDED_FIELDS,
+    _RENAMED_FIELDS,
+    _V1_FIELDS,
+    added_fields,
+    canonical_json,
+    run_id,
+    v1_path,
+)
 from tsm_pipeline.config.schemas import RunConfig, Simulation, Spec, TSMController
 from tsm_pipeline.pipeline.study import (
     Study,
@@ -295,7 +303,7 @@ def test_a_renamed_field_is_hashed_under_its_version_one_name():
     text = canonical_json(cfg)
     assert '"epsilon":0.05' in text and "epsilon_R" not in text
     # a rename maps today's path to a version-1 field, or renames a field added later (registered under today's name)
-    assert all(old in _V1_FIELDS or new in _ADDED_FIELDS for new, old in _RENAMED_FIELDS.items())
+    assert all(old in _V1_FIELDS or new in added_fields() for new, old in _RENAMED_FIELDS.items())
     assert not set(_RENAMED_FIELDS) & _V1_FIELDS
 
 
@@ -393,11 +401,13 @@ def test_version_one_field_list_still_matches_the_schema():
 
 
 def test_every_field_added_after_version_one_is_registered_with_its_default():
-    """Adding a field to the schemas? Register its default in study._ADDED_FIELDS (old ids stay valid).
+    """Adding a field to the schemas? Register its default in identity._ADDED_FIELDS, or in the controller's
+    declaration (``added_fields``) for a controller's field (old ids stay valid).
     Changing the default of a registered field? Do not edit the registry: new runs get new ids."""
     added = [p for p in schema_paths() if v1_path(p) not in _V1_FIELDS]
-    unregistered = [p for p in added if p not in _ADDED_FIELDS]
-    assert not unregistered, f"register these fields and their defaults in study._ADDED_FIELDS: {unregistered}"
+    unregistered = [p for p in added if p not in added_fields()]
+    assert not unregistered, ("register these fields and their defaults in identity._ADDED_FIELDS (a controller's: "
+                              f"in its declaration's added_fields): {unregistered}")
 
 
 def test_a_registered_field_whose_default_changes_gives_new_ids(monkeypatch):

@@ -10,12 +10,18 @@ from test_controllers import _tsm_inputs, _tsm_law
 from tsm_pipeline.config.schemas import as_config
 from tsm_pipeline.control.tsm import implicit_unit_scale
 from tsm_pipeline.control.zergeroglu import reference_motion, zergeroglu_controller
+from tsm_pipeline.controllers.tsm import nominal_input_gain as _nominal_input_gain
 from tsm_pipeline.model.kinematics import link_trig, tail_sums
 from tsm_pipeline.model.records import vec
 from tsm_pipeline.model.trajectories import desired_motion
-from tsm_pipeline.sim.compile import compile_config, nominal_input_gain
+from tsm_pipeline.sim.compile import compile_config, model_params
 
 ALPHA, D, H = 2.0, 0.7, 1e-3  # gain alpha > |d|, constant disturbance d, sampling period h [s]
+
+
+def nominal_input_gain(cfg):
+    """The TSM's nominal b of a configuration (``controllers.tsm.nominal_input_gain``)."""
+    return _nominal_input_gain(cfg, model_params(cfg))
 
 
 def _scalar_plant(law, n=400, x0=0.25, d_in_prediction=False):
@@ -108,7 +114,7 @@ def test_implicit_robust_term_of_the_baseline_is_delta_r_over_max_r_h_lambda_max
     cfg = as_config({"controller": {"kind": "zergeroglu", "robust_term": "implicit"},
                      "simulation": {"control_period": 1e-3, "dt": 1e-4}})
     run = compile_config(cfg)
-    m, zp = run.model, run.zerg
+    m, zp = run.model, run.ctl
     assert zp.implicit and zp.hb == pytest.approx(1e-3 * 6.0)
     pt = desired_motion(m.traj_kind, m.traj_params, 0.7)
     q = vec(Q0 + rng.normal(0, 0.2, 3))

@@ -14,6 +14,7 @@ from typing import Any
 
 from pydantic import BaseModel
 
+from ..controllers.registry import added_fields as controller_added_fields
 from .schemas import RunConfig
 
 ID_SCHEME = "tsm-run-id/1"
@@ -57,53 +58,12 @@ _V1_FIELDS = frozenset(
 )
 
 
-# The Differentiator section's defaults (Section 4), as dumped, for the kinds added later that hold one.
-_DIFFERENTIATOR_V1 = {"lambda0_q": 1.1, "lambda1_q": 1.4, "lambda0_e": 1.1, "lambda1_e": 1.4, "init": "exact",
-                      "positions": "auto"}
-
 # Fields added after schema version 1: dotted path (as in _V1_FIELDS) -> its default when it was added,
 # as JSON (``model_dump(mode="json")``). A run is hashed without such a field while the field holds
 # this value, whatever the field's default is today, so old ids stay valid and a later change of the
-# default still gives new ids. tests/test_study.py fails until every new field is registered here.
+# default still gives new ids. tests/test_study.py fails until every new field is registered here, or, for a
+# controller's fields, in its declaration (``controllers.base.Declaration.added_fields``; ``added_fields``).
 _ADDED_FIELDS: dict[str, Any] = {
-    # issue 11: the task-space baselines osc and jt_pd, with their tuned defaults (experiments/tuning_*.yaml)
-    "controller[osc].kind": "osc",
-    "controller[osc].K_p": 30000.0,
-    "controller[osc].K_d": 100.0,
-    "controller[osc].K_dn": 20.0,
-    "controller[osc].k_A": 2000.0,
-    "controller[osc].null_space": "acceleration",
-    "controller[osc].pseudo_inverse": "exact",
-    "controller[osc].mu": 0.01,
-    "controller[osc].velocities": "exact",
-    "controller[osc].differentiator": _DIFFERENTIATOR_V1,
-    "controller[osc].differentiator.lambda0_q": 1.1,
-    "controller[osc].differentiator.lambda1_q": 1.4,
-    "controller[osc].differentiator.lambda0_e": 1.1,
-    "controller[osc].differentiator.lambda1_e": 1.4,
-    "controller[osc].differentiator.init": "exact",
-    "controller[osc].differentiator.positions": "auto",
-    "controller[jt_pd].kind": "jt_pd",
-    "controller[jt_pd].K_p": 100000.0,
-    "controller[jt_pd].K_v": 300.0,
-    "controller[jt_pd].K_q": 10.0,
-    "controller[jt_pd].k_N": 1000.0,
-    "controller[jt_pd].pseudo_inverse": "exact",
-    "controller[jt_pd].mu": 0.01,
-    "controller[jt_pd].velocities": "exact",
-    "controller[jt_pd].differentiator": _DIFFERENTIATOR_V1,
-    "controller[jt_pd].differentiator.lambda0_q": 1.1,
-    "controller[jt_pd].differentiator.lambda1_q": 1.4,
-    "controller[jt_pd].differentiator.lambda0_e": 1.1,
-    "controller[jt_pd].differentiator.lambda1_e": 1.4,
-    "controller[jt_pd].differentiator.init": "exact",
-    "controller[jt_pd].differentiator.positions": "auto",
-    "controller[tsm].differentiator.discretization": "explicit_euler",  # issue 12
-    "controller[zergeroglu].differentiator.discretization": "explicit_euler",
-    "controller[osc].differentiator.discretization": "explicit_euler",
-    "controller[jt_pd].differentiator.discretization": "explicit_euler",
-    "controller[tsm].b_nominal": "model",
-    "controller[zergeroglu].robust_term": "smooth",
     "hardware": {"encoder_resolution": None, "task_sensor_resolution": None, "torque_limit": None, "delay": 0},
     "hardware.encoder_resolution": None,
     "hardware.task_sensor_resolution": None,
@@ -131,6 +91,11 @@ _RENAMED_FIELDS: dict[str, str] = {
 }
 
 
+def added_fields() -> dict[str, Any]:
+    """Every field added after schema version 1 with its default then: the sections' and the controllers'."""
+    return {**_ADDED_FIELDS, **controller_added_fields()}
+
+
 def v1_path(path: str) -> str:
     """The version-1 path of a field path of today's RunConfig (itself unless renamed)."""
     return _RENAMED_FIELDS.get(path, path)
@@ -139,13 +104,14 @@ def v1_path(path: str) -> str:
 def _identity_tree(model: BaseModel, dump: dict[str, Any], prefix: str) -> dict[str, Any]:
     """The dumped fields that make up the id: every v1 field, later fields only off their default."""
     out = {}
+    added = added_fields()
     for name, info in type(model).model_fields.items():
         value = getattr(model, name)
         path = prefix + name
         key = v1_path(path).rpartition(".")[2]  # a renamed field is hashed under its version-1 name
         if name != "kind" and v1_path(path) not in _V1_FIELDS:
-            if path in _ADDED_FIELDS:
-                at_default = dump[name] == _ADDED_FIELDS[path]
+            if path in added:
+                at_default = dump[name] == added[path]
             else:  # not registered yet (a test says so): compare with today's default
                 default = info.get_default(call_default_factory=True)
                 at_default = type(value) is type(default) and value == default
@@ -155,9 +121,9 @@ def _identity_tree(model: BaseModel, dump: dict[str, Any], prefix: str) -> dict[
             kind = getattr(value, "kind", None) if "kind" in type(value).model_fields else None
             sub = f"{path}[{kind}]." if kind is not None else f"{path}."
             tree = _identity_tree(value, dump[name], sub)
-            if not tree and path in _ADDED_FIELDS:
-                # an added section (osc's differentiator) whose fields, also those added to it later at
-                # their registered defaults (its discretization), are all at their defaults: the default
+            if not tree and path in added:
+                # an added section (the differentiator of a kind added later) whose fields, also those added to it
+                # later at their registered defaults (its discretization), are all at their defaults: the default
                 continue
             out[key] = tree
         else:

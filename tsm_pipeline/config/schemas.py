@@ -8,41 +8,18 @@ descriptions. ``RunConfig()`` is the paper's first controller, Eqs (3.12)-(3.13)
 from __future__ import annotations
 
 import math
-from fractions import Fraction
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, field_validator, model_validator
+from pydantic import Field, Tag, field_validator, model_validator
+from pydantic.fields import FieldInfo
 
 from .. import paper
+from ..controllers.registry import controller_union, watch
+from ..controllers.tsm import TSMController
+from .spec import Pos, Spec, Vec2, Vec3, kind_of
 from .units import DJ_UNIT, J_UNIT, JMJ_UNIT, Y_UNITS, field
 
 SCHEMA_VERSION = 1
-
-Vec2 = tuple[float, float]
-Vec3 = tuple[float, float, float]
-Pos = Annotated[float, Field(gt=0)]
-
-
-def kind_of(default: str):
-    """Discriminator on ``kind`` that reads a missing kind as ``default`` (a section may omit it)."""
-
-    def kind(value: object) -> str:
-        if isinstance(value, dict):
-            return value.get("kind", default)
-        return getattr(value, "kind", default)
-
-    return Discriminator(kind)
-
-
-class Spec(BaseModel):
-    """Strict, immutable base of every schema: unknown keys and non-finite numbers (nan, inf) are errors.
-
-    ``allow_inf_nan=False`` covers every float, inside tuples too: a NaN centre or an infinite gain
-    would otherwise validate and end as NaN metrics or a run that diverges at t = 0.
-    """
-
-    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
-
 
 # --- robot -----------------------------------------------------------------------------------
 
@@ -183,7 +160,7 @@ class Uncertainty(Spec):
     )
     Y_hat: tuple[float, ...] | None = field(
         None,
-        description="best guess (Y_1..Y_9, d0, d1) of the model-based controllers: (4.5), and osc and jt_pd "
+        description="best guess (Y_1..Y_9, d0, d1) of the model-based controllers: (4.5) and the task-space baselines "
         "(Y_1..Y_9 only); null means exact (Y_hat = Y, as in experiment 2)",
         unit=(*Y_UNITS, "N m/rad", "N m s/rad"),
     )
@@ -219,200 +196,8 @@ class Objective(Spec):
     )
 
 
-class Differentiator(Spec):
-    """Levant differentiators (3.27)-(3.28), Section 4 values."""
-
-    lambda0_q: float = field(1.1, gt=0, description="lambda-hat_0^q", unit="1")
-    lambda1_q: float = field(1.4, gt=0, description="lambda-hat_1^q", unit="1")
-    lambda0_e: float = field(1.1, gt=0, description="lambda-hat_0^e", unit="1")
-    lambda1_e: float = field(1.4, gt=0, description="lambda-hat_1^e", unit="1")
-    init: Literal["exact", "zero"] = Field(
-        "exact", description="exact: y0 = q(0), y1 = qd(0), z0 = e(0), z1 = e-dot(0) (Section 4); zero: y1 = z1 = 0"
-    )
-    positions: Literal["auto", "measured", "estimated"] = Field(
-        "auto",
-        description="positions fed to the controller: the raw measurements, the estimates y0, z0, "
-        "or auto = estimates when there is measurement noise (docs/interpretation.md)",
-    )
-    discretization: Literal["explicit_euler", "semi_implicit", "implicit", "eigenvalue"] = Field(
-        "explicit_euler",
-        description="time discretisation over a control period: explicit Euler (default), semi-implicit or "
-        "implicit Euler with the set-valued sign (Mojallizadeh, Brogliato & Acary 2021), or the eigenvalue-based "
-        "scheme (Koch & Reichhartinger; Andritsch et al. 2021); docs/interpretation.md",
-    )
-
-
-def _parse_ratio(text: str) -> Fraction:
-    a, _, b = str(text).partition("/")
-    return Fraction(int(a), int(b or 1))
-
-
-class TSMController(Spec):
-    """Terminal sliding mode with estimated transpose Jacobian, Eqs (3.10)-(3.30).
-
-    Paper variants: (3.12)-(3.13) = defaults; (3.13),(3.23) = switching boundary_layer;
-    (3.25)-(3.26) = objective false; (3.29)-(3.30) = boundary_layer + velocities differentiator.
-    """
-
-    kind: Literal["tsm"] = "tsm"
-    objective: bool = Field(True, description="track the extended task (e^e, e^a) with A; false: e^e only, (3.25)")
-    switching: Literal["unit_vector", "boundary_layer", "implicit"] = Field(
-        "unit_vector",
-        description="s/||s|| everywhere (3.12), s/epsilon inside ||s|| < epsilon (3.23), or implicit: the implicit "
-        "Euler step of (3.12) (Acary & Brogliato 2010), the layer of (3.23) with epsilon_k = h b (c/a)(V + W + c')",
-    )
-    epsilon: float = field(0.1, gt=0, description="boundary-layer width of (3.23), in units of s", unit="m/s")
-    b_nominal: Annotated[float, Field(gt=0)] | Literal["a", "model"] = field(
-        "model",
-        description="nominal gain b of the s-dynamics (input matrix b I) used by switching: implicit: 'model' = "
-        "lambda_max(J_hat M_hat^-1 J_hat^T) at q(0) times (d+1)^(d+1)/d^d for a delay of d periods (default), "
-        "'a' = the bound a of (3.3), or a number; docs/servo.md",
-        unit="1/(kg m^2)",
-    )
-    velocities: Literal["exact", "differentiator"] = Field(
-        "exact", description="qd and e-dot measured exactly, or estimated by (3.27)-(3.28) from q and e"
-    )
-    differentiator: Differentiator = Differentiator()
-    norms: Literal["paper", "true_norms"] = Field(
-        "paper",
-        description="W of (3.9) from the constants c3..c6 (paper), or from ||J_hat||_F and ||dJ_hat/dq||_F "
-        "evaluated online with the estimated kinematics",
-    )
-    c: float = field(1.46, gt=1, description="gain c > 1/(1 - delta), Theorem 1 (c = c_e)", unit="1")
-    c_prime: float = field(0.5, gt=0, description="gain c' > 0 (c' = c'_e), added to V of (3.12)", unit="m/s^2")
-    lambda_0: float = field(51.0, gt=0, description="lambda_0 of (3.10) (scalar diagonal)", unit="1/s^2 m^(1-alpha1)")
-    lambda_1: float = field(46.0, gt=0, description="lambda_1 of (3.10) (scalar diagonal)",
-                            unit="m^(1-alpha2) s^(alpha2-2)")
-    alpha_1: str = field("3/5", description="alpha_1 = a/b with a, b positive odd integers, a < b < 2a", unit="1")
-
-    @field_validator("alpha_1", mode="before")
-    @classmethod
-    def _odd_ratio(cls, value: object) -> str:
-        text = str(value).replace(" ", "")
-        try:
-            a, _, b = text.partition("/")
-            num, den = int(a), int(b)
-        except ValueError:
-            raise ValueError(f"alpha_1 must be written a/b with integers a and b, got {value!r}") from None
-        if num <= 0 or den <= 0 or num % 2 == 0 or den % 2 == 0:
-            raise ValueError(f"alpha_1 = {text}: a and b must be positive odd integers (3.10)")
-        if not num < den < 2 * num:
-            raise ValueError(f"alpha_1 = {text}: needs a < b < 2a, i.e. 1/2 < alpha_1 < 1 (3.10)")
-        return f"{num}/{den}"
-
-    @property
-    def alpha1(self) -> float:
-        """alpha_1 as a float."""
-        return float(_parse_ratio(self.alpha_1))
-
-    @property
-    def alpha2(self) -> float:
-        """alpha_2 = 2 alpha_1 / (1 + alpha_1), Eq. (3.10)."""
-        a1 = _parse_ratio(self.alpha_1)
-        return float(2 * a1 / (1 + a1))
-
-
-class ZergerogluController(Spec):
-    """Robust baseline of Zergeroglu et al. / Ozbay et al., Eq. (4.5), with Section 4 gains."""
-
-    kind: Literal["zergeroglu"] = "zergeroglu"
-    K: float = field(245.0, gt=0, description="gain K", unit="N m s/rad")
-    alpha: float = field(374.5, gt=0, description="gain alpha of the reference velocity", unit="1/s")
-    k_null: float = field(10.0, ge=0, description="null-space gain (the printed 10)", unit="1/s")
-    Delta: float = field(10.0, gt=0, description="robust term bound Delta of v_R", unit="N m")
-    epsilon_R: float = field(
-        0.01, gt=0, description="epsilon of the robust term v_R of (4.5); not the TSM's boundary layer epsilon",
-        unit="N m",
-    )
-    robust_term: Literal["smooth", "implicit"] = Field(
-        "smooth",
-        description="robust term v_R: r Delta^2 / (||r|| Delta + epsilon_R) (4.5), or implicit: the implicit Euler "
-        "step of Delta Sgn(r), Delta r / max(||r||, h Lambda_max Delta) (Acary & Brogliato 2010)",
-    )
-    r_sign: Literal["desired_minus_actual", "as_printed"] = Field(
-        "desired_minus_actual", description="r = qd_r - qd (Zergeroglu et al., default) or r = qd - qd_r (as printed)"
-    )
-    null_space_sign: Literal["descend", "as_printed"] = Field(
-        "descend", description="null-space term descends A (default) or climbs it (as printed)"
-    )
-    kinematics: Literal["exact", "estimated"] = Field(
-        "exact", description="link lengths of j: the true X (the paper: (4.5) needs X) or X_hat"
-    )
-    velocities: Literal["exact", "differentiator"] = Field(
-        "exact", description="qd measured exactly or estimated by (3.27) from q"
-    )
-    differentiator: Differentiator = Differentiator()
-
-
-# --- task-space baselines of issue 11: osc, jt_pd (control/osc.py, control/jt_pd.py) --------------
-
-
-class OSCController(Spec):
-    """Operational-space control, the simplified acceleration-based law of Nakanishi et al. (IJRR 2008).
-
-    xdd_r = p_d'' - K_d e-dot - K_p e, qdd_r = J_hat# (xdd_r - J_hat-dot qd) + (I - J_hat# J_hat) xi,
-    xi = -K_dn qd - k_A grad A, v = M_hat qdd_r + C_hat qd + G_hat (control/osc.py), with J_hat from
-    X_hat and M_hat, C_hat, G_hat from Y_hat: the estimated model the TSM controller gets. The gains'
-    defaults come from experiments/tuning_osc.yaml (docs/interpretation.md).
-    """
-
-    kind: Literal["osc"] = "osc"
-    K_p: float = field(30000.0, gt=0, description="task stiffness K_p (isotropic)", unit="1/s^2")
-    K_d: float = field(100.0, gt=0, description="task damping K_d (isotropic)", unit="1/s")
-    K_dn: float = field(20.0, ge=0, description="null-space joint damping K_dn", unit="1/s",
-                        unit_when={"null_space": {"torque": "N m s/rad"}})
-    k_A: float = field(2000.0, ge=0, description="null-space gain k_A on grad A of (2.9)", unit="rad^2/s^2",
-                       unit_when={"null_space": {"torque": "N m rad"}})
-    null_space: Literal["acceleration", "torque"] = Field(
-        "acceleration",
-        description="xi enters through M_hat as a joint acceleration (Nakanishi et al.'s law), "
-        "or is added to the torque without M_hat",
-    )
-    pseudo_inverse: Literal["exact", "damped"] = Field(
-        "exact", description="J_hat# = J_hat^T (J_hat J_hat^T)^-1 (exact), or J_hat^T (J_hat J_hat^T + mu^2 I)^-1"
-    )
-    mu: float = field(0.01, gt=0, description="damping mu of the damped pseudo-inverse (pseudo_inverse damped)",
-                      unit="m")
-    velocities: Literal["exact", "differentiator"] = Field(
-        "exact", description="qd and e-dot measured exactly, or estimated by (3.27)-(3.28) from q and e (as the TSM)"
-    )
-    differentiator: Differentiator = Differentiator()
-
-
-class JtPdController(Spec):
-    """Approximate-Jacobian transpose control with gravity compensation (Cheah et al.), tracking by feed-forward.
-
-    v = -J_hat^T (K_p e + K_v e-dot) - K_q (qd - qd_d) + M_hat qdd_d + C_hat(q, qd_d) qd_d + G_hat
-    - (I - J_hat# J_hat) k_N grad A, with qd_d = J_hat# p_d' and qdd_d = J_hat# (p_d'' - J_hat-dot(q, qd_d) qd_d)
-    (control/jt_pd.py; at a set point the law of Cheah et al.). The gains' defaults come from
-    experiments/tuning_jt_pd.yaml (docs/interpretation.md).
-    """
-
-    kind: Literal["jt_pd"] = "jt_pd"
-    K_p: float = field(100000.0, gt=0, description="task stiffness K_p (isotropic)", unit="N/m")
-    K_v: float = field(300.0, gt=0, description="task damping K_v (isotropic)", unit="N s/m")
-    K_q: float = field(10.0, ge=0, description="joint damping K_q", unit="N m s/rad")
-    k_N: float = field(1000.0, ge=0, description="null-space posture gain k_N on grad A of (2.9)", unit="N m rad")
-    pseudo_inverse: Literal["exact", "damped"] = Field(
-        "exact", description="J_hat# of the feed-forward and the projector: exact, or damped with mu"
-    )
-    mu: float = field(0.01, gt=0, description="damping mu of the damped pseudo-inverse (pseudo_inverse damped)",
-                      unit="m")
-    velocities: Literal["exact", "differentiator"] = Field(
-        "exact", description="qd and e-dot measured exactly, or estimated by (3.27)-(3.28) from q and e (as the TSM)"
-    )
-    differentiator: Differentiator = Differentiator()
-
-
-# --- end of the issue-11 block -----------------------------------------------------------------
-
-Controller = Annotated[
-    Annotated[TSMController, Tag("tsm")]
-    | Annotated[ZergerogluController, Tag("zergeroglu")]
-    | Annotated[OSCController, Tag("osc")]
-    | Annotated[JtPdController, Tag("jt_pd")],
-    kind_of("tsm"),
-]
+# The controller section: one branch per registered controller (``controllers.registry``), tagged by its kind.
+Controller = controller_union()
 
 
 # --- trajectory, simulation, run -------------------------------------------------------------
@@ -661,3 +446,14 @@ def upgrade_config(data: dict[str, Any]) -> dict[str, Any]:
 def as_config(config: RunConfig | dict[str, Any]) -> RunConfig:
     """A RunConfig from a RunConfig or a plain dict (validated)."""
     return config if isinstance(config, RunConfig) else RunConfig.model_validate(config)
+
+
+def _rebuild_controller_union() -> None:
+    """A controller registered at run time (``controllers.registry.register``) becomes a branch of ``controller:``."""
+    global Controller
+    Controller = controller_union()
+    RunConfig.model_fields["controller"] = FieldInfo.from_annotated_attribute(Controller, TSMController())
+    RunConfig.model_rebuild(force=True)
+
+
+watch(_rebuild_controller_union)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from ..model.jit import kernel
 from ..model.kinematics import tail_sums
+from ..model.vec3 import ZERO3
 from .redundancy import (
     jacobian_rate_times,
     model_torque,
@@ -75,3 +76,12 @@ def jt_pd_controller(trig, seen, pt, m, gains):
     JtPd record.
     """
     return jt_pd_law(seen.q, seen.qd, seen.e, seen.ed, pt, tail_sums(trig, m.X_hat), gains, m.objective)
+
+
+@kernel
+def step(trig, seen, pt, state, m, bnd, gains, scratch):
+    """The jt_pd law as the loop calls every controller (``sim.loop``); ``gains`` the JtPd record.
+
+    No internal state. Returns (v, 0, the e^e and the e^e-dot it used, to record as e_hat and s).
+    """
+    return jt_pd_controller(trig, seen, pt, m, gains), ZERO3, seen.e, seen.ed

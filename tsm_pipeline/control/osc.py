@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from ..model.jit import kernel
 from ..model.kinematics import tail_sums
+from ..model.vec3 import ZERO3
 from .redundancy import jacobian_rate_times, model_torque, null_project, objective_gradient, pinv_times, pseudo_inverse
 
 
@@ -63,3 +64,12 @@ def osc_controller(trig, seen, pdd, m, gains):
     sees (``control.tsm.Seen``), ``pdd`` = p_d'', ``m`` the Model record, ``gains`` the Osc record.
     """
     return osc_law(seen.q, seen.qd, seen.e, seen.ed, pdd, tail_sums(trig, m.X_hat), gains, m.objective)
+
+
+@kernel
+def step(trig, seen, pt, state, m, bnd, gains, scratch):
+    """The osc law as the loop calls every controller (``sim.loop``); ``gains`` the Osc record.
+
+    No internal state. Returns (v, 0, the e^e and the e^e-dot it used, to record as e_hat and s).
+    """
+    return osc_controller(trig, seen, pt[2], m, gains), ZERO3, seen.e, seen.ed

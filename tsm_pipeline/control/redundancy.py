@@ -1,4 +1,4 @@
-"""Redundancy resolution with the estimated kinematics, shared by the ``osc`` and ``jt_pd`` controllers.
+"""Redundancy resolution with the estimated kinematics, shared by the task-space baselines of issue 11.
 
 For the planar 3R arm with tail sums (Sx, Sy) of the estimated link lengths X_hat (``model.kinematics``):
 

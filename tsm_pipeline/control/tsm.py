@@ -1,6 +1,6 @@
 """The paper's terminal-sliding-mode controller with estimated transpose Jacobian, Section 3.
 
-One mechanism with three orthogonal options (``records.Tsm``):
+One mechanism with three orthogonal options (``controllers.tsm.Tsm``):
 
 - objective on: task e = (e^e, e^a) with the extended Jacobian, Eqs (3.10), (3.12)-(3.13);
   objective off: task e^e with j, Eqs (3.25)-(3.26);
@@ -130,3 +130,15 @@ def tsm_controller(trig, seen, pdd, integral, m, bnd, ctl, dJ_hat):
                 nJ += J_hat[i][k] * J_hat[i][k]
         norms = (math.sqrt(nJ), frobenius_rows(dJ_hat, nt))
     return tsm_law(seen, pdd, integral, J_hat, norms, ctl, bnd, m)
+
+
+@kernel
+def step(trig, seen, pt, state, m, bnd, ctl, scratch):
+    """The TSM law as the loop calls every controller (``sim.loop``), Eqs (3.10)-(3.13).
+
+    ``pt`` = (p_d, p_d', p_d''), ``state`` the integral term of s (3.10), ``ctl`` the Tsm record, ``scratch``
+    the (3, 3, 3) array of ``tsm_controller``. Returns (v, the integrand w = d/dt of the state, e_hat = the e it
+    saw, s).
+    """
+    v, w, s = tsm_controller(trig, seen, (pt[2][0], pt[2][1], 0.0), state, m, bnd, ctl, scratch)
+    return v, w, seen.e, s

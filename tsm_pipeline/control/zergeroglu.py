@@ -23,6 +23,7 @@ import math
 from ..model.dynamics import coriolis_times, gravity_entries, mass_entries, trig3
 from ..model.jit import kernel, leaf
 from ..model.kinematics import tail_sums
+from ..model.vec3 import ZERO3
 from .tsm import implicit_unit_scale
 
 
@@ -150,3 +151,14 @@ def zergeroglu_controller(trig, q, qd, pt, m, zp):
     ``trig`` holds the link-angle cosines and sines of q. Returns (v, r, e^e) of ``zergeroglu_law``.
     """
     return zergeroglu_law(q, qd, tail_sums(trig, zp.X_model), pt, zp, m)
+
+
+@kernel
+def step(trig, seen, pt, state, m, bnd, zp, scratch):
+    """The baseline (4.5) as the loop calls every controller (``sim.loop``): on the seen q and qd only.
+
+    It computes its own e^e from q and ``zp.X_model`` (no task-space sensor) and has no internal state.
+    Returns (v, 0, (e^e, 0) to record as e_hat, r to record as s).
+    """
+    v, r, ee = zergeroglu_controller(trig, seen.q, seen.qd, pt, m, zp)
+    return v, ZERO3, (ee[0], ee[1], 0.0), r

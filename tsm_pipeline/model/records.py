@@ -54,37 +54,6 @@ Diff = namedtuple(
     ],
 )
 
-Tsm = namedtuple(
-    "Tsm",
-    [
-        "with_objective",  # bool
-        "boundary_layer",  # bool: (3.23) instead of (3.12)
-        "epsilon",  # boundary-layer width
-        "true_norms",  # bool: W from online ||J_hat||_F, ||dJ_hat/dq||_F instead of c3..c6
-        "implicit",  # bool: implicit Euler switching, the layer of (3.23) with epsilon_k = h b g_k
-        "hb",  # control period times the nominal input gain b [s]
-        "c", "c_prime", "lambda0", "lambda1", "alpha1", "alpha2",
-    ],
-)
-
-Zerg = namedtuple(
-    "Zerg",
-    [
-        "K", "alpha", "k_null", "Delta", "eps_R",
-        "r_sign",  # +1: r = qd_r - qd (default); -1: as printed
-        "null_sign",  # -1: null-space term descends A (default); +1: as printed
-        "implicit",  # bool: implicit Euler robust term, v_R = Delta r / max(||r||, h b_R Delta)
-        "hb",  # control period times b_R = Lambda_max [s kg^-1 m^-2]
-        "Y_hat",  # (11,) best-guess (Y1..Y9, d0, d1)
-        "X_model",  # (3,) link lengths the controller uses
-    ],
-)
-
-# The task-space baselines (control/osc.py, control/jt_pd.py). mu2 = mu^2 of the damped
-# pseudo-inverse (0: exact); Y_hat (9,) the regressor parameters of M_hat, C_hat, G_hat.
-Osc = namedtuple("Osc", ["Kp", "Kd", "Kdn", "kA", "torque_null", "mu2", "Y_hat"])  # torque_null: bool
-JtPd = namedtuple("JtPd", ["Kp", "Kv", "Kq", "k_null", "mu2", "Y_hat"])
-
 Sim = namedtuple(
     "Sim",
     ["n_steps", "substeps", "h", "record_every", "max_speed", "noise", "hardware"],  # noise: bool; Hardware
@@ -102,8 +71,10 @@ Hardware = namedtuple(
     ],
 )
 
-# Everything one run needs: the controller kind (TSM / ZERGEROGLU / OSC / JT_PD) and the records above.
-Run = namedtuple("Run", ["kind", "model", "bounds", "diff", "tsm", "zerg", "osc", "jtpd", "sim"])
+# Everything one run needs: what its controller senses and needs (``controllers.base.Needs``: task_sensor, nt,
+# ns, n_state), the records above and ``ctl``, the parameter record of the run's own controller (declared with
+# it, ``tsm_pipeline.controllers``).
+Run = namedtuple("Run", ["needs", "model", "bounds", "diff", "ctl", "sim"])
 
 # Measurement noise on the control grid: eta_q (K, 3), eta_e (K, task dim); (1, 3) zeros when off.
 Noise = namedtuple("Noise", ["eta_q", "eta_e"])
@@ -111,15 +82,11 @@ Noise = namedtuple("Noise", ["eta_q", "eta_e"])
 # The recording buffers, one row per sample (see sim.result.SimulationResult for the columns).
 Recording = namedtuple("Recording", ["t", "q", "qd", "v", "e", "e_hat", "s", "A", "v_peak", "cum", "v_cmd"])
 
-TSM = 0
-ZERGEROGLU = 1
-OSC = 2
-JT_PD = 3
-
 
 def vec(x) -> tuple[float, ...]:
     """A vector of a record: a tuple of Python floats (from a list, tuple or array)."""
     return tuple(float(v) for v in x)
+
 
 OK = 0
 NONFINITE = 1

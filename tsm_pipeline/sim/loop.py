@@ -32,15 +32,12 @@ from collections import namedtuple
 import numpy as np
 
 from ..control.differentiator import differentiator_step
-from ..control.jt_pd import jt_pd_controller
-from ..control.osc import osc_controller
-from ..control.tsm import Seen, tsm_controller
-from ..control.zergeroglu import zergeroglu_controller
+from ..control.tsm import Seen
 from ..model.bounds import bound_E
 from ..model.dynamics import rk4_step
 from ..model.jit import entry, kernel, leaf
 from ..model.kinematics import extended_kinematics, link_trig, objective_value
-from ..model.records import NONFINITE, OK, OSC, RUNAWAY, TSM, ZERGEROGLU
+from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.trajectories import desired_motion
 from ..model.vec3 import ZERO3, axpy3, dist3
 
@@ -119,28 +116,6 @@ def actuate(v_cmd, k, hw, pending):
 
 
 @kernel
-def control(trig, seen, pt, integral, run, dJ_hat):
-    """Step 3: the torque of the run's controller on ``seen``: TSM (3.10)-(3.13), the baseline (4.5), osc or jt_pd.
-
-    ``trig`` holds the link-angle cosines and sines of the seen q, ``pt`` = (p_d, p_d', p_d''),
-    ``integral`` the integral term of s (3.10). Returns (v, that integral advanced by forward Euler
-    over the control period, (e_hat, s or r or the e-dot that osc and jt_pd used) to record).
-    """
-    if run.kind == TSM:
-        v, w, s = tsm_controller(trig, seen, (pt[2][0], pt[2][1], 0.0), integral, run.model, run.bounds, run.tsm,
-                                 dJ_hat)
-        return v, axpy3(integral, run.sim.h * run.sim.substeps, w), (seen.e, s)
-    if run.kind == ZERGEROGLU:
-        v, r, ee = zergeroglu_controller(trig, seen.q, seen.qd, pt, run.model, run.zerg)
-        return v, integral, ((ee[0], ee[1], 0.0), r)
-    if run.kind == OSC:
-        v = osc_controller(trig, seen, pt[2], run.model, run.osc)
-    else:
-        v = jt_pd_controller(trig, seen, pt, run.model, run.jtpd)
-    return v, integral, (seen.e, seen.ed)
-
-
-@kernel
 def state_status(q, qd, max_speed):
     """OK, or NONFINITE for a non-finite state, or RUNAWAY for a joint speed above ``max_speed``."""
     finite = True
@@ -173,24 +148,24 @@ def record(rec, i, smp, obj):
 
 
 @entry
-def simulate_loop(run, noise, rec):
-    """Run the closed loop of ``run`` (a Run record) and fill ``rec`` (a Recording).
+def simulate_loop(law, run, noise, rec):
+    """Run the closed loop of ``run`` (a Run record) under the controller's compiled ``law`` and fill ``rec``.
 
-    Steps 1-5 of the module docstring at each control instant; ``noise`` is the Noise record.
-    Returns (status, samples recorded, stop time).
+    Steps 1-5 of the module docstring at each control instant; ``noise`` is the Noise record, ``rec`` a
+    Recording. ``law(trig, seen, pt, state, model, bounds, run.ctl, scratch)`` returns (v, the rate of the
+    controller's state, e_hat, s) (``controllers.base.Declaration``). Returns (status, samples recorded, stop time).
     """
-    kind, m, bnd, dif, tsm, sim = run.kind, run.model, run.bounds, run.diff, run.tsm, run.sim
+    m, bnd, dif, sim = run.model, run.bounds, run.diff, run.sim
     Tc = sim.h * sim.substeps
-    is_tsm = kind == TSM
-    senses_task = kind != ZERGEROGLU  # reads e from the task-space sensor (the baseline (4.5) computes it)
-    nt = 3 if is_tsm and tsm.with_objective else 2  # task dimension of the TSM controller and its differentiator
+    senses_task = run.needs.task_sensor  # reads e from the task-space sensor (the baseline (4.5) computes it)
+    nt = run.needs.nt  # task dimension of the e the controller sees and differentiates
     use_est = dif.enabled and dif.use_estimates
     hw = sim.hardware
     moved = sim.noise or use_est or hw.q_res > 0.0  # the controller sees another q than the true one
-    dJ_hat = np.empty((3, 3, 3))  # scratch of the true_norms option
+    scratch = np.empty((3, 3, 3))  # the law's scratch (the TSM's true_norms option)
     pending = np.zeros((max(hw.delay, 1), 3))  # commands waiting for their delay
     q, qd = m.q_init, m.qd_init
-    v = v_prev = integral = y0 = y1 = z0 = z1 = e_true = ed_true = q_prev = e_prev = ZERO3
+    v = v_prev = state = y0 = y1 = z0 = z1 = e_true = ed_true = q_prev = e_prev = ZERO3
     cum_v = cum_v2 = cum_tv = peak = L = 0.0
     i_rec = until_record = 0
     status = OK
@@ -218,7 +193,9 @@ def simulate_loop(run, noise, rec):
         # 3. the controller, on what it sees
         seen = Seen(y0 if use_est else q_meas, y1 if dif.enabled else qd, z0 if use_est else e_meas,
                     z1 if dif.enabled else _task(ed_true, nt))
-        v_cmd, integral, shown = control(link_trig(seen.q) if moved else trig, seen, pt, integral, run, dJ_hat)
+        v_cmd, rate, e_shown, s_shown = law(link_trig(seen.q) if moved else trig, seen, pt, state, m, bnd, run.ctl,
+                                            scratch)
+        state = axpy3(state, Tc, rate)  # the controller's state (the integral of (3.10)) by forward Euler
         nc2 = v_cmd[0] * v_cmd[0] + v_cmd[1] * v_cmd[1] + v_cmd[2] * v_cmd[2]
         finite = math.isfinite(nc2)
         if dif.enabled and finite:  # the differentiators' L for the next step, from the command
@@ -231,7 +208,7 @@ def simulate_loop(run, noise, rec):
             cum_tv += dist3(v, v_prev)
         peak = peak if nv <= peak else nv  # max(peak, nv) that keeps a non-finite ||v||
         if recording:
-            record(rec, i_rec, Sample(t, q, qd, v, e_true, shown[0], shown[1], peak, (cum_v, cum_v2, cum_tv), v_cmd),
+            record(rec, i_rec, Sample(t, q, qd, v, e_true, e_shown, s_shown, peak, (cum_v, cum_v2, cum_tv), v_cmd),
                    m.objective)
             i_rec += 1
             peak = 0.0

@@ -8,17 +8,16 @@ Levant differentiators (3.27)-(3.28) by explicit Euler. Here the SAME closed loo
 
 with the controller evaluated continuously inside F (no hold), and is handed to an adaptive
 integrator (``scipy.integrate.solve_ivp``). F is assembled from the core's model and control-law
-kernels (``desired_motion``, ``extended_kinematics``, ``tsm_controller``, ``zergeroglu_controller``,
-``osc_controller``, ``jt_pd_controller``, ``accel``, ``levant_step``, ``bound_E``) and the parameter
-records of ``compile.compile_config``, so it is the same model, controller and bounds; it shares none
-of the loop's step code (sensors, hold, Euler integral, recording), so only the time discretisation
-differs:
+kernels (``desired_motion``, ``extended_kinematics``, the controller's compiled law, ``accel``,
+``levant_step``, ``bound_E``) and the parameter records of ``compile.compile_config``, so it is the same
+model, controller and bounds; it shares none of the loop's step code (sensors, hold, Euler integral,
+recording), so only the time discretisation differs:
 
     q'     = qd
     qd'    = M^-1 (v - C qd - G - D)                              (2.1), (2.3)
-    int_s' = w = lambda0 sig(e)^alpha1 + lambda1 sig(e')^alpha2   (3.10)      [TSM only]
+    int_s' = w = lambda0 sig(e)^alpha1 + lambda1 sig(e')^alpha2   (3.10)      [the controller's state: TSM]
     y0', y1', z0', z1' of (3.27)-(3.28), L = Lambda_max (||v|| + E)            [velocities: differentiator]
-                                                      (z0, z1 for the controllers that read e: TSM, osc, jt_pd)
+                                      (z0, z1 for the controllers that read the task-space sensor, Needs.task_sensor)
 
 It is used by ``tests/test_solve_ivp_crosscheck.py`` (the fixed-step simulator converges to it as
 the step shrinks) and by ``benchmarks/bench_sim.py`` (the cost of a naive adaptive integration).
@@ -36,22 +35,21 @@ from scipy.integrate import solve_ivp
 
 from ..config.schemas import RunConfig, as_config
 from ..control.differentiator import levant_step
-from ..control.jt_pd import jt_pd_controller
-from ..control.osc import osc_controller
-from ..control.tsm import Seen, tsm_controller
-from ..control.zergeroglu import zergeroglu_controller
+from ..control.tsm import Seen
+from ..controllers.base import Needs
 from ..model.bounds import bound_E
 from ..model.dynamics import accel
 from ..model.kinematics import extended_kinematics, link_trig
-from ..model.records import OSC, TSM, ZERGEROGLU, Run, vec
+from ..model.records import Run, vec
 from ..model.trajectories import desired_motion
 from ..model.vec3 import norm3
-from .compile import compile_config
+from .compile import compile_config, compiled_law
 
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Slices of the ODE state x: q, qd (3 each), the integral of s (nt), y0, y1 (3), z0, z1 (nt)."""
+    """Slices of the ODE state x: q, qd (3 each), the controller's state (the integral of s: n_state), y0, y1 (3),
+    z0, z1 (nt)."""
 
     q: slice
     qd: slice
@@ -63,18 +61,17 @@ class StateLayout:
     size: int
 
 
-def state_layout(kind: int, with_objective: bool, differentiator: bool) -> StateLayout:
-    """Layout of x for a controller kind (records.TSM / ZERGEROGLU / OSC / JT_PD) and its options."""
-    nt = 3 if kind == TSM and with_objective else 2
-    ni = nt if kind == TSM else 0  # the integral of s
+def state_layout(needs: Needs, differentiator: bool) -> StateLayout:
+    """Layout of x for what a controller needs (``controllers.base.Needs``) and whether it differentiates."""
+    ni = needs.n_state  # the controller's own state (the integral of s)
     ny = 3 if differentiator else 0
-    nz = nt if differentiator and kind != ZERGEROGLU else 0  # the e differentiator of the task-sensing controllers
+    nz = needs.nt if differentiator and needs.task_sensor else 0  # the e differentiator of the task-sensing ones
     edges = np.cumsum([0, 3, 3, ni, ny, ny, nz, nz])
     s = [slice(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
     return StateLayout(*s, size=int(edges[-1]))
 
 
-def make_closed_loop(run: Run) -> tuple[Any, np.ndarray, StateLayout]:
+def make_closed_loop(run: Run, law: Any) -> tuple[Any, np.ndarray, StateLayout]:
     """The closed-loop vector field F(t, x), its initial state x(0) and the state layout.
 
     Parameters
@@ -82,6 +79,7 @@ def make_closed_loop(run: Run) -> tuple[Any, np.ndarray, StateLayout]:
     run : Run
         The parameter records of ``compile.compile_config``. ``Sim`` is only checked for noise
         (the horizon is the caller's).
+    law : the controller's compiled law (``compile.compiled_law``), the one the loop calls.
 
     Returns
     -------
@@ -89,19 +87,21 @@ def make_closed_loop(run: Run) -> tuple[Any, np.ndarray, StateLayout]:
     x0 : (size,) initial state, as the simulator's k = 0 step initialises it
     layout : StateLayout
     """
-    kind, m, bnd, dif, tsm, sim = run.kind, run.model, run.bounds, run.diff, run.tsm, run.sim
+    m, bnd, dif, sim = run.model, run.bounds, run.diff, run.sim
     if sim.noise:
         raise ValueError("the continuous-time reference is defined for noise-free runs only")
-    is_tsm = kind == TSM
-    with_obj = bool(is_tsm and tsm.with_objective)
-    nt = 3 if with_obj else 2
-    lay = state_layout(kind, with_obj, dif.enabled)
+    nt = run.needs.nt
+    lay = state_layout(run.needs, dif.enabled)
     use_est = bool(dif.enabled and dif.use_estimates)
-    dJ_hat = np.empty((3, 3, 3))
+    scratch = np.empty((3, 3, 3))
 
     def task(x) -> tuple[float, float, float]:
         """A task vector of nt components as the kernels' 3-tuple (0 for e^a without the objective)."""
         return float(x[0]), float(x[1]), float(x[2]) if nt == 3 else 0.0
+
+    def padded(x) -> tuple[float, float, float]:
+        """The controller's state (at most 3 components) as the kernels' 3-tuple, zeros appended."""
+        return tuple(float(v) for v in x) + (0.0,) * (3 - len(x))
 
     def true_task(t, q, qd):
         """p_d and its derivatives, the true task error e = f(q, X) - (p_d, 0) and its rate.
@@ -125,16 +125,8 @@ def make_closed_loop(run: Run) -> tuple[Any, np.ndarray, StateLayout]:
                     task(x[lay.z1] if dif.enabled else ed_true))
         trig = link_trig(q_used)
         dx = np.empty_like(x)
-        if is_tsm:
-            pdd = (pt[2][0], pt[2][1], 0.0)
-            v, w, _ = tsm_controller(trig, seen, pdd, task(x[lay.integral]), m, bnd, tsm, dJ_hat)
-            dx[lay.integral] = w[:nt]  # d/dt of the integral term of (3.10)
-        elif kind == ZERGEROGLU:
-            v, _, _ = zergeroglu_controller(trig, q_used, qd_used, pt, m, run.zerg)
-        elif kind == OSC:
-            v = osc_controller(trig, seen, pt[2], m, run.osc)
-        else:
-            v = jt_pd_controller(trig, seen, pt, m, run.jtpd)
+        v, rate, _, _ = law(trig, seen, pt, padded(x[lay.integral]), m, bnd, run.ctl, scratch)
+        dx[lay.integral] = rate[: lay.integral.stop - lay.integral.start]  # d/dt of the integral term of (3.10)
         # plant (2.1) under the continuously evaluated torque
         dx[lay.q] = qd
         dx[lay.qd] = accel(q, qd, v, m.Y, m.d, m.q_init)
@@ -142,7 +134,7 @@ def make_closed_loop(run: Run) -> tuple[Any, np.ndarray, StateLayout]:
             # (3.27)-(3.28): one Euler step of unit length from x is the vector field at x
             L = bnd.Lambda_max * (norm3(v) + bound_E(q_used, qd_used, m.q_init, bnd))
             _levant_rate(x[lay.y0], x[lay.y1], q, L, dif.l0q, dif.l1q, dx[lay.y0], dx[lay.y1])
-            if kind != ZERGEROGLU:
+            if run.needs.task_sensor:
                 _levant_rate(x[lay.z0], x[lay.z1], task(e_true), L, dif.l0e, dif.l1e, dx[lay.z0], dx[lay.z1])
         return dx
 
@@ -211,7 +203,7 @@ def solve_reference(config: RunConfig | dict, t_final: float | None = None, t_ev
         a naive integration from running for hours; the result then says how far it got.
     """
     cfg = as_config(config)
-    rhs, x0, lay = make_closed_loop(compile_config(cfg))
+    rhs, x0, lay = make_closed_loop(compile_config(cfg), compiled_law(cfg))
     T = float(cfg.simulation.t_final if t_final is None else t_final)
     count = [0]
     last = [0.0, x0]

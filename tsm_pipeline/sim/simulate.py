@@ -9,7 +9,7 @@ import numpy as np
 
 from ..config.schemas import NoNoise, RunConfig, WhiteNoise, as_config
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Noise, Recording
-from .compile import compile_config, task_dims
+from .compile import compile_config, compiled_law
 from .loop import simulate_loop
 from .noise import noise_paths
 from .result import SimulationResult
@@ -31,7 +31,7 @@ def simulate(config: RunConfig | dict[str, Any]) -> SimulationResult:
     cfg = as_config(config)
     run = compile_config(cfg)
     sim = run.sim
-    ne, ns = task_dims(cfg)
+    ne, ns = run.needs.nt, run.needs.ns  # the columns of e_hat and s
     noise = cfg.uncertainty.noise
     if isinstance(noise, NoNoise):
         eta_q, eta_e = np.zeros((1, 3)), np.zeros((1, 3))
@@ -45,8 +45,9 @@ def simulate(config: RunConfig | dict[str, Any]) -> SimulationResult:
         e=np.zeros((n_rec, 3)), e_hat=np.zeros((n_rec, ne)), s=np.zeros((n_rec, ns)), A=np.zeros(n_rec),
         v_peak=np.zeros(n_rec), cum=np.zeros((n_rec, 3)), v_cmd=np.zeros((n_rec, 3)),
     )
+    law = compiled_law(cfg)
     start = time.perf_counter()
-    status, n_done, t_stop = simulate_loop(run, Noise(eta_q, eta_e), rec)
+    status, n_done, t_stop = simulate_loop(law, run, Noise(eta_q, eta_e), rec)
     wall = time.perf_counter() - start
     return SimulationResult(
         config=cfg,
