@@ -24,7 +24,7 @@ CORE = ("model", "control", "sim.loop")
 CORE_EXTERNAL = {"numpy", "numba", "math", "__future__", "collections"}  # collections: namedtuple records
 # model.jit imports _jit_cache before it defines the decorators: it only chooses where numba caches the kernels
 CORE_INTERNAL = (*CORE, "_jit_cache")
-BELOW_PIPELINE = ("model", "control", "config", "sim", "paper", "_version", "defaults")
+BELOW_PIPELINE = ("model", "control", "controllers", "config", "sim", "paper", "_version", "defaults")
 ABOVE = ("pipeline", "store", "report", "cli")
 
 
@@ -81,7 +81,7 @@ def _in(module: str, layers: tuple[str, ...]) -> bool:
 
 
 def test_the_tree_has_the_documented_subpackages():
-    for sub in ("model", "control", "config", "sim", "pipeline", "store", "report"):
+    for sub in ("model", "control", "controllers", "config", "sim", "pipeline", "store", "report"):
         assert (PACKAGE / sub / "__init__.py").exists(), sub
 
 

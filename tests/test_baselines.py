@@ -195,9 +195,9 @@ def test_jt_pd_with_zero_gains_at_a_set_point_is_gravity_compensation(rng):
 def test_baselines_use_the_estimated_dynamics():
     """Y_hat's first nine entries are the model of osc and jt_pd; null means the true Y."""
     y_hat = tuple(1.1 * np.array([*Y_N, 0.0, 0.0]))
-    for kind, field in (("osc", "osc"), ("jt_pd", "jtpd")):
-        np.testing.assert_array_equal(getattr(_records({"kind": kind})[0], field).Y_hat, Y_N)
-        np.testing.assert_allclose(getattr(_records({"kind": kind}, Y_hat=y_hat)[0], field).Y_hat, 1.1 * Y_N)
+    for kind in ("osc", "jt_pd"):
+        np.testing.assert_array_equal(_records({"kind": kind})[0].ctl.Y_hat, Y_N)
+        np.testing.assert_allclose(_records({"kind": kind}, Y_hat=y_hat)[0].ctl.Y_hat, 1.1 * Y_N)
 
 
 @pytest.mark.parametrize("kind", ["osc", "jt_pd"])

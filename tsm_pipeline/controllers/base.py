@@ -21,6 +21,7 @@ OKABE_ITO = {
     "black": "#000000", "orange": "#E69F00", "sky_blue": "#56B4E9", "bluish_green": "#009E73",
     "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00", "reddish_purple": "#CC79A7",
 }
+GREY = "#666666"  # for a line where Okabe & Ito's yellow is too light on white
 
 
 class Differentiator(Spec):

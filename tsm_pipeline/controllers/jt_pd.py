@@ -11,7 +11,7 @@ from pydantic import Field
 
 from ..config.spec import Spec
 from ..config.units import field
-from .base import Declaration, Differentiator, Needs, differentiator_fields, estimated_regressor, named_by_kind
+from .base import GREY, Declaration, Differentiator, Needs, differentiator_fields, estimated_regressor, named_by_kind
 
 
 class JtPdController(Spec):
@@ -69,7 +69,7 @@ DECLARATION = Declaration(
     needs=needs,
     name=named_by_kind("jt_pd"),
     naming={"controller.velocities": "exact"},
-    colors={"jt_pd": "#666666"},  # grey: Okabe & Ito's yellow is too light on white for a line
+    colors={"jt_pd": GREY},
     added_fields={  # issue 11, with its tuned defaults (experiments/tuning_jt_pd.yaml)
         "controller[jt_pd].kind": "jt_pd",
         "controller[jt_pd].K_p": 100000.0,

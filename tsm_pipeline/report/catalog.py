@@ -7,68 +7,49 @@ from there (``span``, ``TOL``).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
 from matplotlib.colors import to_hex, to_rgb
 
 from .. import paper
-
-# Okabe & Ito (2008), "Color Universal Design": distinguishable under the common colour-vision deficiencies.
-OKABE_ITO = {
-    "black": "#000000", "orange": "#E69F00", "sky_blue": "#56B4E9", "bluish_green": "#009E73",
-    "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00", "reddish_purple": "#CC79A7",
-}
+from ..controllers.base import GREY, OKABE_ITO
+from ..controllers.registry import DEFAULT_KIND, declaration, declarations
 
 # The paper's controllers by their labels, in the order of Section 4.
 C312, C325, C323, C329, C45 = (c.label for c in paper.CONTROLLERS)
 CONTROLLERS = (C312, C325, C323, C329, C45)
 
-# The task-space baselines of issue 11 (not the paper's): labelled by their controller kind.
-TASK_SPACE_BASELINES = ("osc", "jt_pd")
-
-CONTROLLER_COLORS = {
-    C312: OKABE_ITO["blue"],
-    C325: OKABE_ITO["vermillion"],
-    C323: OKABE_ITO["bluish_green"],
-    C329: OKABE_ITO["orange"],
-    C45: OKABE_ITO["reddish_purple"],
-    "osc": OKABE_ITO["sky_blue"],
-    "jt_pd": "#666666",  # grey: Okabe & Ito's yellow is too light on white for a line
-}
+# Every registered controller's labels and colours (``controllers``: each declares its own), in the registry's
+# order: the paper's controllers, then the baselines outside the paper, each named by its kind.
+CONTROLLER_COLORS = {label: color for d in declarations() for label, color in d.colors.items()}
+LABEL_ORDER = tuple(CONTROLLER_COLORS)
 OTHER_COLORS = (OKABE_ITO["sky_blue"], OKABE_ITO["black"], OKABE_ITO["yellow"])
 FLOOR_COLOR = OKABE_ITO["black"]
 JOINT_COLORS = (OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["bluish_green"])
 
-
-def controller_name(kind: str, objective: bool, switching: str, velocities: str) -> tuple[str, dict]:
-    """The paper's equation numbers of a controller (README's table, inverted) and the ``controller:`` section
-    that name states.
-
-    The name follows from four fields; the section holds exactly what the name says (a boundary layer for any
-    switching but the unit vector, so the implicit switching is the layer of (3.23) with epsilon_k), and
-    ``runs.case_labels`` adds to the name every other setting in which a controller differs from it. Variants
-    outside the paper say what they add, e.g. "(4.5) with (3.27)".
-    """
-    exact = velocities == "exact"
-    if kind in TASK_SPACE_BASELINES:  # osc, jt_pd: named by their kind (issue 11)
-        return kind + ("" if exact else " with (3.27)-(3.28)"), {"kind": kind, "velocities": velocities}
-    if kind == "zergeroglu":
-        return (C45 if exact else f"{C45} with (3.27)"), {"kind": kind, "velocities": velocities}
-    layer = switching != "unit_vector"
-    section = {"kind": "tsm", "objective": bool(objective), "switching": "boundary_layer" if layer else "unit_vector"}
-    if not objective:  # (3.25)-(3.26) names no velocity option: a differentiator is added to the name
-        return (f"{C325} with (3.23)" if layer else C325), section
-    section["velocities"] = velocities
-    if not layer:
-        return (C312 if exact else f"{C312} with (3.27)-(3.28)"), section
-    return (C323 if exact else C329), section
-
-
 # The fields ``controller_name`` reads (index columns), with the value of a row that lacks one.
-NAMING_FIELDS = {"controller.kind": "tsm", "controller.objective": True, "controller.switching": "unit_vector",
-                 "controller.velocities": "exact"}
+NAMING_FIELDS = {"controller.kind": DEFAULT_KIND,
+                 **{col: value for d in declarations() for col, value in d.naming.items()}}
+
+
+def controller_name(values: Mapping[str, Any]) -> tuple[str, dict]:
+    """A controller's label (the paper's equation numbers, or its kind) and the ``controller:`` section that label
+    states, from the index columns of ``NAMING_FIELDS`` (its declaration's ``name``).
+
+    ``runs.case_labels`` adds to the name every other setting in which a controller differs from that section.
+    Variants outside the paper say what they add, e.g. "(4.5) with (3.27)". A kind this package does not know is
+    named by itself.
+    """
+    kind = str(values["controller.kind"])
+    try:
+        decl = declaration(kind)
+    except KeyError:
+        return kind, {"kind": kind}
+    return decl.name({col: values.get(col, default) for col, default in NAMING_FIELDS.items()})
 
 
 def controller_color(label: str) -> str:
@@ -85,7 +66,7 @@ def controller_color(label: str) -> str:
 
 # Colours a study's cases take when their controller's own colour is taken (black is the floor's, yellow too light).
 CASE_COLORS = (*(OKABE_ITO[k] for k in ("blue", "vermillion", "bluish_green", "orange", "reddish_purple", "sky_blue")),
-               CONTROLLER_COLORS["jt_pd"])
+               GREY)
 CASE_DASHES = ("-", "--", ":", "-.")  # once every colour is taken, the next cases repeat them with the next dash
 CASE_MARKERS = "osD^v<>ph*Xd"
 
@@ -149,14 +130,14 @@ def case_names(df: pd.DataFrame) -> dict[str, str]:
 
 
 def label_order(label: str) -> float:
-    """Sort key: the paper's order of Section 4, then osc and jt_pd, others last."""
-    for i, known in enumerate((*CONTROLLERS, *TASK_SPACE_BASELINES)):
+    """Sort key: the registry's order (the paper's order of Section 4, then the baselines), others last."""
+    for i, known in enumerate(LABEL_ORDER):
         if label == known:
             return i
-    for i, known in enumerate((*CONTROLLERS, *TASK_SPACE_BASELINES)):
+    for i, known in enumerate(LABEL_ORDER):
         if label.startswith(known):
             return i + 0.5
-    return len(CONTROLLERS) + len(TASK_SPACE_BASELINES)
+    return len(LABEL_ORDER)
 
 
 @dataclass(frozen=True)

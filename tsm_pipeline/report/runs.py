@@ -211,7 +211,7 @@ def case_labels(runs: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
     family = pd.Series("", index=runs.index, dtype=object)
     added = np.full((len(runs), len(columns)), None, dtype=object)
     for code, combo in enumerate(uniques):
-        name, section = controller_name(str(combo[0]), bool(combo[1]), str(combo[2]), str(combo[3]))
+        name, section = controller_name(dict(zip(NAMING_FIELDS, combo, strict=True)))
         at = np.flatnonzero(codes == code)
         family.iloc[at] = name
         try:

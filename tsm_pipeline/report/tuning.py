@@ -18,7 +18,8 @@ import numpy as np
 import pandas as pd
 
 from ..config.fields import unit_of
-from ..config.schemas import JtPdController, OSCController
+from ..controllers.jt_pd import JtPdController
+from ..controllers.osc import OSCController
 from ..paper import TRACKING_TOLERANCE
 from .catalog import EW, TOL, TW
 from .doc import Block, Figure, Para, Table
