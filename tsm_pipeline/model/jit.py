@@ -10,8 +10,8 @@
   floor); everything it calls ends up inlined into it.
 
 All are cached on disk (``tsm_pipeline._jit_cache`` chooses where) and callable from Python. An entry that
-takes a compiled function as an argument (the loop takes the controller's law) is compiled once per function
-and cached under that function's identity (``_stable_identity``).
+closes over or takes a compiled function (the loop of a controller's law) is compiled once per function and
+cached under that function's identity (``_stable_identity``).
 ``error_model="numpy"``: a division by zero gives inf/nan (which the simulator reports as a
 diverged run) instead of raising, and spares the hot loop a branch per division. Under
 NUMBA_DISABLE_JIT=1 the functions run as plain Python.
@@ -39,8 +39,10 @@ def _stable_identity(decorate):
         dispatcher = decorate(fn)
         source = Path(fn.__code__.co_filename)
         digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16] if source.is_file() else "nofile"
+        # a closure over compiled functions (the loop of one controller) is told apart by theirs
+        captured = [getattr(c.cell_contents, "_uuid", "") for c in fn.__closure__ or ()]
         if hasattr(dispatcher, "_set_uuid"):  # numba internals; without them a fresh process only recompiles
-            dispatcher._set_uuid(f"tsm-pipeline:{fn.__module__}.{fn.__qualname__}:{digest}")
+            dispatcher._set_uuid(":".join(["tsm-pipeline", f"{fn.__module__}.{fn.__qualname__}", digest, *captured]))
         return dispatcher
 
     return decorated

@@ -147,13 +147,39 @@ def record(rec, i, smp, obj):
     rec.v_peak[i] = smp.v_peak
 
 
-@entry
 def simulate_loop(law, run, noise, rec):
     """Run the closed loop of ``run`` (a Run record) under the controller's compiled ``law`` and fill ``rec``.
 
-    Steps 1-5 of the module docstring at each control instant; ``noise`` is the Noise record, ``rec`` a
-    Recording. ``law(trig, seen, pt, state, model, bounds, run.ctl, scratch)`` returns (v, the rate of the
-    controller's state, e_hat, s) (``controllers.base.Declaration``). Returns (status, samples recorded, stop time).
+    ``noise`` is the Noise record, ``rec`` a Recording. Returns (status, samples recorded, stop time).
+    """
+    return loop_for(law)(run, noise, rec)
+
+
+_LOOPS: dict = {}
+
+
+def loop_for(law):
+    """The compiled closed loop of one controller: ``closed_loop`` with ``law`` inlined, one cached entry per law.
+
+    The law is a constant of the entry (a closure variable), not an argument: numba then inlines it as it inlines
+    every kernel, and the loop is as fast as one written for that controller (docs/architecture.md, "Controllers").
+    """
+    if law not in _LOOPS:
+
+        @entry
+        def controller_loop(run, noise, rec):
+            return closed_loop(law, run, noise, rec)
+
+        _LOOPS[law] = controller_loop
+    return _LOOPS[law]
+
+
+@kernel
+def closed_loop(law, run, noise, rec):
+    """The closed loop of ``run`` under ``law``: steps 1-5 of the module docstring at each control instant.
+
+    ``law(trig, seen, pt, state, model, bounds, run.ctl, scratch)`` returns (v, the rate of the controller's
+    state, e_hat, s) (``controllers.base.Declaration``). Returns (status, samples recorded, stop time).
     """
     m, bnd, dif, sim = run.model, run.bounds, run.diff, run.sim
     Tc = sim.h * sim.substeps
