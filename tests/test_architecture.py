@@ -181,3 +181,23 @@ def test_every_indexed_object_cites_its_equations_in_its_docstring(equations, na
     doc = _resolve(name).__doc__ or ""
     for eq in equations:
         assert re.search(rf"(?<![\d.]){re.escape(eq)}(?!\d)", doc), f"{name}'s docstring does not cite ({eq})"
+
+
+# --- a controller is one unit in one place (issue 21) -----------------------------------------
+
+# The kind names of the task-space baselines as they are spelled in code, strings and comments (osc, osc_law,
+# OSCController, Osc; jt_pd, jtpd, JtPd, JT_PD), not inside other words (oscillate).
+KIND_NAMES = {
+    "osc": re.compile(r"(?<![A-Za-z])(?:osc|OSC|Osc)(?![a-z])"),
+    "jt_pd": re.compile(r"(?<![A-Za-z])(?:jt_?pd|JtPd|JT_PD)(?![a-z])"),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(KIND_NAMES))
+def test_a_controller_kind_is_named_only_by_the_registry_and_its_own_modules(kind):
+    """Outside report/ and paper.py, a baseline's kind appears in the registry, its declaration
+    (controllers/<kind>.py) and its compiled law (control/<kind>.py), and nowhere else: the schemas' union, the run
+    identity, the compiled records, the loop and the continuous reference derive from the declaration."""
+    named = {module for module, path in MODULES.items()
+             if not _in(module, ("report", "paper")) and KIND_NAMES[kind].search(path.read_text())}
+    assert named == {"controllers.registry", f"controllers.{kind}", f"control.{kind}"}, sorted(named)

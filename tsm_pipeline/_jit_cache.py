@@ -22,6 +22,7 @@ cache internals change, the fallback is numba's own ``NUMBA_CACHE_DIR`` set to t
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import sys
@@ -106,6 +107,35 @@ def _install() -> None:
 
     if not any(c.__name__ == PackageLocator.__name__ for c in CacheImpl._locator_classes):
         CacheImpl._locator_classes.insert(0, PackageLocator)
+
+
+@functools.cache
+def _file_digest(path: str) -> str:
+    source = Path(path)
+    return hashlib.sha256(source.read_bytes()).hexdigest()[:16] if source.is_file() else "nofile"
+
+
+def stable_identity(decorate):
+    """``decorate`` (an njit decorator), giving each compiled function an identity that is the same in every process.
+
+    numba keys a cached entry that takes or closes over a compiled function f (the loop of one controller closes
+    over its law) by f's pickled form, which holds f's random per-process uuid: such an entry was saved but never
+    found again, so every fresh interpreter (each worker) compiled the loop once more. Here the uuid is f's
+    module, name and the hash of its source file (and, for a closure, the identities of the compiled functions it
+    holds), so the entry is found again, and a change of f's file (a controller outside the package, which the
+    core hash does not cover) gives a new key instead of a stale hit. numba internals: without ``_set_uuid`` a
+    fresh process only compiles again.
+    """
+
+    def decorated(fn):
+        dispatcher = decorate(fn)
+        captured = [getattr(c.cell_contents, "_uuid", "") for c in fn.__closure__ or ()]
+        if hasattr(dispatcher, "_set_uuid"):  # not under NUMBA_DISABLE_JIT (a plain function)
+            key = ["tsm-pipeline", f"{fn.__module__}.{fn.__qualname__}", _file_digest(fn.__code__.co_filename)]
+            dispatcher._set_uuid(":".join([*key, *captured]))
+        return dispatcher
+
+    return decorated
 
 
 _install()

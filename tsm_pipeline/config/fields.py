@@ -4,7 +4,8 @@ The index flattens a configuration (``store.flatten``): sections joined by dots,
 written ``name[i]``, union branches not named. ``fields_at`` finds the schema field of such a name
 (in every branch that has it); ``unit_of``, ``row_units`` and ``column_unit`` read its unit, which
 the schemas declare as data (``config.units``), per union branch and option: ``controller.K_p`` is
-1/s^2 in a row of osc and N/m in a row of jt_pd. So studies and tables speak the index's language.
+1/s^2 in a row of the operational-space baseline and N/m in a row of the Jacobian-transpose one. So studies
+and tables speak the index's language.
 """
 
 from __future__ import annotations
@@ -145,7 +146,7 @@ def _unit_where(variants: tuple[_Variant, ...], row: Mapping[str, Any]) -> str:
 
 
 def _join(variants: list[_Variant]) -> str:
-    """One unit, or each unit with the rows it belongs to: '1/s^2 (osc), N/m (jt_pd)'."""
+    """One unit, or each unit with the rows it belongs to: '1/s^2 (kind_a), N/m (kind_b)'."""
     units = list(dict.fromkeys(v.unit for v in variants))
     if len(units) <= 1:
         return units[0] if units else ""
@@ -180,7 +181,7 @@ def row_units(df: pd.DataFrame, column: str) -> pd.Series:
 
 def column_unit(df: pd.DataFrame | None, column: str) -> str:
     """The unit of ``column`` over the rows of ``df`` that hold a value: one unit, or each unit with its rows
-    ('1/s^2 (osc), N/m (jt_pd)'); without ``df``, over every branch of the schema."""
+    ('1/s^2 (kind_a), N/m (kind_b)'); without ``df``, over every branch of the schema."""
     held = df[df[column].notna()] if df is not None and column in df else None
     if held is None or not len(held):
         return unit_of(column)

@@ -6,9 +6,10 @@
 - ``unit``: the unit of the value, or one unit per element for a vector of mixed units (``Y``);
   ``"1"`` is dimensionless;
 - ``unit_when``: ``{sibling field: {its value: unit}}`` where another option of the same section
-  changes what the field measures (osc's ``K_dn`` is 1/s, or N m s/rad with ``null_space: torque``).
+  changes what the field measures (the operational-space baseline's ``K_dn`` is 1/s, or N m s/rad with
+  ``null_space: torque``).
 
-A field that holds the same name in two union branches (``controller.K_p`` of osc and of jt_pd)
+A field that holds the same name in two union branches (``controller.K_p`` of both task-space baselines)
 declares its unit in each branch; ``config.fields.row_units`` reads the unit of every index row from
 its branch, so a column may mix units but every row carries its own.
 """

@@ -11,43 +11,17 @@
 
 All are cached on disk (``tsm_pipeline._jit_cache`` chooses where) and callable from Python. An entry that
 closes over or takes a compiled function (the loop of a controller's law) is compiled once per function and
-cached under that function's identity (``_stable_identity``).
+cached under that function's identity (``_jit_cache.stable_identity``).
 ``error_model="numpy"``: a division by zero gives inf/nan (which the simulator reports as a
 diverged run) instead of raising, and spares the hot loop a branch per division. Under
 NUMBA_DISABLE_JIT=1 the functions run as plain Python.
 """
 
-import hashlib
-from pathlib import Path
-
 from numba import njit
 
-from .. import _jit_cache  # noqa: F401  (before the first kernel: it chooses where the kernels are cached)
+# before the first kernel: it chooses where the kernels are cached, and gives each one a stable identity
+from .._jit_cache import stable_identity
 
-
-def _stable_identity(decorate):
-    """``decorate`` (an njit decorator), giving each compiled function an identity that is the same in every process.
-
-    numba keys a cached entry that takes a compiled function f as an argument by f's type, whose pickled form
-    holds f's random per-process uuid: such an entry was saved but never found again, so every fresh
-    interpreter (each worker) compiled the loop once more. Here the uuid is f's module, name and the hash of
-    its source file, so the entry is found again, and a change of f's file (a controller outside the package,
-    which the core hash of ``_jit_cache`` does not cover) gives a new key instead of a stale hit.
-    """
-
-    def decorated(fn):
-        dispatcher = decorate(fn)
-        source = Path(fn.__code__.co_filename)
-        digest = hashlib.sha256(source.read_bytes()).hexdigest()[:16] if source.is_file() else "nofile"
-        # a closure over compiled functions (the loop of one controller) is told apart by theirs
-        captured = [getattr(c.cell_contents, "_uuid", "") for c in fn.__closure__ or ()]
-        if hasattr(dispatcher, "_set_uuid"):  # numba internals; without them a fresh process only recompiles
-            dispatcher._set_uuid(":".join(["tsm-pipeline", f"{fn.__module__}.{fn.__qualname__}", digest, *captured]))
-        return dispatcher
-
-    return decorated
-
-
-kernel = _stable_identity(njit(cache=True, error_model="numpy", inline="always"))
-leaf = _stable_identity(njit(cache=True, error_model="numpy"))
-entry = _stable_identity(njit(cache=True, error_model="numpy"))
+kernel = stable_identity(njit(cache=True, error_model="numpy", inline="always"))
+leaf = stable_identity(njit(cache=True, error_model="numpy"))
+entry = stable_identity(njit(cache=True, error_model="numpy"))

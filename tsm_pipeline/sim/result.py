@@ -29,7 +29,7 @@ SERIES = (
            "for the baseline (4.5) the e^e it computes from q"),
     Series("s", ("s1", "s2", "s3"), ("m/s", "m/s", "1/(rad s)"),
            "the sliding variable s of (3.10); for the baseline (4.5) its filtered error r = qd_r - qd [rad/s]; "
-           "for osc and jt_pd the e^e-dot they used (exact, or the differentiator's z_1)",
+           "for the task-space baselines the e^e-dot they used (exact, or the differentiator's z_1)",
            units_by_controller={"zergeroglu": ("rad/s",) * 3}),
     Series("A", ("A",), ("1",), "the objective A(q) of (2.9)"),
     Series("v_peak", ("v_peak",), ("N m",), "max ||v|| at the control rate since the previous sample"),
@@ -56,7 +56,7 @@ class SimulationResult:
     e_hat : (N, e_dim) the task error the controller used (measured, or the differentiator's z0);
         for the baseline (4.5), the e^e it computes from q
     s : (N, s_dim) the sliding variable s of (3.10), or the filtered error r of (4.5) (3 columns), or
-        the e^e-dot that osc and jt_pd used (2 columns)
+        the e^e-dot that the task-space baselines used (2 columns)
     A : (N,) objective A(q) of (2.9)
     v_peak : (N,) max ||v|| at the control rate since the previous sample [N m]
     cum : (N, 3) running int ||v|| dt, int ||v||^2 dt and total variation of v, at the control rate
