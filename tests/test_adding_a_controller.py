@@ -79,7 +79,7 @@ DECLARATION = Declaration(
 # --- step 3: register it (a controller outside the package) ------------------------------------------------
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def ct_pd():
     with registry.registered(DECLARATION):
         yield DECLARATION
@@ -124,8 +124,9 @@ def test_the_closed_loop_error_obeys_its_linear_ode_to_first_order_in_the_contro
         q0, q_ref = np.array(result.config.robot.q0), np.array(result.config.controller.q_ref)
         np.testing.assert_allclose(result.s, q_ref - result.q, rtol=0, atol=1e-15)  # its recorded s: e_q
         errors.append(np.abs(result.q - _oracle(result.t, q0, q_ref)).max())
-    assert errors[0] < 2e-4 * np.abs(q_ref - q0).max(), errors  # e_q(0) up to 0.2 rad
-    assert 1.8 < errors[0] / errors[1] < 2.2, errors  # the zero-order hold's first-order error
+    # the hold delays the feedback by about half a period: an error of order (h/2) W |e_q(0)|
+    assert errors[0] < 0.5 * 1e-4 * W * np.abs(q_ref - q0).max(), errors
+    assert 1.8 < errors[0] / errors[1] < 2.2, errors  # first order in the control period
 
 
 def test_the_continuous_reference_meets_the_linear_ode(ct_pd):

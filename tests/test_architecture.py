@@ -1,7 +1,7 @@
 """The package's layering, read from its import statements (docs/architecture.md).
 
     model, control, sim.loop  the compiled numerical core: numpy, numba and math only (and _jit_cache)
-    config                    schemas and run identity
+    controllers, config       the controller declarations and their registry; schemas and run identity
     sim                       compiling a config, the loop, the result and what is computed from it
     pipeline, store           studies and the runner; the HDF5 store
     report, cli               read the store, write reports; the command line

@@ -23,10 +23,14 @@ from ..controllers.registry import DEFAULT_KIND, declaration, declarations
 C312, C325, C323, C329, C45 = (c.label for c in paper.CONTROLLERS)
 CONTROLLERS = (C312, C325, C323, C329, C45)
 
-# Every registered controller's labels and colours (``controllers``: each declares its own), in the registry's
-# order: the paper's controllers, then the baselines outside the paper, each named by its kind.
-CONTROLLER_COLORS = {label: color for d in declarations() for label, color in d.colors.items()}
-LABEL_ORDER = tuple(CONTROLLER_COLORS)
+
+def registered_colors() -> dict[str, str]:
+    """Every registered controller's labels and colours (``controllers``: each declares its own), in the
+    registry's order: the paper's controllers, then the baselines outside the paper, each named by its kind."""
+    return {label: color for d in declarations() for label, color in d.colors.items()}
+
+
+CONTROLLER_COLORS = registered_colors()  # the package's (a controller registered later: ``registered_colors``)
 OTHER_COLORS = (OKABE_ITO["sky_blue"], OKABE_ITO["black"], OKABE_ITO["yellow"])
 FLOOR_COLOR = OKABE_ITO["black"]
 JOINT_COLORS = (OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["bluish_green"])
@@ -54,11 +58,12 @@ def controller_name(values: Mapping[str, Any]) -> tuple[str, dict]:
 
 def controller_color(label: str) -> str:
     """A fixed colour per controller label, so a controller looks the same in every figure."""
-    if label in CONTROLLER_COLORS:
-        return CONTROLLER_COLORS[label]
+    colors = registered_colors()
+    if label in colors:
+        return colors[label]
     if label.startswith(f"{C325} with"):  # no objective, boundary layer: its own colour
         return OTHER_COLORS[0]
-    for known, color in CONTROLLER_COLORS.items():
+    for known, color in colors.items():
         if label.startswith(known):  # a variant of a paper controller keeps its colour
             return color
     return OTHER_COLORS[1 + sum(map(ord, label)) % (len(OTHER_COLORS) - 1)]
@@ -131,13 +136,14 @@ def case_names(df: pd.DataFrame) -> dict[str, str]:
 
 def label_order(label: str) -> float:
     """Sort key: the registry's order (the paper's order of Section 4, then the baselines), others last."""
-    for i, known in enumerate(LABEL_ORDER):
+    order = tuple(registered_colors())
+    for i, known in enumerate(order):
         if label == known:
             return i
-    for i, known in enumerate(LABEL_ORDER):
+    for i, known in enumerate(order):
         if label.startswith(known):
             return i + 0.5
-    return len(LABEL_ORDER)
+    return len(order)
 
 
 @dataclass(frozen=True)
