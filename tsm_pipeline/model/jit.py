@@ -25,3 +25,5 @@ from .._jit_cache import stable_identity
 kernel = stable_identity(njit(cache=True, error_model="numpy", inline="always"))
 leaf = stable_identity(njit(cache=True, error_model="numpy"))
 entry = stable_identity(njit(cache=True, error_model="numpy"))
+# an entry not cached on disk: the loop of a law defined outside the package (``sim.loop.loop_for``)
+uncached_entry = njit(error_model="numpy")

@@ -35,7 +35,7 @@ from ..control.differentiator import differentiator_step
 from ..control.tsm import Seen
 from ..model.bounds import bound_E
 from ..model.dynamics import rk4_step
-from ..model.jit import entry, kernel, leaf
+from ..model.jit import entry, kernel, leaf, uncached_entry
 from ..model.kinematics import extended_kinematics, link_trig, objective_value
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.trajectories import desired_motion
@@ -163,14 +163,17 @@ def loop_for(law):
 
     The law is a constant of the entry (a closure variable), not an argument: numba then inlines it as it inlines
     every kernel, and the loop is as fast as one written for that controller (docs/architecture.md, "Controllers").
+    The entries of every law share one cache index, whose keys name the types of the law's record: a law
+    defined outside the package (a test's) gets an entry compiled in each process instead, so that no process
+    has to import a module it cannot find to read the index.
     """
     if law not in _LOOPS:
+        ours = getattr(law, "__module__", "").startswith("tsm_pipeline.")
 
-        @entry
         def controller_loop(run, noise, rec):
             return closed_loop(law, run, noise, rec)
 
-        _LOOPS[law] = controller_loop
+        _LOOPS[law] = (entry if ours else uncached_entry)(controller_loop)
     return _LOOPS[law]
 
 
