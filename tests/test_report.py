@@ -361,3 +361,21 @@ def test_the_mathtext_of_one_figure_is_not_parsed_again_for_the_next(tmp_path):
         save(figure(), tmp_path, "second")
     after = cache.cache_info()
     assert after.misses == before.misses and after.hits > before.hits
+
+
+def test_a_forked_drawing_process_does_not_inherit_the_shared_mathtext_parser():
+    """Its fonts' FreeType faces would share file offsets with the parent's (concurrent glyph loads then fail)."""
+    import os
+
+    from tsm_pipeline.report import style
+
+    saved, style._mathtext_parser = style._mathtext_parser, object()
+    try:
+        pid = os.fork()
+        if pid == 0:
+            os._exit(0 if style._mathtext_parser is None else 1)
+        _, status = os.waitpid(pid, 0)
+        assert os.waitstatus_to_exitcode(status) == 0
+        assert style._mathtext_parser is not None  # the parent keeps its own
+    finally:
+        style._mathtext_parser = saved

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -67,6 +68,18 @@ def save(fig, figures_dir: Path, stem: str, pdf: bool = False) -> str:
 
 
 _mathtext_parser = None  # the parser of the first figure this process saves, given to every later one
+
+
+def _forget_mathtext_parser() -> None:
+    global _mathtext_parser
+    _mathtext_parser = None
+
+
+# A forked drawing process must not inherit the parser: its cached fonts hold FreeType faces whose file offsets it
+# would share with its parent and siblings, and concurrent glyph loads then fail ("FT_Load_Glyph ... invalid
+# outline", seen once in the test suite). matplotlib drops its own font cache at a fork for the same reason.
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_mathtext_parser)
 
 
 def share_mathtext(fig) -> None:
