@@ -54,11 +54,16 @@ bench: $(VENV)/.test
 	$(BIN)/python benchmarks/bench_sim.py
 	$(BIN)/python benchmarks/bench_store.py
 
-## mutate: mutation testing of the metrics, run ids, option plumbing and noise code (slow; not part of test)
+## mutate: mutation testing of the metrics, run ids, option plumbing, noise, Monte Carlo statistics, gain selection, baseline laws (slow)
+# Two passes ([tool.mutmut] in pyproject.toml): mutmut over the Python modules, with the core compiled, then
+# tests/mutate_uncompiled.py over control/osc.py and control/jt_pd.py with NUMBA_DISABLE_JIT=1 (mutmut skips
+# decorated functions and numba cannot compile its trampolines). Each lists its survivors.
 mutate: $(VENV)/.test
 	$(call INSTALL,-e ".[mutate]")
 	$(BIN)/mutmut run --max-children $(JOBS)
 	$(BIN)/mutmut results
+	$(BIN)/python tests/mutate_uncompiled.py run --max-children $(JOBS)
+	$(BIN)/python tests/mutate_uncompiled.py results
 
 clean:
-	rm -rf $(VENV) .pytest_cache mutants
+	rm -rf $(VENV) .pytest_cache mutants mutants-uncompiled
