@@ -21,8 +21,10 @@ from tsm_pipeline.report.catalog import C45, C312, C323, C325, C329, CASE_DASHES
 from tsm_pipeline.report.doc import Para, Table
 from tsm_pipeline.report.montecarlo import CLAIMS
 from tsm_pipeline.report.runs import Context, case_labels
+from tsm_pipeline.report.stats import Interval, paired_difference
 from tsm_pipeline.report.studies import extra_figure, heatmap_figure
 from tsm_pipeline.report.studyfigs import draw_heatmaps, draw_mc_boxes
+from tsm_pipeline.report.tables import metric_header
 from tsm_pipeline.store import ResultStore, flatten
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -190,6 +192,29 @@ def test_cvar_is_the_mean_of_the_worst_tenth_of_the_completed_samples_of_each_ca
     assert (rows["a"]["samples"], rows["a"]["completed"]) == (22, 20)
 
 
+
+def test_a_run_fails_when_it_did_not_complete_or_its_error_exceeds_the_papers_tolerance():
+    """The paper's tolerance is "less or equal to 10^-3" m: a run at exactly 1e-3 m succeeds, one completed above it
+    fails, and one that did not complete fails whatever error it recorded (or none)."""
+    runs = [("ok", 1e-4, False), ("ok", paper.TRACKING_TOLERANCE, False), ("ok", 1.01e-3, True),
+            ("ok", np.nan, True), ("diverged", 1e-5, True), ("diverged", np.nan, True)]
+    df = frame({"a": {k: e for k, (_, e, _) in enumerate(runs)}}, metric=mc.ERROR,
+               status={("a", k): st for k, (st, _, _) in enumerate(runs)})
+    np.testing.assert_array_equal(mc.failed(df).to_numpy(), [runs[k][2] for k in df["replicate"]])
+    (row,) = mc.stats_table(df, pd.Series("P1", index=df.index), "s").rows
+    rate = row["failure rate [95 % Wilson]"]
+    assert (rate.estimate, rate.n) == (4 / 6, 6) and (row["samples"], row["completed"]) == (6, 4)
+
+
+def test_the_statistics_table_says_what_each_column_holds():
+    """The last columns are the headline means, each headed by its metric and unit and "mean [95 % t]"."""
+    df = frame({"a": {k: 1.0 + k for k in range(3)}})
+    table = mc.stats_table(df, pd.Series("P1", index=df.index), "s")
+    assert table.columns[-len(mc.HEADLINE):] == [f"{metric_header(m, df)}: mean [95 % t]" for m in mc.HEADLINE]
+    assert metric_header("metrics.torque_norm_l2", df) == "torque norm (L2) [1, 9] s [N m s^1/2]"
+    assert "CVaR 10% of max |e^e| [m]" in table.columns
+
+
 def test_cases_with_one_label_are_still_two_rows_named_by_their_case():
     df = frame({"ideal": {k: 10.0 + k for k in range(4)}, "servo": {k: 12.0 + k for k in range(4)}},
                labels={"ideal": C45, "servo": C45})
@@ -214,6 +239,32 @@ def test_the_claims_find_their_controllers_and_compare_only_cases_that_differ_in
     assert (f"{C329} [tsm]", f"{C45} [zerg]") in pairs and (f"{C329} [tsm_servo]", f"{C45} [zerg_servo]") in pairs
     assert (f"{C329} [tsm]", f"{C45} [zerg_servo]") not in pairs  # not across conditions
     assert not any("implicit" in p for pair in pairs for p in pair)  # a variant is not the paper's controller
+
+
+
+@pytest.mark.parametrize(("differences", "verdict"), [
+    ([-3.0, -1.0], "inconclusive"),  # mean -2, but t_0.975,1 s / sqrt(2) = 12.706: [-14.7, 10.7]
+    ([-2.1, -2.0], "held"),  # two pairs are enough: [-2.69, -1.41]
+    ([2.0, 2.1], "not held"),  # [1.41, 2.69]
+    ([-1.0, 1.0], "inconclusive"),
+    ([-2.0], "inconclusive"),  # one pair has no interval
+    ([], "inconclusive"),
+])
+def test_a_claim_holds_when_the_paired_interval_lies_below_zero_and_fails_when_above(differences, verdict):
+    """The verdict on the paired t interval of ``differences`` (bounds by hand: mean +- 12.706 s / sqrt(2))."""
+    iv = paired_difference(np.array(differences), np.zeros(len(differences)))
+    assert mc.verdict(iv) == verdict
+
+
+@pytest.mark.parametrize(("low", "high", "verdict"), [
+    (-1.0, 0.0, "inconclusive"),  # an interval that reaches 0 does not lie below it
+    (0.0, 1.0, "inconclusive"),
+    (-1.0, 0.5, "inconclusive"),
+    (0.5, 2.0, "not held"),
+    (-2.0, -0.5, "held"),
+])
+def test_a_verdict_needs_the_whole_interval_on_one_side_of_zero(low, high, verdict):
+    assert mc.verdict(Interval((low + high) / 2, low, high, 10)) == verdict
 
 
 # --- the looks of the cases ---------------------------------------------------------------------

@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 
 from tsm_pipeline import simulate
+from tsm_pipeline.paper import TRACKING_TOLERANCE
 from tsm_pipeline.pipeline.study import load_study
 from tsm_pipeline.report.tuning import GRIDS, select_gains
 
@@ -58,6 +59,16 @@ def test_the_tolerance_is_inclusive_and_ties_go_to_the_smaller_gains():
     assert select_gains(df, GAINS).run_id == "r2"
     assert select_gains(df, GAINS, tolerance=5e-4).run_id == "r2"
     assert select_gains(df, GAINS, tolerance=1.5e-4).run_id == "r0"
+
+
+
+def test_a_run_at_exactly_the_tolerance_is_within_it():
+    """The paper's "less or equal to 10^-3": the least torque at max |e^e| = 1e-3 m exactly wins, and counts."""
+    df = _grid([(1e4, 10, "ok", 150.0, TRACKING_TOLERANCE), (1e4, 30, "ok", 160.0, 1e-4),
+                (1e5, 10, "ok", 140.0, 1.001e-3)])
+    sel = select_gains(df, GAINS)
+    assert (sel.run_id, sel.feasible, sel.n_feasible) == ("r0", True, 2)
+    assert select_gains(df, GAINS, tolerance=0.5e-3).run_id == "r1"
 
 
 @pytest.mark.parametrize("feasible", [True, False])
