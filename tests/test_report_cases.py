@@ -201,18 +201,33 @@ def test_a_run_fails_when_it_did_not_complete_or_its_error_exceeds_the_papers_to
     df = frame({"a": {k: e for k, (_, e, _) in enumerate(runs)}}, metric=mc.ERROR,
                status={("a", k): st for k, (st, _, _) in enumerate(runs)})
     np.testing.assert_array_equal(mc.failed(df).to_numpy(), [runs[k][2] for k in df["replicate"]])
-    (row,) = mc.stats_table(df, pd.Series("P1", index=df.index), "s").rows
+    table = mc.stats_table(df, pd.Series("P1", index=df.index), "s")
+    (row,) = table.rows
     rate = row["failure rate [95 % Wilson]"]
     assert (rate.estimate, rate.n) == (4 / 6, 6) and (row["samples"], row["completed"]) == (6, 4)
+    # Wilson's interval of 4 in 6 by hand: (p + z^2/2n -+ z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n) = [0.300, 0.903]
+    assert table.cell(row, "failure rate [95 % Wilson]") == "67% [30%, 90%]"
 
 
 def test_the_statistics_table_says_what_each_column_holds():
-    """The last columns are the headline means, each headed by its metric and unit and "mean [95 % t]"."""
-    df = frame({"a": {k: 1.0 + k for k in range(3)}})
+    """Every column has a value in every row, the headline means are headed by their metric, unit and
+    "mean [95 % t]", and a mean is the Student-t interval of the completed samples (by hand: 2 +- 4.3027 / sqrt(3))."""
+    df = frame({"a": {k: 1.0 + k for k in range(3)}, "b": {k: 5.0 for k in range(3)}})
     table = mc.stats_table(df, pd.Series("P1", index=df.index), "s")
-    assert table.columns[-len(mc.HEADLINE):] == [f"{metric_header(m, df)}: mean [95 % t]" for m in mc.HEADLINE]
+    means = [f"{metric_header(m, df)}: mean [95 % t]" for m in mc.HEADLINE]
+    assert table.columns == ["scenario", "case", "controller", "samples", "completed", "failure rate [95 % Wilson]",
+                             "CVaR 10% of max |e^e| [m]", *means]
     assert metric_header("metrics.torque_norm_l2", df) == "torque norm (L2) [1, 9] s [N m s^1/2]"
-    assert "CVaR 10% of max |e^e| [m]" in table.columns
+    assert all(set(table.columns) <= set(row) for row in table.rows)
+    a = next(r for r in table.rows if r["case"] == "a")
+    assert (a["scenario"], a["controller"], a["samples"], a["completed"]) == ("P1", "a", 3, 3)
+    iv = a["torque norm (L2) [1, 9] s [N m s^1/2]: mean [95 % t]"]
+    assert (iv.estimate, iv.n) == (2.0, 3)
+    assert (iv.low, iv.high) == pytest.approx((2.0 - 4.302652729911275 / 3 ** 0.5, 2.0 + 4.302652729911275 / 3 ** 0.5))
+    assert table.cell(a, "torque norm (L2) [1, 9] s [N m s^1/2]: mean [95 % t]") == "2 [-0.4841, 4.484]"
+    assert table.sources == dict(zip(means, mc.HEADLINE, strict=True)) and table.key == "s"
+    assert all(w in table.caption for w in ("failure rate", "Wilson", "max |e^e| > 1e-3 m", "CVaR at 10%",
+                                            "worst tenth of the completed samples", "Student-t"))
 
 
 def test_cases_with_one_label_are_still_two_rows_named_by_their_case():
