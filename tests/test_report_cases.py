@@ -100,17 +100,19 @@ def test_no_two_cases_of_a_shipped_study_share_a_label_unless_their_controllers_
 
 
 @pytest.fixture(scope="module")
-def two_cases(tmp_path_factory) -> tuple[Path, Study]:
-    """Two TSM cases that differ only in their switching, 4 paired samples of X_hat; the store first holds samples
-    0 and 1 only (a study still being written), then all 8 runs."""
+def two_cases(tmp_path_factory) -> tuple[Path, Path, Study]:
+    """Two TSM cases that differ only in their switching, 4 paired samples of X_hat: a store that holds samples 0
+    and 1 only (a study still being written) and one that holds all 8 runs (two stores, so that the tests hold in
+    any order)."""
     study = Study(name="switching", seed=5, base=SHORT,
                   sample={"n": 4, "fields": {"uncertainty.X_hat": {"uniform": ["uncertainty.X_lower",
                                                                                "uncertainty.X_upper"]}}},
                   cases={"layer": {"controller": LAYER}, "implicit": {"controller": IMPLICIT}})
-    path = tmp_path_factory.mktemp("cases") / "r.h5"
-    part = study.expand(samples=[0, 1])
-    run_planned(part, path, jobs=1, floor=False, log=quiet)
-    return path, study
+    folder = tmp_path_factory.mktemp("cases")
+    partial, whole = folder / "partial.h5", folder / "whole.h5"
+    run_planned(study.expand(samples=[0, 1]), partial, jobs=1, floor=False, log=quiet)
+    run_planned(study.expand(), whole, jobs=1, floor=False, log=quiet)
+    return partial, whole, study
 
 
 def _report(path: Path, out: Path):
@@ -121,15 +123,14 @@ def _report(path: Path, out: Path):
 
 
 def test_a_study_still_being_written_says_how_many_of_its_runs_are_in(two_cases, tmp_path):
-    path, study = two_cases
-    _, text = _report(path, tmp_path / "partial")
+    partial, _, _ = two_cases
+    _, text = _report(partial, tmp_path / "partial")
     assert "Study `switching` (4 of 8 runs)" in text and "4 of 8 runs, " in text
     assert "2 of them in the store so far" in text
 
 
 def test_two_cases_that_differ_in_one_option_are_two_controllers_with_one_paired_difference(two_cases, tmp_path):
-    path, study = two_cases
-    run_planned(study.expand(), path, jobs=1, floor=False, log=quiet)  # the rest of the study
+    _, path, _ = two_cases
     tables, text = _report(path, tmp_path / "whole")
     assert "Study `switching` (8 runs)" in text and "of 8 runs" not in text
     stats = tables["mc_stats_switching"]
