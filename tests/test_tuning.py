@@ -132,6 +132,40 @@ def test_the_gains_in_use_are_the_gains_the_shipped_grid_selects(grid):
     assert sel.gains == _target_gains(grid)
 
 
+def test_the_torque_map_holds_each_finished_run_marks_the_others_and_stars_the_selection(tmp_path, monkeypatch):
+    """The grid figure read back from its matplotlib objects: a cell per gain pair with the run's torque (empty where
+    the run did not finish, which says "diverged"), the torque written in the cell, a cross on each finished run
+    beyond the tolerance, the star on the selected pair, the gains' units on the axes."""
+    from types import SimpleNamespace
+
+    from tsm_pipeline.report import tuning
+
+    saved = []
+
+    def keep(fig, folder, stem):
+        saved.append(fig)
+        return f"{stem}.png"
+
+    monkeypatch.setattr(tuning, "save", keep)
+    df = _grid([(1e3, 10, "diverged", math.nan, math.nan), (1e3, 30, "ok", 150.0, 5e-3), (1e4, 10, "ok", 170.0, 5e-4),
+                (1e4, 30, "ok", 160.0, 9e-4), (1e5, 10, "diverged", math.nan, math.nan), (1e5, 30, "ok", 165.0, 2e-3)])
+    grid = next(g for g in GRIDS if g.study == "tuning_osc")
+    ctx = SimpleNamespace(figures=[], fig_dir=tmp_path)
+    assert tuning._grid_figure(ctx, df, grid, select_gains(df, GAINS)) == "tuning_osc_grid.png"
+    assert ctx.figures == ["tuning_osc_grid"]
+    ax = saved[0].axes[0]
+    # rows: K_d = 10, 30; columns: K_p = 1e3, 1e4, 1e5
+    np.testing.assert_array_equal(np.ma.filled(ax.images[0].get_array().astype(float), np.nan),
+                                  [[np.nan, 170.0, np.nan], [150.0, 160.0, 165.0]])
+    assert sorted((t.get_position(), t.get_text()) for t in ax.texts) == sorted([
+        ((0, 0), "diverged"), ((2, 0), "diverged"), ((0, 1.3), "150.0"), ((1, 0.3), "170.0"), ((1, 1.3), "160.0"),
+        ((2, 1.3), "165.0")])
+    marks = sorted((line.get_marker(), float(line.get_xdata()[0]), float(line.get_ydata()[0])) for line in ax.lines)
+    assert marks == [("*", 1.0, 1.0), ("x", 0.0, 1.0), ("x", 2.0, 1.0)]  # r3 = (1e4, 30) is selected
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["1000", "10000", "100000"]
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("K_p [1/s^2]", "K_d [1/s]")
+
+
 def test_the_report_section_marks_the_selection_of_a_stored_grid(tmp_path):
     """A 2 x 2 osc grid (coarse step) through execute_run, the store and build(): the table flags one selected
     run, the one select_gains picks from the index, and the torque map is written."""
