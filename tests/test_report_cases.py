@@ -180,6 +180,16 @@ def test_pairs_are_the_same_sample_number_whatever_the_row_order_and_missing_sam
     assert iv.high - iv.low == pytest.approx(2 * 3.182446305284263 * d.std(ddof=1) / 2, rel=1e-9)  # t_0.975,3
 
 
+def test_paired_differences_follow_the_studys_order_of_cases():
+    """The cases in the order the study declares them (their first rows in the index), not alphabetically."""
+    order = ["zeta", "alpha", "mid"]
+    df = frame({case: {k: 10.0 * i + k for k in range(3)} for i, case in enumerate(order)})
+    df = df.sort_values("case", key=lambda c: c.map(order.index), kind="stable").reset_index(drop=True)
+    rows = mc.differences_table(df, pd.Series("P1", index=df.index), "mid", "d").rows
+    assert [r["difference"] for r in rows] == ["zeta minus mid", "alpha minus mid"]
+    assert [_l2(r).estimate for r in rows] == [-20.0, -10.0]
+
+
 def test_cvar_is_the_mean_of_the_worst_tenth_of_the_completed_samples_of_each_case():
     """20 completed samples: the worst 2; 15: the worst 1.5 (a partial atom). Diverged runs, whatever error they
     recorded, are not in the tail; the other case's samples neither."""
