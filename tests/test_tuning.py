@@ -157,6 +157,8 @@ def test_the_torque_map_holds_each_finished_run_marks_the_others_and_stars_the_s
     # rows: K_d = 10, 30; columns: K_p = 1e3, 1e4, 1e5
     np.testing.assert_array_equal(np.ma.filled(ax.images[0].get_array().astype(float), np.nan),
                                   [[np.nan, 170.0, np.nan], [150.0, 160.0, 165.0]])
+    # cell (row i, column j) is drawn around (j, i), where its text and marks are: K_d grows upwards
+    assert list(ax.images[0].get_extent()) == [-0.5, 2.5, -0.5, 1.5] and ax.get_ylim() == (-0.5, 1.5)
     assert sorted((t.get_position(), t.get_text()) for t in ax.texts) == sorted([
         ((0, 0), "diverged"), ((2, 0), "diverged"), ((0, 1.3), "150.0"), ((1, 0.3), "170.0"), ((1, 1.3), "160.0"),
         ((2, 1.3), "165.0")])
