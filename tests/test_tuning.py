@@ -148,24 +148,29 @@ def test_the_torque_map_holds_each_finished_run_marks_the_others_and_stars_the_s
 
     monkeypatch.setattr(tuning, "save", keep)
     df = _grid([(1e3, 10, "diverged", math.nan, math.nan), (1e3, 30, "ok", 150.0, 5e-3), (1e4, 10, "ok", 170.0, 5e-4),
-                (1e4, 30, "ok", 160.0, 9e-4), (1e5, 10, "diverged", math.nan, math.nan), (1e5, 30, "ok", 165.0, 2e-3)])
+                (1e4, 30, "ok", 160.0, 9e-4), (1e5, 10, "diverged", math.nan, math.nan), (1e5, 30, "ok", 165.0, 2e-3),
+                (3e5, 10, "ok", 180.0, TRACKING_TOLERANCE), (3e5, 30, "ok", 175.0, 1e-4)])
     grid = next(g for g in GRIDS if g.study == "tuning_osc")
     ctx = SimpleNamespace(figures=[], fig_dir=tmp_path)
     assert tuning._grid_figure(ctx, df, grid, select_gains(df, GAINS)) == "tuning_osc_grid.png"
     assert ctx.figures == ["tuning_osc_grid"]
     ax = saved[0].axes[0]
-    # rows: K_d = 10, 30; columns: K_p = 1e3, 1e4, 1e5
+    # rows: K_d = 10, 30; columns: K_p = 1e3, 1e4, 1e5, 3e5
     np.testing.assert_array_equal(np.ma.filled(ax.images[0].get_array().astype(float), np.nan),
-                                  [[np.nan, 170.0, np.nan], [150.0, 160.0, 165.0]])
+                                  [[np.nan, 170.0, np.nan, 180.0], [150.0, 160.0, 165.0, 175.0]])
     # cell (row i, column j) is drawn around (j, i), where its text and marks are: K_d grows upwards
-    assert list(ax.images[0].get_extent()) == [-0.5, 2.5, -0.5, 1.5] and ax.get_ylim() == (-0.5, 1.5)
+    assert list(ax.images[0].get_extent()) == [-0.5, 3.5, -0.5, 1.5] and ax.get_ylim() == (-0.5, 1.5)
     assert sorted((t.get_position(), t.get_text()) for t in ax.texts) == sorted([
         ((0, 0), "diverged"), ((2, 0), "diverged"), ((0, 1.3), "150.0"), ((1, 0.3), "170.0"), ((1, 1.3), "160.0"),
-        ((2, 1.3), "165.0")])
+        ((2, 1.3), "165.0"), ((3, 0.3), "180.0"), ((3, 1.3), "175.0")])
     marks = sorted((line.get_marker(), float(line.get_xdata()[0]), float(line.get_ydata()[0])) for line in ax.lines)
-    assert marks == [("*", 1.0, 1.0), ("x", 0.0, 1.0), ("x", 2.0, 1.0)]  # r3 = (1e4, 30) is selected
-    assert [t.get_text() for t in ax.get_xticklabels()] == ["1000", "10000", "100000"]
+    # beyond the tolerance: (1e3, 30) and (1e5, 30), not (3e5, 10) at exactly 1e-3 m; r3 = (1e4, 30) is selected
+    assert marks == [("*", 1.0, 1.0), ("x", 0.0, 1.0), ("x", 2.0, 1.0)]
+    assert [t.get_text() for t in ax.get_xticklabels()] == ["1000", "10000", "100000", "300000"]
+    assert [t.get_text() for t in ax.get_yticklabels()] == ["10", "30"]
     assert (ax.get_xlabel(), ax.get_ylabel()) == ("K_p [1/s^2]", "K_d [1/s]")
+    assert saved[0].axes[1].get_ylabel() == "L2 torque norm over [1, 9] s [N m s$^{1/2}$]"  # the colour bar
+    assert "star = selected" in ax.get_title()
 
 
 def test_the_report_section_marks_the_selection_of_a_stored_grid(tmp_path):
