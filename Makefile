@@ -57,7 +57,8 @@ bench: $(VENV)/.test
 ## mutate: mutation testing of the metrics, run ids, option plumbing, noise, Monte Carlo statistics, gain selection, baseline laws (slow)
 # Two passes ([tool.mutmut] in pyproject.toml): mutmut over the Python modules, with the core compiled, then
 # tests/mutate_uncompiled.py over control/osc.py and control/jt_pd.py with NUMBA_DISABLE_JIT=1 (mutmut skips
-# decorated functions and numba cannot compile its trampolines). Each lists its survivors.
+# decorated functions and numba cannot compile its trampolines). Each lists its survivors; the counts and how
+# long a run takes: docs/pipeline.md, "Mutation testing".
 mutate: $(VENV)/.test
 	$(call INSTALL,-e ".[mutate]")
 	$(BIN)/mutmut run --max-children $(JOBS)
