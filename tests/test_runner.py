@@ -241,3 +241,35 @@ def test_a_script_without_the_main_guard_stops_at_once_naming_the_guard(tmp_path
     guarded.write_text("\n".join(body[:3] + ['if __name__ == "__main__":'] + [f"    {line}" for line in body[3:]]))
     ok = subprocess.run([sys.executable, str(guarded)], capture_output=True, text=True, timeout=180)
     assert ok.returncode == 0 and "stored" in ok.stdout, ok.stderr
+
+
+def _hold_first_compile(name, seconds, out):
+    import time as _t
+
+    from tsm_pipeline.pipeline.runner import first_compile
+
+    with first_compile(name):
+        start = _t.monotonic()
+        _t.sleep(seconds)
+        end = _t.monotonic()
+    with first_compile(name):  # the second call in this process takes no lock
+        again = _t.monotonic()
+    out.put((start, end, again))
+
+
+def test_workers_compile_an_entry_one_after_the_other_and_then_take_no_lock(tmp_path, monkeypatch):
+    """On a cold cache the second worker waits for the first compile of a loop and loads it, instead of compiling it
+    at the same time (first_compile): the holders of one name never overlap."""
+    import multiprocessing as mp
+
+    name = f"test-{tmp_path.name}"
+    ctx = mp.get_context("fork")
+    out = ctx.Queue()
+    procs = [ctx.Process(target=_hold_first_compile, args=(name, 0.4, out)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    spans = sorted(out.get(timeout=30) for _ in procs)
+    for p in procs:
+        p.join(timeout=30)
+    (s1, e1, a1), (s2, e2, a2) = spans
+    assert e1 <= s2 and a1 < s2 + 0.4  # serialised; the first's second call did not wait for the other holder

@@ -52,6 +52,32 @@ class RunnerError(RuntimeError):
 # --- the worker side -------------------------------------------------------------------------
 
 _FLOOR_CACHE: dict[str, dict[str, float]] = {}
+_COMPILED: set[str] = set()  # the compiled entries this process has called once (compiled or loaded)
+
+
+@contextlib.contextmanager
+def first_compile(name: str):
+    """Around this process's first call of the compiled entry ``name`` (a controller's loop, the diagnostics, the
+    floor): hold a lock that every process on this machine sharing the numba cache takes for it.
+
+    On a cold cache each worker would compile every loop it meets (tens of seconds each, the same machine code
+    twice); with the lock the second one waits for the first, then loads what it wrote. Later calls take no lock.
+    """
+    if name in _COMPILED:
+        yield
+        return
+    import fcntl
+
+    from .._jit_cache import CACHE_DIR
+
+    CACHE_DIR.mkdir(parents=True, exist_ok=True)
+    with open(CACHE_DIR / f"{name}.compiling.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            _COMPILED.add(name)
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 def cached_floor_metrics(cfg: RunConfig) -> dict[str, float]:
@@ -101,19 +127,23 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
             raise RuntimeError(f"run id mismatch: this worker resolves the configuration to {compute_id(cfg)}, "
                                f"not {run_id}; do the workers run another tsm_pipeline version?")
         rec["canonical"] = canonical_json(cfg)
-        result = (simulate_fn or simulate)(cfg)
+        with first_compile(f"loop-{cfg.controller.kind}"):
+            result = (simulate_fn or simulate)(cfg)
         rec.update(status=result.status, reason=result.reason, t_stop=float(result.t_stop), steps=int(result.steps),
                    sim_wall_time=float(result.wall_time))
         rec["arrays"] = {s.name: np.ascontiguousarray(getattr(result, s.name), dtype=np.float64) for s in SERIES}
         metrics = {key: float(value) for key, value in result.metrics().items()}
         if cfg.recording.diagnostics:
             try:
-                rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in result.diagnostics().items()}
+                with first_compile("diagnostics"):
+                    diagnostics = result.diagnostics()
+                rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in diagnostics.items()}
             except Exception as exc:  # diagnostics are extras: keep the run
                 rec["diagnostics_error"] = f"{type(exc).__name__}: {exc}"
         if floor:
             try:
-                extra = cached_floor_metrics(cfg)
+                with first_compile("floor"):
+                    extra = cached_floor_metrics(cfg)
             except Exception as exc:  # the floor depends on the config only; keep the run, say why
                 rec["floor_error"] = f"{type(exc).__name__}: {exc}"
             else:
