@@ -419,6 +419,16 @@ def _cost(run: PlannedRun) -> float:
     return sim.t_final / sim.dt
 
 
+def _first_of_each_law(todo: list[PlannedRun]) -> list[PlannedRun]:
+    """``todo`` with the first run of each controller kind moved to the front: on a cold cache the workers then
+    compile different loops at once (``first_compile`` keeps them from compiling the same one twice)."""
+    firsts: dict[str, int] = {}
+    for i, run in enumerate(todo):
+        firsts.setdefault(run.config.controller.kind, i)
+    lead = set(firsts.values())
+    return [todo[i] for i in sorted(lead)] + [run for i, run in enumerate(todo) if i not in lead]
+
+
 def run_planned(runs: list[PlannedRun], store: ResultStore | str | Path, *, jobs: int = 2, executor: str = "local",
                 scheduler: str | None = None, force: bool = False, retry_failed: bool = False,
                 wait: bool | float = False, floor: bool = True, simulate_fn: Callable | None = None,
@@ -463,8 +473,8 @@ def run_planned(runs: list[PlannedRun], store: ResultStore | str | Path, *, jobs
                       max_age=commit_every) as writer:
         statuses = {rid: writer.status(rid) for rid in by_id}
         plan = plan_statuses(runs, {k: v for k, v in statuses.items() if v is not None}, force, retry_failed)
-        todo = sorted((by_id[rid] for rid, what in plan.items() if what in ("new", "rerun", "retry")),
-                      key=_cost, reverse=True)  # longest first keeps the workers busy to the end
+        pending = [by_id[rid] for rid, what in plan.items() if what in ("new", "rerun", "retry")]
+        todo = _first_of_each_law(sorted(pending, key=_cost, reverse=True))  # longest first: busy to the end
         summary.skipped = sum(what == "done" for what in plan.values())
         summary.skipped_failed = sum(what == "failed" for what in plan.values())
         summary.failed_ids = [rid for rid, what in plan.items() if what == "failed"]

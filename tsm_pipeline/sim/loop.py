@@ -158,6 +158,15 @@ def simulate_loop(law, run, noise, rec):
 _LOOPS: dict = {}
 
 
+@leaf
+def plant_steps(q, qd, v, Y, d, q_init, h, substeps):
+    """Step 5: ``substeps`` RK4 steps of (2.1) under the held v. Compiled once and shared by every controller's
+    loop (not inlined into each): the plant is most of a loop's compile."""
+    for _ in range(substeps):
+        q, qd = rk4_step(q, qd, v, Y, d, q_init, h)
+    return q, qd
+
+
 def loop_for(law):
     """The compiled closed loop of one controller: ``closed_loop`` with ``law`` inlined, one cached entry per law.
 
@@ -250,8 +259,7 @@ def closed_loop(law, run, noise, rec):
         if k == sim.n_steps:
             break
         # 5. plant, Eq. (2.1), under the held torque
-        for _ in range(sim.substeps):
-            q, qd = rk4_step(q, qd, v, m.Y, m.d, m.q_init, sim.h)
+        q, qd = plant_steps(q, qd, v, m.Y, m.d, m.q_init, sim.h, sim.substeps)
         status = state_status(q, qd, sim.max_speed)
         if status != OK:
             t = (k + 1) * Tc
