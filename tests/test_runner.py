@@ -273,3 +273,17 @@ def test_workers_compile_an_entry_one_after_the_other_and_then_take_no_lock(tmp_
         p.join(timeout=30)
     (s1, e1, a1), (s2, e2, a2) = spans
     assert e1 <= s2 and a1 < s2 + 0.4  # serialised; the first's second call did not wait for the other holder
+
+
+def test_the_first_run_of_each_controller_goes_first_and_the_rest_keep_their_order():
+    """On a cold cache the two workers start on different controllers' loops (runner._first_of_each_law): the first
+    run of each kind leads, in its order, and every other run follows in the order it had (longest first)."""
+    from types import SimpleNamespace
+
+    from tsm_pipeline.pipeline.runner import _first_of_each_law
+
+    kinds = ["tsm", "tsm", "osc", "tsm", "jt_pd", "osc"]
+    runs = [SimpleNamespace(config=SimpleNamespace(controller=SimpleNamespace(kind=k)), n=i)
+            for i, k in enumerate(kinds)]
+    assert [r.n for r in _first_of_each_law(runs)] == [0, 2, 4, 1, 3, 5]
+    assert _first_of_each_law([]) == []
