@@ -15,9 +15,9 @@ from typing import Any
 import h5py
 import numpy as np
 
+from tsm_pipeline.config.series import SERIES
 from tsm_pipeline.sim.contract import DIAGNOSTICS, FLOOR_METRICS, Series, by_name, width
 from tsm_pipeline.sim.metrics import METRICS
-from tsm_pipeline.sim.result import SERIES
 from tsm_pipeline.store.base import _fsync
 from tsm_pipeline.store.publish import _publish
 from tsm_pipeline.store.table import Table, index_row

@@ -43,9 +43,9 @@ from _store_format2 import commit_format2  # noqa: E402
 from tsm_pipeline import ResultStore, simulate  # noqa: E402
 from tsm_pipeline.config.identity import canonical_json, run_id  # noqa: E402
 from tsm_pipeline.config.schemas import RunConfig  # noqa: E402
+from tsm_pipeline.config.series import SERIES  # noqa: E402
 from tsm_pipeline.pipeline import runner  # noqa: E402
 from tsm_pipeline.sim.floor import floor_metrics  # noqa: E402
-from tsm_pipeline.sim.result import SERIES  # noqa: E402
 from tsm_pipeline.store.writer import pack  # noqa: E402
 
 BUDGET = 0.15  # of the loop's time

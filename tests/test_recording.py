@@ -14,13 +14,13 @@ import numpy as np
 import pytest
 from pydantic import ValidationError
 
-from tsm_pipeline import ResultStore, run_id
+from tsm_pipeline import ResultStore, run_id, simulate
 from tsm_pipeline.config.schemas import SERIES_NAMES, RunConfig
+from tsm_pipeline.config.series import SERIES, layout, row_width
 from tsm_pipeline.pipeline.cost import run_bytes
 from tsm_pipeline.pipeline.runner import execute_run
 from tsm_pipeline.report.build import build_report
 from tsm_pipeline.sim.contract import DIAGNOSTICS
-from tsm_pipeline.sim.result import SERIES
 from tsm_pipeline.store import SeriesNotStored
 
 TSM = str(Path(sys.executable).with_name("tsm"))
@@ -45,8 +45,28 @@ def cfg(**recording) -> RunConfig:
 # --- the schema ---------------------------------------------------------------------------------
 
 
-def test_the_schema_knows_the_recorded_series_by_name():
-    assert SERIES_NAMES == tuple(s.name for s in SERIES)
+@pytest.mark.parametrize("controller, e_dim, s_dim", [("tsm", 3, 3), ("zergeroglu", 2, 3), ("osc", 2, 2)])
+def test_a_result_holds_each_declared_series_with_its_declared_components(controller, e_dim, s_dim):
+    """One declaration (config.series.SERIES) lays out the loop's recorded row and the result: each array has the
+    components the declaration and the controller give, and the samples are where the loop wrote them."""
+    res = simulate({**SHORT, "controller": {"kind": controller}})
+    widths = {"q": 3, "qd": 3, "v": 3, "e": 3, "e_hat": e_dim, "s": s_dim, "cum": 3, "v_cmd": 3}
+    assert list(res.series) == list(SERIES_NAMES)
+    for s in SERIES:
+        arr = res.series[s.name]
+        assert arr.shape == ((len(res.t),) if s.scalar else (len(res.t), widths[s.name])), s.name
+    assert np.allclose(np.diff(res.t), RunConfig().simulation.record_period)  # t is t, not a neighbour's column
+    assert np.allclose(res.q[0], RunConfig().robot.q0) and np.all(res.cum[:, 0] >= 0)
+    assert res.A[0] == pytest.approx(0.0)  # A(q(0)) = 0 at q_rest = q(0)
+    assert list(res.to_frame().columns) == [c for s in SERIES[1:] for c in s.columns[: (1 if s.scalar else
+                                                                                      widths[s.name])]]
+
+
+def test_the_recorded_row_follows_the_number_of_joints():
+    """A row holds one component per joint of the per-joint series and every column of the others (n = 5: 35 floats)."""
+    at = layout(5, {"seen_task": 2, "shown_s": 3})
+    assert at["q"] == slice(1, 6) and at["qd"] == slice(6, 11) and at["e_hat"] == slice(19, 21)
+    assert at["A"] == 25 and at["v_cmd"] == slice(30, 35) and row_width(5) == 35 and row_width(3) == 27
 
 
 def test_an_unknown_series_is_an_error_naming_the_field_the_names_and_the_valid_ones():

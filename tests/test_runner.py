@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 import signal
@@ -185,7 +184,7 @@ def nan_error_simulate(cfg: RunConfig):
     result = simulate(cfg)
     e = result.e.copy()
     e[result.t >= 0.02 - 1e-12] = np.nan
-    return dataclasses.replace(result, e=e)
+    return result.replace(e=e)
 
 
 def test_a_run_with_non_finite_recorded_errors_is_not_ok_and_says_where():

@@ -16,6 +16,7 @@ from pydantic.fields import FieldInfo
 from .. import paper
 from ..controllers.registry import controller_union, watch
 from ..controllers.tsm import TSMController
+from .series import SERIES_NAMES
 from .spec import Pos, Spec, Vec2, Vec3, kind_of
 from .units import DJ_UNIT, J_UNIT, JMJ_UNIT, Y_UNITS, field
 
@@ -314,11 +315,6 @@ class Evaluation(Spec):
                                       "settled (Section 4: 1e-3)", unit="m")
 
 
-# The names of ``sim.result.SERIES`` in their order (config sits above sim; tests/test_recording.py checks
-# that the two agree).
-SERIES_NAMES = ("t", "q", "qd", "v", "e", "e_hat", "s", "A", "v_peak", "cum", "v_cmd")
-
-
 class Recording(Spec):
     """What a run stores besides its metrics (issue 13). Storage only: the simulation and the metrics,
     computed in float64 from the full grid of ``simulation.record_period`` before anything is dropped or
@@ -328,8 +324,8 @@ class Recording(Spec):
     """
 
     series: Literal["all", "none"] | tuple[str, ...] = Field(
-        "all", description="the recorded series to store (names of sim.result.SERIES: t, q, qd, v, e, e_hat, s, A, "
-        "v_peak, cum, v_cmd): 'all', 'none' (or []), or a list. t, their time axis, is stored with any series or "
+        "all", description="the recorded series to store (names of config.series.SERIES: t, q, qd, v, e, e_hat, s, "
+        "A, v_peak, cum, v_cmd): 'all', 'none' (or []), or a list. t, their time axis, is stored with any series or "
         "with the diagnostics, listed or not")
     diagnostics: bool = Field(True, description="store the per-sample diagnostics of Theorem 1's hypotheses "
                               "(sim.contract.DIAGNOSTICS, 13 series on the grid of t)")

@@ -79,10 +79,6 @@ Run = namedtuple("Run", ["needs", "model", "bounds", "diff", "ctl", "sim"])
 # Measurement noise on the control grid: eta_q (K, 3), eta_e (K, task dim); (1, 3) zeros when off.
 Noise = namedtuple("Noise", ["eta_q", "eta_e"])
 
-# The recording buffers, one row per sample (see sim.result.SimulationResult for the columns).
-Recording = namedtuple("Recording", ["t", "q", "qd", "v", "e", "e_hat", "s", "A", "v_peak", "cum", "v_cmd"])
-
-
 def vec(x) -> tuple[float, ...]:
     """A vector of a record: a tuple of Python floats (from a list, tuple or array)."""
     return tuple(float(v) for v in x)

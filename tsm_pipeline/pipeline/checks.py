@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..sim.result import SERIES
+from ..config.series import SERIES
 from .reportspec import TIMESERIES_NORMS
 from .study import PlannedRun, Study
 

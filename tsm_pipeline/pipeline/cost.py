@@ -19,8 +19,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass
 
 from ..config.schemas import RunConfig
+from ..config.series import SERIES
 from ..sim.contract import DIAGNOSTICS
-from ..sim.result import SERIES
 
 SECONDS_PER_STEP = 2e-6
 SECONDS_PER_RUN = 0.3

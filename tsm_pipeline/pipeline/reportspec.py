@@ -23,7 +23,7 @@ from typing import Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from ..config.schemas import RunConfig
-from ..sim.result import SERIES
+from ..config.series import SERIES
 from ..store.table import META_FIELDS, METRIC_COLUMNS, flatten
 
 # Norms a timeseries figure can plot: name -> (the series columns it is the Euclidean norm of, label, unit).

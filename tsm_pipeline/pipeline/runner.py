@@ -33,9 +33,9 @@ import numpy as np
 from ..config.identity import canonical_json
 from ..config.identity import run_id as compute_id
 from ..config.schemas import RunConfig
+from ..config.series import SERIES
 from ..sim.contract import floor_key
 from ..sim.floor import floor_metrics
-from ..sim.result import SERIES
 from ..sim.simulate import simulate
 from ..store import COMPLETE, ResultStore
 from ..store.writer import pack

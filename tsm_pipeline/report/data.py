@@ -29,8 +29,8 @@ import numpy as np
 import pandas as pd
 
 from ..config.schemas import Evaluation, RunConfig
+from ..config.series import SERIES
 from ..sim.contract import FLOOR_TORQUE, floor_key
-from ..sim.result import SERIES
 from ..store import META_FIELDS, METRIC_COLUMNS, ResultStore, SeriesNotStored, StoreError, flatten
 
 _COLUMNS = {s.name: s.columns for s in (*SERIES, FLOOR_TORQUE)}

@@ -321,7 +321,7 @@ class Context:
         return df.loc[keys.index[0]]
 
     def ts(self, run_id: str, series: tuple[str, ...] | None = None) -> pd.DataFrame:
-        """The run's recorded series (``series``: only these of ``sim.result.SERIES``)."""
+        """The run's recorded series (``series``: only these of ``config.series.SERIES``)."""
         return self.source.timeseries(run_id) if series is None else self.source.timeseries(run_id, series)
 
     def diag(self, run_id: str) -> pd.DataFrame:

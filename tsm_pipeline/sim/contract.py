@@ -1,6 +1,6 @@
 """The recorded-data contract: how a run's series and scalars are named, labelled and measured.
 
-The result (``result.SERIES``), the metrics (``metrics.METRICS``), the torque floor (``FLOOR_TORQUE``,
+The result (``config.series.SERIES``), the metrics (``metrics.METRICS``), the torque floor (``FLOOR_TORQUE``,
 ``FLOOR_METRICS`` below) and the diagnostics (``DIAGNOSTICS`` below) each declare their names once with
 these types; the store writes every dataset with those names, column labels and units as HDF5 attributes,
 and the report reads the same names back. Nothing renames them. The floor's and the diagnostics'
@@ -12,35 +12,14 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
 from ..config.schemas import RunConfig, as_config
+from ..config.series import Series
 from ..config.units import DJ_UNIT, J_UNIT, JMJ_UNIT
-
-
-@dataclass(frozen=True)
-class Series:
-    """A recorded time series: its name, the DataFrame columns of its components, their units, what it is.
-
-    ``columns`` and ``units`` list every component; an (N, k) array has the first k (the task
-    dimension depends on the controller). ``units_by_controller`` gives other units where a controller
-    kind records another quantity under the same name (the baseline's filtered error r in ``s``).
-    """
-
-    name: str
-    columns: tuple[str, ...]
-    units: tuple[str, ...]
-    description: str
-    units_by_controller: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
-
-    def layout(self, width: int, controller: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-        """(columns, units) of an array with ``width`` components (1 for a 1-D array) recorded by ``controller``."""
-        if width > len(self.columns):
-            raise ValueError(f"series {self.name!r} has at most {len(self.columns)} components, got {width}")
-        return self.columns[:width], self.units_by_controller.get(controller, self.units)[:width]
 
 
 @dataclass(frozen=True)

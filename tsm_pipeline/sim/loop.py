@@ -27,7 +27,6 @@ controller sees the true q.
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 import numpy as np
 
@@ -40,10 +39,6 @@ from ..model.kinematics import extended_kinematics, link_trig, objective_value
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.trajectories import desired_motion
 from ..model.vec3 import ZERO3, axpy3, dist3
-
-# One recorded sample: time, true state, torque, true task error, what the controller used
-# (e_hat; s or r), peak ||v|| since the previous sample, and the running torque integrals.
-Sample = namedtuple("Sample", ["t", "q", "qd", "v", "e", "e_hat", "s", "v_peak", "cum", "v_cmd"])
 
 
 @leaf
@@ -128,29 +123,22 @@ def state_status(q, qd, max_speed):
     return RUNAWAY if fast > max_speed else OK
 
 
-@kernel
-def record(rec, i, smp, obj):
-    """Step 4: write the Sample ``smp`` into row i of the recording buffers ``rec`` with A(q) of (2.9)."""
-    rec.t[i] = smp.t
-    for c in range(3):
-        rec.q[i, c] = smp.q[c]
-        rec.qd[i, c] = smp.qd[c]
-        rec.v[i, c] = smp.v[c]
-        rec.e[i, c] = smp.e[c]
-        rec.cum[i, c] = smp.cum[c]
-        rec.v_cmd[i, c] = smp.v_cmd[c]
-    for c in range(rec.e_hat.shape[1]):
-        rec.e_hat[i, c] = smp.e_hat[c]
-    for c in range(rec.s.shape[1]):
-        rec.s[i, c] = smp.s[c]
-    rec.A[i] = objective_value(smp.q, obj)
-    rec.v_peak[i] = smp.v_peak
+@leaf
+def record(rec, i, row):
+    """Step 4: write one sample, the float tuple ``row``, into row i of the recording buffer ``rec``.
+
+    ``row`` holds the components of the series of ``config.series.SERIES`` side by side, in its order (the layout
+    ``config.series.layout`` gives): t, q, qd, v, e, e_hat, s, A, v_peak, cum, v_cmd.
+    """
+    for c in range(len(row)):
+        rec[i, c] = row[c]
 
 
 def simulate_loop(law, run, noise, rec):
     """Run the closed loop of ``run`` (a Run record) under the controller's compiled ``law`` and fill ``rec``.
 
-    ``noise`` is the Noise record, ``rec`` a Recording. Returns (status, samples recorded, stop time).
+    ``noise`` is the Noise record, ``rec`` the (samples, ``config.series.row_width``) recording buffer. Returns
+    (status, samples recorded, stop time).
     """
     return loop_for(law)(run, noise, rec)
 
@@ -246,8 +234,9 @@ def closed_loop(law, run, noise, rec):
             cum_tv += dist3(v, v_prev)
         peak = peak if nv <= peak else nv  # max(peak, nv) that keeps a non-finite ||v||
         if recording:
-            record(rec, i_rec, Sample(t, q, qd, v, e_true, e_shown, s_shown, peak, (cum_v, cum_v2, cum_tv), v_cmd),
-                   m.objective)
+            A = objective_value(q, m.objective)  # in config.series.SERIES' order
+            record(rec, i_rec, (t,) + q + qd + v + e_true + e_shown + s_shown + (A, peak, cum_v, cum_v2, cum_tv)
+                   + v_cmd)
             i_rec += 1
             peak = 0.0
         if not finite:

@@ -1,89 +1,56 @@
-"""The result of one simulated run, and the series it records (``SERIES``, the recorded-data contract)."""
+"""The result of one simulated run: its recorded series (``config.series.SERIES``), status and metrics."""
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
+from ..config.series import SERIES
 from . import metrics as mx
-from .contract import Series, frame
+from .contract import frame
 
 if TYPE_CHECKING:
     from ..config.schemas import RunConfig
 
-# Every recorded series, in the order of ``to_frame()``'s columns. The store writes each as a dataset
-# of this name with these column labels and units (HDF5 attributes); the report reads these labels.
-SERIES = (
-    Series("t", ("t",), ("s",), "time of the sample; the index of to_frame()"),
-    Series("q", ("q1", "q2", "q3"), ("rad",) * 3, "true joint positions q"),
-    Series("qd", ("qd1", "qd2", "qd3"), ("rad/s",) * 3, "true joint velocities qd"),
-    Series("v", ("v1", "v2", "v3"), ("N m",) * 3,
-           "control torque v applied from t on (zero-order hold), after the hardware's delay and saturation"),
-    Series("e", ("e1", "e2", "e3"), ("m", "m", "1/rad"),
-           "true task error (e^e_1, e^e_2, e^a), e^a = N dA/dq with the chosen N (1/rad for the unit-vector N)"),
-    Series("e_hat", ("e_hat1", "e_hat2", "e_hat3"), ("m", "m", "1/rad"),
-           "the task error the controller used (measured, or the differentiator's z_0); "
-           "for the baseline (4.5) the e^e it computes from q"),
-    Series("s", ("s1", "s2", "s3"), ("m/s", "m/s", "1/(rad s)"),
-           "the sliding variable s of (3.10); for the baseline (4.5) its filtered error r = qd_r - qd [rad/s]; "
-           "for the task-space baselines the e^e-dot they used (exact, or the differentiator's z_1)",
-           units_by_controller={"zergeroglu": ("rad/s",) * 3}),
-    Series("A", ("A",), ("1",), "the objective A(q) of (2.9)"),
-    Series("v_peak", ("v_peak",), ("N m",), "max ||v|| at the control rate since the previous sample"),
-    Series("cum", ("cum_v", "cum_v2", "cum_tv"), ("N m s", "N^2 m^2 s", "N m"),
-           "running int_0^t ||v|| dt, int_0^t ||v||^2 dt and total variation sum ||v_k - v_(k-1)|| of v, "
-           "at the control rate"),
-    Series("v_cmd", ("v_cmd1", "v_cmd2", "v_cmd3"), ("N m",) * 3,
-           "torque the controller commanded from the sample at t; equals v without hardware effects (issue 12)"),
-)
-
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """Recorded time series of a run, sampled every ``simulation.record_period``.
+    """Recorded time series of a run, sampled every ``simulation.record_period``, with its status.
 
-    N is the number of samples, e_dim 3 for the extended task (TSM with objective) and 2 otherwise.
-
-    Attributes
-    ----------
-    t : (N,) time [s]
-    q, qd : (N, 3) true joint positions [rad] and velocities [rad/s]
-    v : (N, 3) torque applied from t on (zero-order hold), after the hardware's delay and saturation [N m]
-    e : (N, 3) true task error (e^e_1, e^e_2 [m], e^a), e^a = N dA/dq with the chosen N
-    e_hat : (N, e_dim) the task error the controller used (measured, or the differentiator's z0);
-        for the baseline (4.5), the e^e it computes from q
-    s : (N, s_dim) the sliding variable s of (3.10), or the filtered error r of (4.5) (3 columns), or
-        the e^e-dot that the task-space baselines used (2 columns)
-    A : (N,) objective A(q) of (2.9)
-    v_peak : (N,) max ||v|| at the control rate since the previous sample [N m]
-    cum : (N, 3) running int ||v|| dt, int ||v||^2 dt and total variation of v, at the control rate
-    v_cmd : (N, 3) torque the controller commanded from the sample at t [N m]; equals v without hardware effects
-    status : "ok" or "diverged"; reason says why; t_stop is when the run ended [s]
-
-    ``SERIES`` declares each array's column labels and units; ``to_frame()`` uses them.
+    ``series`` holds one array per series of ``config.series.SERIES`` (t, q, qd, v, e, e_hat, s, A, v_peak, cum,
+    v_cmd), which declares what each is, its columns and units; each reads as an attribute (``result.q``), and
+    ``replace`` swaps some of them. Arrays are (N,) for a scalar series and (N, k) otherwise, N samples: k is one
+    per joint for q, qd, v and v_cmd, 3 for e (e^e_1, e^e_2, e^a) and cum, and the controller's dimension for
+    e_hat (3 for the extended task, 2 otherwise) and s. ``status`` is "ok" or "diverged", ``reason`` says why,
+    ``t_stop`` [s] is when the run ended.
     """
 
     config: RunConfig
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    v: np.ndarray
-    e: np.ndarray
-    e_hat: np.ndarray
-    s: np.ndarray
-    A: np.ndarray
-    v_peak: np.ndarray
-    cum: np.ndarray
-    v_cmd: np.ndarray
+    series: Mapping[str, np.ndarray]
     status: str
     reason: str | None
     t_stop: float
     wall_time: float
     steps: int
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        series = self.__dict__.get("series", {})
+        if name in series:
+            return series[name]
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def replace(self, **arrays: np.ndarray) -> SimulationResult:
+        """This result with the series named in ``arrays`` replaced (a test's doctored run, a stored run's slice)."""
+        unknown = set(arrays) - set(self.series)
+        if unknown:
+            raise KeyError(f"no recorded series {sorted(unknown)}; the series are {', '.join(self.series)}")
+        return SimulationResult(self.config, {**self.series, **arrays}, self.status, self.reason, self.t_stop,
+                                self.wall_time, self.steps)
 
     @property
     def e_e(self) -> np.ndarray:
@@ -106,7 +73,7 @@ class SimulationResult:
         Columns: q1..q3, qd1..qd3, v1..v3, e1..e3, e_hat1.., s1.., A, v_peak, cum_v, cum_v2, cum_tv,
         v_cmd1..v_cmd3 (``ResultStore.timeseries`` returns the same columns).
         """
-        return frame(self.t, {s.name: getattr(self, s.name) for s in SERIES[1:]}, {s.name: s.columns for s in SERIES})
+        return frame(self.t, {s.name: self.series[s.name] for s in SERIES[1:]}, {s.name: s.columns for s in SERIES})
 
     def metrics(self, torque_window: tuple[float, float] | None = None, error_window: tuple[float, float] | None = None,
                 threshold: float | None = None) -> dict[str, float]:

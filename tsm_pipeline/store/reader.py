@@ -17,7 +17,7 @@ Layout of a store at ``store/results.h5`` (store format 3)::
         /runs/<run_id>/record      JSON: config (as JSON text), status, reason, error, traceback, timings,
                                    provenance, ``metrics`` (name -> value) and ``layout``
         /runs/<run_id>/series      (components, samples) block of the time series t, q, qd, v, e, e_hat, s,
-                                   A, v_peak, cum, v_cmd (sim.result.SERIES) that the run recorded
+                                   A, v_peak, cum, v_cmd (config.series.SERIES) that the run recorded
         /runs/<run_id>/diagnostics the same for the diagnostics (sim.contract.DIAGNOSTICS), on the t grid
     store/results.h5.lock          fcntl.flock lock of the single writer
 
@@ -51,8 +51,9 @@ import numpy as np
 import pandas as pd
 
 from ..config.schemas import SERIES_NAMES, RunConfig, upgrade_config
+from ..config.series import SERIES
 from ..sim.contract import DIAGNOSTICS, frame
-from ..sim.result import SERIES, SimulationResult
+from ..sim.result import SimulationResult
 from .base import COMPLETE, DEFAULT_STORE, StoreError, _open_catalogue
 from .catalogue import Snapshot, read_snapshot, state_key
 from .table import Table
@@ -221,7 +222,7 @@ class StoreReader:
         only the series the run recorded).
         A list of ids: one frame with a row per (run, sample), columns run_id, t, then those columns
         (a run without some series, e.g. a two-column e_hat, has NaN there), ready for ``groupby("run_id")``.
-        ``series`` reads only those series of ``sim.result.SERIES`` (e.g. ``("e", "v")``: e1..e3, v1..v3; one
+        ``series`` reads only those series of ``config.series.SERIES`` (e.g. ``("e", "v")``: e1..e3, v1..v3; one
         name alone may be a string); an unknown name is a ValueError that lists the series.
         """
         series = series_names(series)
@@ -265,7 +266,7 @@ class StoreReader:
             config=RunConfig.model_validate(upgrade_config(json.loads(rec["config"]))), status=rec["status"],
             reason=rec.get("reason"),
             t_stop=float(rec["t_stop"]), wall_time=float(rec["sim_wall_time"]), steps=int(rec["steps"]),
-            **{s.name: arrays[s.name] for s in SERIES},
+            series={s.name: arrays[s.name] for s in SERIES},
         )
 
 
@@ -285,7 +286,7 @@ def upgrade_columns(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def series_names(series: Sequence[str] | str | None) -> tuple[str, ...] | None:
-    """``series`` as a tuple of names of ``sim.result.SERIES`` (None stays None); ValueError naming each unknown
+    """``series`` as a tuple of names of ``config.series.SERIES`` (None stays None); ValueError naming each unknown
     name with the closest series, or the series a column label belongs to."""
     if series is None:
         return None
@@ -304,7 +305,7 @@ def series_names(series: Sequence[str] | str | None) -> tuple[str, ...] | None:
             hints.append(f"did you mean {close[0]!r} for {name!r}?")
     raise ValueError(f"timeseries: unknown series {', '.join(map(repr, unknown))}"
                      + (f" ({'; '.join(hints)})" if hints else "")
-                     + f"; the series are {', '.join(known)} (sim.result.SERIES)")
+                     + f"; the series are {', '.join(known)} (config.series.SERIES)")
 
 
 def _read(group: h5py.Group, layout: dict[str, dict[str, Any]], names: list[str]) -> dict[str, np.ndarray]:

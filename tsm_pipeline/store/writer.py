@@ -14,9 +14,9 @@ from typing import Any
 import h5py
 import numpy as np
 
+from ..config.series import SERIES
 from ..sim.contract import DIAGNOSTICS, FLOOR_METRICS, by_name, width
 from ..sim.metrics import METRICS
-from ..sim.result import SERIES
 from .base import StoreError, StoreWriteError, _fault, _fsync
 from .catalogue import Snapshot, append_entry, compact, encode, entry_path, log_dir, prune_log, read_snapshot
 from .lock import StoreLock
@@ -330,7 +330,7 @@ def _check_contract(rec: dict[str, Any]) -> None:
         unknown = sorted(set(names[part]) - set(known))
         if unknown:
             raise ValueError(f"run {rec['run_id']}: {part} {unknown} are not declared by the recorded-data contract "
-                             f"(sim.result.SERIES, sim.contract.DIAGNOSTICS, sim.metrics.METRICS, "
+                             f"(config.series.SERIES, sim.contract.DIAGNOSTICS, sim.metrics.METRICS, "
                              f"sim.contract.FLOOR_METRICS); declare them there with their units")
 
 
