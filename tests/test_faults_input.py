@@ -50,7 +50,7 @@ BAD_SPECS = {
                                      "must divide simulation.control_period"),
     "negative replicates": ("name: x\nreplicates: -1\n", "replicates: Input should be greater than or equal to 1"),
     "X_hat of 2 entries": ("name: x\nbase: {uncertainty: {X_hat: [0.5, 0.28]}}\n",
-                           "uncertainty.X_hat needs 3 entries"),
+                           "uncertainty.X_hat has 2 entries; the paper's arm has n = 3 joints, so it needs 3"),
     "q0 of 2 entries": ("name: x\nbase: {robot: {q0: [0.0, 0.0]}}\n", "robot.q0 has 2 entries"),
     "X_hat outside bounds": ("name: x\nbase: {uncertainty: {X_hat: [5.0, 0.28, 0.35]}}\n",
                              "uncertainty.X_hat[0] = 5.0 lies outside [X_lower, X_upper]"),

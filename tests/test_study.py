@@ -17,6 +17,7 @@ from tsm_pipeline.config.identity import (
     _V1_FIELDS,
     added_fields,
     canonical_json,
+    hashed_whole,
     run_id,
     v1_path,
 )
@@ -404,7 +405,7 @@ def test_every_field_added_after_version_one_is_registered_with_its_default():
     """Adding a field to the schemas? Register its default in identity._ADDED_FIELDS, or in the controller's
     declaration (``added_fields``) for a controller's field (old ids stay valid).
     Changing the default of a registered field? Do not edit the registry: new runs get new ids."""
-    added = [p for p in schema_paths() if v1_path(p) not in _V1_FIELDS]
+    added = [p for p in schema_paths() if not hashed_whole(p)]
     unregistered = [p for p in added if p not in added_fields()]
     assert not unregistered, ("register these fields and their defaults in identity._ADDED_FIELDS (a controller's: "
                               f"in its declaration's added_fields): {unregistered}")

@@ -91,25 +91,52 @@ _RENAMED_FIELDS: dict[str, str] = {
 }
 
 
+# Sections that became unions on ``kind`` after schema version 1 -> the kind of the branch that is the version-1
+# section. That branch is hashed under its version-1 paths and without its kind, so its ids stay as they were; the
+# other branches are hashed whole, kind included (issue 21: the paper's arm and planar arms of any n).
+LATER_UNIONS: dict[str, str] = {"robot": "paper"}
+
+
 def added_fields() -> dict[str, Any]:
     """Every field added after schema version 1 with its default then: the sections' and the controllers'."""
     return {**_ADDED_FIELDS, **controller_added_fields()}
 
 
 def v1_path(path: str) -> str:
-    """The version-1 path of a field path of today's RunConfig (itself unless renamed)."""
+    """The version-1 path of a field path of today's RunConfig (itself unless renamed; ``robot[paper].X`` is
+    ``robot.X``, the version-1 branch of a later union)."""
+    head, dot, rest = path.partition(".")
+    for section, kind in LATER_UNIONS.items():
+        if head == f"{section}[{kind}]":
+            path = section + dot + rest
     return _RENAMED_FIELDS.get(path, path)
+
+
+def hashed_whole(path: str) -> bool:
+    """Whether the field at ``path`` is always hashed: a version-1 field, or one of a branch added to a later union
+    (no run stored before had it); the version-1 branch's kind is never hashed."""
+    return v1_path(path) in _V1_FIELDS or _new_branch(path) or v1_path(path) in {f"{s}.kind" for s in LATER_UNIONS}
+
+
+def _new_branch(path: str) -> bool:
+    """Whether ``path`` lies in a branch added to a later union (``robot[planar].links``): hashed whole, as a
+    version-1 field is, since no run stored before had it."""
+    head = path.split(".", 1)[0]
+    return head.endswith("]") and head.split("[", 1)[0] in LATER_UNIONS
 
 
 def _identity_tree(model: BaseModel, dump: dict[str, Any], prefix: str) -> dict[str, Any]:
     """The dumped fields that make up the id: every v1 field, later fields only off their default."""
     out = {}
     added = added_fields()
+    v1_branch = LATER_UNIONS.get(prefix[:-1]) == getattr(model, "kind", None)
     for name, info in type(model).model_fields.items():
         value = getattr(model, name)
         path = prefix + name
         key = v1_path(path).rpartition(".")[2]  # a renamed field is hashed under its version-1 name
-        if name != "kind" and v1_path(path) not in _V1_FIELDS:
+        if name == "kind" and v1_branch:
+            continue
+        if name != "kind" and v1_path(path) not in _V1_FIELDS and not _new_branch(path):
             if path in added:
                 at_default = dump[name] == added[path]
             else:  # not registered yet (a test says so): compare with today's default
@@ -119,7 +146,7 @@ def _identity_tree(model: BaseModel, dump: dict[str, Any], prefix: str) -> dict[
                 continue
         if isinstance(value, BaseModel):
             kind = getattr(value, "kind", None) if "kind" in type(value).model_fields else None
-            sub = f"{path}[{kind}]." if kind is not None else f"{path}."
+            sub = f"{path}[{kind}]." if kind is not None and LATER_UNIONS.get(path) != kind else f"{path}."
             tree = _identity_tree(value, dump[name], sub)
             if not tree and path in added:
                 # an added section (the differentiator of a kind added later) whose fields, also those added to it

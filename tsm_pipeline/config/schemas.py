@@ -47,9 +47,23 @@ class PhysicalDynamics(Spec):
     gravity: float = field(9.81, ge=0, description="gravitational acceleration along -y", unit="m/s^2")
 
 
-class Robot(Spec):
-    """The planar 3R arm of Fig. 1: true kinematics, dynamics and initial state."""
+class Friction(Spec):
+    """True friction and disturbance D of Eq. (2.3)."""
 
+    d0: float = field(2.0, ge=0, description="position stiffness at velocity reversal", unit="N m/rad")
+    d1: float = field(2.0, ge=0, description="viscous coefficient", unit="N m s/rad")
+    d2: float = field(5.0, ge=0, description="Coulomb coefficient", unit="N m")
+    d3: float = field(2.0, ge=0, description="Stribeck coefficient", unit="N m")
+    d4: float = field(0.2, ge=0, description="Stribeck velocity constant", unit="s^2/rad^2")
+
+
+class PaperArm(Spec):
+    """The planar 3R arm of Fig. 1, the default robot: true kinematics, dynamics (4.2)-(4.4) and initial state.
+
+    Its kernels are the closed form of the paper's model (``model.kinematics``, ``model.dynamics``).
+    """
+
+    kind: Literal["paper"] = "paper"
     X: tuple[Pos, ...] = field((0.4, 0.36, 0.3), description="true link lengths X", unit="m")
     dynamics: Annotated[
         Annotated[RegressorDynamics, Tag("regressor")] | Annotated[PhysicalDynamics, Tag("physical")],
@@ -59,30 +73,101 @@ class Robot(Spec):
                                   unit="rad")
     qd0: tuple[float, ...] = field((0.0, 0.0, 0.0), description="initial joint velocities", unit="rad/s")
 
+    @property
+    def n(self) -> int:
+        """The number of joints: 3."""
+        return 3
+
+    @property
+    def q_init(self) -> tuple[float, ...]:
+        """q(0) [rad]."""
+        return self.q0
+
+    @property
+    def qd_init(self) -> tuple[float, ...]:
+        """qd(0) [rad/s]."""
+        return self.qd0
+
     @model_validator(mode="after")
-    def _three_joints(self) -> Robot:
+    def _three_joints(self) -> PaperArm:
         for name in ("X", "q0", "qd0"):
             if len(getattr(self, name)) != 3:
                 raise ValueError(
                     f"robot.{name} has {len(getattr(self, name))} entries; the dynamics (4.2)-(4.4) "
-                    "are those of a planar 3R arm, so it needs 3"
+                    "are those of a planar 3R arm, so it needs 3 (robot: {kind: planar, links: [...]} takes n links)"
                 )
         if isinstance(self.dynamics, PhysicalDynamics) and len(self.dynamics.inertias) != 3:
             raise ValueError("robot.dynamics.inertias needs 3 entries, one per link")
         return self
 
 
+class PlanarLink(Spec):
+    """One link of a planar arm, from its joint to the next joint (or the end effector)."""
+
+    length: Pos = field(description="link length", unit="m")
+    mass: Pos = field(description="link mass", unit="kg")
+    com: float = field(ge=0, description="distance from the link's joint to its centre of mass, along the link",
+                       unit="m")
+    inertia: float = field(ge=0, description="inertia about the centre of mass, normal to the plane", unit="kg m^2")
+    friction: Friction | None = Field(None, description="true friction and disturbance D of Eq. (2.3) at this "
+                                      "link's joint; null: uncertainty.friction, as at every joint of the paper's arm")
+
+
+class PlanarArm(Spec):
+    """A planar arm of n >= 2 revolute joints in a vertical plane (gravity along -y), links from base to tip.
+
+    Its kernels are the generic serial core (``model.serial``). With the three links of the paper's arm and the
+    same ``uncertainty`` it is the paper's arm with ``dynamics: {kind: physical, ...}`` of those parameters.
+    """
+
+    kind: Literal["planar"] = "planar"
+    links: tuple[PlanarLink, ...] = Field(description="the links, from base to tip (n >= 2)")
+    gravity: float = field(9.81, ge=0, description="gravitational acceleration along -y", unit="m/s^2")
+    q0: tuple[float, ...] | None = field(None, description="initial joint positions q(0); null: (-pi/2, pi/2, 0, "
+                                         "..., 0)", unit="rad")
+    qd0: tuple[float, ...] | None = field(None, description="initial joint velocities; null: zero", unit="rad/s")
+
+    @property
+    def n(self) -> int:
+        """The number of joints."""
+        return len(self.links)
+
+    @property
+    def X(self) -> tuple[float, ...]:
+        """The link lengths [m], as the paper's X."""
+        return tuple(link.length for link in self.links)
+
+    @property
+    def q_init(self) -> tuple[float, ...]:
+        """q(0) [rad]: ``q0``, or (-pi/2, pi/2, 0, ..., 0)."""
+        return self.q0 if self.q0 is not None else (-math.pi / 2, math.pi / 2) + (0.0,) * (self.n - 2)
+
+    @property
+    def qd_init(self) -> tuple[float, ...]:
+        """qd(0) [rad/s]: ``qd0``, or zero."""
+        return self.qd0 if self.qd0 is not None else (0.0,) * self.n
+
+    @model_validator(mode="after")
+    def _n_joints(self) -> PlanarArm:
+        if len(self.links) < 2:
+            raise ValueError(f"robot.links has {len(self.links)} link(s); a planar arm needs n >= 2 (the task is the "
+                             "end-effector position, m = 2, and the paper's law needs a redundant arm: n >= 3)")
+        for name in ("q0", "qd0"):
+            value = getattr(self, name)
+            if value is not None and len(value) != self.n:
+                raise ValueError(f"robot.{name} has {len(value)} entries; this arm has n = {self.n} joints "
+                                 f"(robot.links), so it needs {self.n}")
+        return self
+
+
+# The robot: the paper's arm (default, no kind needed) or a planar arm of any n.
+Robot = Annotated[
+    Annotated[PaperArm, Tag("paper")] | Annotated[PlanarArm, Tag("planar")],
+    kind_of("paper"),
+]
+
+
 # --- uncertainty -----------------------------------------------------------------------------
-
-
-class Friction(Spec):
-    """True friction and disturbance D of Eq. (2.3)."""
-
-    d0: float = field(2.0, ge=0, description="position stiffness at velocity reversal", unit="N m/rad")
-    d1: float = field(2.0, ge=0, description="viscous coefficient", unit="N m s/rad")
-    d2: float = field(5.0, ge=0, description="Coulomb coefficient", unit="N m")
-    d3: float = field(2.0, ge=0, description="Stribeck coefficient", unit="N m")
-    d4: float = field(0.2, ge=0, description="Stribeck velocity constant", unit="s^2/rad^2")
 
 
 class FrictionBounds(Spec):
@@ -171,12 +256,9 @@ class Uncertainty(Spec):
 
     @model_validator(mode="after")
     def _consistent(self) -> Uncertainty:
-        for name in ("X_hat", "X_lower", "X_upper"):
-            if len(getattr(self, name)) != 3:
-                raise ValueError(f"uncertainty.{name} needs 3 entries, one per link")
         if self.Y_hat is not None and len(self.Y_hat) != 11:
             raise ValueError(f"uncertainty.Y_hat needs 11 entries (Y_1..Y_9, d0, d1), got {len(self.Y_hat)}")
-        for i, (lo, x, hi) in enumerate(zip(self.X_lower, self.X_hat, self.X_upper, strict=True)):
+        for i, (lo, x, hi) in enumerate(zip(self.X_lower, self.X_hat, self.X_upper, strict=False)):  # n: _lengths
             if not lo <= x <= hi:
                 raise ValueError(f"uncertainty.X_hat[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")
         return self
@@ -290,8 +372,8 @@ class Hardware(Spec):
         None, description="task-space sensor resolution: the end-effector position f_e(q) is read as the "
         "nearest multiple (e^e = read position - p_d); null = exact", unit="m"
     )
-    torque_limit: tuple[Pos, Pos, Pos] | None = field(
-        None, description="saturation of the applied torque per joint; null = none", unit="N m"
+    torque_limit: tuple[Pos, ...] | None = field(
+        None, description="saturation of the applied torque, one entry per joint; null = none", unit="N m"
     )
     delay: int = field(
         0, ge=0, unit="control periods", description="computation delay: the torque computed from the sample at t_k "
@@ -359,7 +441,7 @@ class RunConfig(Spec):
     """One simulated run. ``RunConfig()`` is the paper's Section 4 setting with controller (3.12)-(3.13)."""
 
     schema_version: Literal[1] = SCHEMA_VERSION
-    robot: Robot = Robot()
+    robot: Robot = PaperArm()
     uncertainty: Uncertainty = Uncertainty()
     objective: Objective = Objective()
     controller: Controller = TSMController()
@@ -418,12 +500,44 @@ class RunConfig(Spec):
                 "simulation.t_final")
         return self
 
+    @model_validator(mode="before")
+    @classmethod
+    def _planar_defaults(cls, data: Any) -> Any:
+        # a planar arm's per-joint estimates default by a rule of n (docs/interpretation.md, "Arms of any size"):
+        # exact kinematics inside (2.6)'s box [0.7 X, 1.4 X], K_A = 0.05 per joint as in Section 4
+        if not isinstance(data, dict) or not isinstance(data.get("robot"), dict):
+            return data
+        robot = data["robot"]
+        if robot.get("kind") != "planar" or not isinstance(robot.get("links"), list | tuple):
+            return data
+        try:
+            X = [float(link["length"]) for link in robot["links"]]
+        except (KeyError, TypeError, ValueError):
+            return data  # the link's own validation names what is wrong
+        out = dict(data)
+        unc, obj = data.get("uncertainty", {}), data.get("objective", {})
+        if isinstance(unc, dict):
+            rule = {"X_hat": X, "X_lower": [0.7 * x for x in X], "X_upper": [1.4 * x for x in X]}
+            out["uncertainty"] = {**rule, **unc}
+        if isinstance(obj, dict):
+            out["objective"] = {"K_A": [0.05] * len(X), **obj}
+        return out
+
     @model_validator(mode="after")
     def _lengths(self) -> RunConfig:
-        for name in ("K_A", "q_rest"):
-            value = getattr(self.objective, name)
-            if value is not None and len(value) != 3:
-                raise ValueError(f"objective.{name} needs 3 entries, one per joint, got {len(value)}")
+        n = self.robot.n
+        arm = "the paper's arm" if isinstance(self.robot, PaperArm) else "this arm (robot.links)"
+        unc = self.uncertainty
+        per_joint = {"objective.K_A": self.objective.K_A, "objective.q_rest": self.objective.q_rest,
+                     "uncertainty.X_hat": unc.X_hat, "uncertainty.X_lower": unc.X_lower,
+                     "uncertainty.X_upper": unc.X_upper, "hardware.torque_limit": self.hardware.torque_limit}
+        for name, value in per_joint.items():
+            if value is not None and len(value) != n:
+                raise ValueError(f"{name} has {len(value)} entries; {arm} has n = {n} joints, so it needs {n}, "
+                                 "one per joint")
+        if isinstance(self.robot, PlanarArm) and self.uncertainty.Y_hat is not None:
+            raise ValueError("uncertainty.Y_hat is the paper arm's estimate (Y_1..Y_9, d0, d1 of (4.2)-(4.4)); a "
+                             "planar arm's model-based controllers use its true link parameters: omit Y_hat")
         unc = self.uncertainty
         for i, (lo, x, hi) in enumerate(zip(unc.X_lower, self.robot.X, unc.X_upper, strict=True)):
             if not lo <= x <= hi:

@@ -42,7 +42,7 @@ from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError,
 
 from ..config.fields import is_vector, split_element, vector_length
 from ..config.fields import models_of as _models_of
-from ..config.identity import run_id
+from ..config.identity import LATER_UNIONS, run_id
 from ..config.schemas import RunConfig
 from .reportspec import FigureSpec, check_report
 from .sampling import Sample, SampleError, draw_run, is_float_field, stream_of
@@ -568,7 +568,10 @@ def format_validation_error(exc: ValidationError) -> list[str]:
     lines = []
     for err in exc.errors():
         loc = ""
-        for part in err["loc"]:
+        parts = err["loc"]
+        if len(parts) > 1 and LATER_UNIONS.get(parts[0]) == parts[1]:
+            parts = parts[:1] + parts[2:]  # robot.X, not robot.paper.X: the branch a spec writes without a kind
+        for part in parts:
             loc += f"[{part}]" if isinstance(part, int) else (f".{part}" if loc else str(part))
         msg = err["msg"].removeprefix("Value error, ")
         if err["type"] == "union_tag_invalid":

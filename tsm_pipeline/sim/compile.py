@@ -27,7 +27,7 @@ def friction_vector(cfg: RunConfig) -> np.ndarray:
 
 
 def q_rest(cfg: RunConfig) -> np.ndarray:
-    return np.array(cfg.objective.q_rest if cfg.objective.q_rest is not None else cfg.robot.q0, float)
+    return np.array(cfg.objective.q_rest if cfg.objective.q_rest is not None else cfg.robot.q_init, float)
 
 
 def trajectory_params(cfg: RunConfig) -> tuple[int, np.ndarray]:
@@ -52,8 +52,8 @@ def model_params(cfg: RunConfig) -> Model:
         X_hat=vec(cfg.uncertainty.X_hat),
         Y=vec(true_regressor(cfg)),
         d=vec(friction_vector(cfg)),
-        q_init=vec(cfg.robot.q0),
-        qd_init=vec(cfg.robot.qd0),
+        q_init=vec(cfg.robot.q_init),
+        qd_init=vec(cfg.robot.qd_init),
         objective=Objective(q_rest=vec(q_rest(cfg)), cK=vec(obj.c_A * np.array(obj.K_A, float)),
                             normalized=obj.null_space == "normalized"),
         traj_kind=int(kind),

@@ -40,7 +40,7 @@ def simulate(config: RunConfig | dict[str, Any]) -> SimulationResult:
         level = noise.std if isinstance(noise, WhiteNoise) else noise.scale
         eta_q, eta_e = noise_paths(noise.kind, level, sim.n_steps, cfg.simulation.control_period, (3, ne),
                                    cfg.simulation.seed)
-    n = len(cfg.robot.q0)  # joints
+    n = cfg.robot.n
     rec = np.zeros((sim.n_steps // sim.record_every + 1, row_width(n)))
     law = compiled_law(cfg)
     start = time.perf_counter()
