@@ -241,3 +241,13 @@ def test_a_large_study_lists_its_first_runs_and_says_where_the_rest_are(store, t
     ids = [rid[:10] for rid in store.index()["run_id"]]
     assert sum(rid in table for rid in ids) == 3
     assert "The other 1 runs are in the store: `tsm ls --study rec`" in table
+
+
+def test_the_columns_of_a_per_joint_series_follow_n():
+    q = next(s for s in SERIES if s.name == "q")
+    assert q.layout(3, "tsm") == (("q1", "q2", "q3"), ("rad",) * 3)
+    assert q.layout(5, "tsm") == (("q1", "q2", "q3", "q4", "q5"), ("rad",) * 5)
+    v_cmd = next(s for s in SERIES if s.name == "v_cmd")
+    assert v_cmd.layout(4, "osc")[0][-1] == "v_cmd4"
+    with pytest.raises(ValueError, match="series 'cum' has at most 3 components, got 4"):
+        next(s for s in SERIES if s.name == "cum").layout(4, "tsm")

@@ -37,10 +37,15 @@ class Series:
     scalar: bool = False
 
     def layout(self, width: int, controller: str) -> tuple[tuple[str, ...], tuple[str, ...]]:
-        """(columns, units) of an array with ``width`` components (1 for a 1-D array) recorded by ``controller``."""
-        if width > len(self.columns):
+        """(columns, units) of an array with ``width`` components (1 for a 1-D array) recorded by ``controller``:
+        the declared ones, and for a per-joint series of an arm with more joints q4, q5, ... in the same unit."""
+        units = self.units_by_controller.get(controller, self.units)
+        if width <= len(self.columns):
+            return self.columns[:width], units[:width]
+        if not self.per_joint:
             raise ValueError(f"series {self.name!r} has at most {len(self.columns)} components, got {width}")
-        return self.columns[:width], self.units_by_controller.get(controller, self.units)[:width]
+        stem = self.columns[0][:-1]
+        return tuple(f"{stem}{i + 1}" for i in range(width)), (units[0],) * width
 
     def in_row(self, n: int) -> int:
         """The components of the series in a recorded row of an arm with n joints."""

@@ -70,10 +70,13 @@ class SimulationResult:
     def to_frame(self) -> pd.DataFrame:
         """The recorded series as a DataFrame indexed by t [s], columns labelled by ``SERIES``.
 
-        Columns: q1..q3, qd1..qd3, v1..v3, e1..e3, e_hat1.., s1.., A, v_peak, cum_v, cum_v2, cum_tv,
-        v_cmd1..v_cmd3 (``ResultStore.timeseries`` returns the same columns).
+        Columns: q1..qn, qd1..qdn, v1..vn, e1..e3, e_hat1.., s1.., A, v_peak, cum_v, cum_v2, cum_tv,
+        v_cmd1..v_cmdn for n joints (``ResultStore.timeseries`` returns the same columns).
         """
-        return frame(self.t, {s.name: self.series[s.name] for s in SERIES[1:]}, {s.name: s.columns for s in SERIES})
+        arrays = {s.name: self.series[s.name] for s in SERIES[1:]}
+        columns = {s.name: s.layout(1 if a.ndim == 1 else a.shape[1], self.config.controller.kind)[0]
+                   for s, a in zip(SERIES[1:], arrays.values(), strict=True)}
+        return frame(self.t, arrays, columns)
 
     def metrics(self, torque_window: tuple[float, float] | None = None, error_window: tuple[float, float] | None = None,
                 threshold: float | None = None) -> dict[str, float]:
