@@ -26,7 +26,11 @@ from tsm_pipeline.pipeline.study import _kind_of, _models_of, schema_paths
 
 # What a branch needs that has no default.
 REQUIRED = {
-    "robot.dynamics[physical]": {"masses": [1.0, 1.0, 1.0], "com": [0.2, 0.18, 0.15], "inertias": [0.01, 0.01, 0.01]},
+    "robot[paper].dynamics[physical]": {"masses": [1.0, 1.0, 1.0], "com": [0.2, 0.18, 0.15],
+                                        "inertias": [0.01, 0.01, 0.01]},
+    "robot[planar]": {"links": [{"length": 0.4, "mass": 2.0, "com": 0.2, "inertia": 0.03},
+                                {"length": 0.36, "mass": 2.0, "com": 0.18, "inertia": 0.02},
+                                {"length": 0.3, "mass": 1.0, "com": 0.15, "inertia": 0.01}]},
     "trajectory[setpoint]": {"point": [0.5, 0.3]},
     "uncertainty.noise[white]": {"std": 1e-3},
 }
@@ -108,8 +112,9 @@ def variants(value, annotation) -> list:
     return []
 
 
+# kind: see the branch test; version: one value; a planar arm's links (a list of sections): tests/test_robots.py
 LEAVES = [p for p in schema_paths() if not _models_of(field_info(p).annotation)
-          and not p.endswith(".kind") and p != "schema_version"]  # kind: see the branch test; version: one value
+          and not p.endswith(".kind") and p != "schema_version" and ".links." not in p]
 
 
 def test_the_property_sees_every_field():
@@ -142,11 +147,11 @@ def test_every_branch_of_a_union_has_its_own_id():
     branches (regressor, no noise, tsm, circle) are the default run."""
     ids = {path.rsplit(".", 1)[0]: run_id(RunConfig.model_validate(base_for(path)))
            for path in schema_paths() if path.endswith(".kind")}
-    assert len(ids) == 13  # with the baselines osc and jt_pd (issue 11)
+    assert len(ids) == 15  # with the baselines osc and jt_pd (issue 11) and the robots' kinds (issue 21)
     default = [branch for branch, rid in ids.items() if rid == run_id(RunConfig())]
-    assert sorted(default) == ["controller[tsm]", "robot.dynamics[regressor]", "trajectory[circle]",
-                               "uncertainty.noise[none]"]
-    assert len(set(ids.values())) == 13 - 4 + 1
+    assert sorted(default) == ["controller[tsm]", "robot[paper]", "robot[paper].dynamics[regressor]",
+                               "trajectory[circle]", "uncertainty.noise[none]"]
+    assert len(set(ids.values())) == 15 - 5 + 1
 
 
 # --- every option changes the result ------------------------------------------------------------

@@ -88,10 +88,13 @@ def test_the_paper_arms_errors_keep_their_paths():
     assert "robot.X[1]: Input should be greater than 0" in errors({"robot": {"X": [0.4, -0.1, 0.3]}})
 
 
-def test_a_planar_arm_is_its_own_run():
+@pytest.mark.parametrize("i", [0, 2])
+def test_a_planar_arm_is_its_own_run_and_every_link_parameter_is_in_its_id(i):
     ids = {run_id(planar(3)), run_id(planar(4)), run_id(planar(3, q0=[-1.5, 1.5, 0.0])),
            run_id({**planar(3), "robot": {**planar(3)["robot"], "gravity": 9.8}})}
-    heavier = planar(3)
-    heavier["robot"]["links"][1] = {**heavier["robot"]["links"][1], "mass": 1.5}
-    ids.add(run_id(heavier))
-    assert len(ids) == 5 and run_id({}) not in ids
+    for key, value in (("length", 0.31), ("mass", 1.5), ("com", 0.1), ("inertia", 0.02),
+                       ("friction", {"d2": 4.0})):
+        other = planar(3)
+        other["robot"]["links"][i] = {**other["robot"]["links"][i], key: value}
+        ids.add(run_id(other))
+    assert len(ids) == 9 and run_id({}) not in ids
