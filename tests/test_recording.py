@@ -63,10 +63,14 @@ def test_a_result_holds_each_declared_series_with_its_declared_components(contro
 
 
 def test_the_recorded_row_follows_the_number_of_joints():
-    """A row holds one component per joint of the per-joint series and every column of the others (n = 5: 35 floats)."""
+    """A row holds one component per joint of the per-joint series (the task vectors of the extended task too: m + r
+    = n) and every column of the others (n = 5: 41 floats); a result keeps the components its controller uses."""
     at = layout(5, {"seen_task": 2, "shown_s": 3})
-    assert at["q"] == slice(1, 6) and at["qd"] == slice(6, 11) and at["e_hat"] == slice(19, 21)
-    assert at["A"] == 25 and at["v_cmd"] == slice(30, 35) and row_width(5) == 35 and row_width(3) == 27
+    assert at["q"] == slice(1, 6) and at["qd"] == slice(6, 11) and at["e"] == slice(16, 21)
+    assert at["e_hat"] == slice(21, 23) and at["s"] == slice(26, 29) and at["A"] == 31 and at["v_peak"] == 32
+    assert at["cum"] == slice(33, 36) and at["v_cmd"] == slice(36, 41) and row_width(5) == 41 and row_width(3) == 27
+    e = next(s for s in SERIES if s.name == "e")
+    assert e.layout(5, "tsm") == (("e1", "e2", "e3", "e4", "e5"), ("m", "m", "1/rad", "1/rad", "1/rad"))
 
 
 def test_an_unknown_series_is_an_error_naming_the_field_the_names_and_the_valid_ones():
