@@ -97,6 +97,16 @@ _RENAMED_FIELDS: dict[str, str] = {
 LATER_UNIONS: dict[str, str] = {"robot": "paper"}
 
 
+def keyed_dump(config: RunConfig) -> dict[str, Any]:
+    """``config.model_dump(mode="json")`` with the kind of each later union's version-1 branch left out, as a cache
+    key reads it: the key of a paper-arm run stays what it was before the robot became a union."""
+    d = config.model_dump(mode="json")
+    for section, kind in LATER_UNIONS.items():
+        if d[section].get("kind") == kind:
+            d[section] = {k: v for k, v in d[section].items() if k != "kind"}
+    return d
+
+
 def added_fields() -> dict[str, Any]:
     """Every field added after schema version 1 with its default then: the sections' and the controllers'."""
     return {**_ADDED_FIELDS, **controller_added_fields()}

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from ..config.identity import keyed_dump
 from ..config.schemas import RunConfig, as_config
 from ..config.series import Series
 from ..config.units import DJ_UNIT, J_UNIT, JMJ_UNIT
@@ -99,7 +100,7 @@ FLOOR_METRICS = (
 def floor_key(config: RunConfig | dict) -> str:
     """What the A-optimal perfect tracker depends on (robot, friction, objective, trajectory, recording grid), as a
     cache key."""
-    d = as_config(config).model_dump(mode="json")
+    d = keyed_dump(as_config(config))
     sim = d["simulation"]
     return json.dumps([d["robot"], d["uncertainty"]["friction"], d["objective"], d["trajectory"],
                        sim["t_final"], sim["record_period"]], sort_keys=True)

@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config.identity import keyed_dump
 from ..config.schemas import RunConfig, as_config
 from .least_torque import READINGS, Constraints, Motion, Tracker, fit_motion, refine, uniform_knots
 
@@ -183,7 +184,7 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
 def floors_key(config: RunConfig | dict) -> str:
     """What the least-torque floors depend on: the true robot, friction and q(0), the path, the torque window,
     and the constraint sets' constants (a cache key)."""
-    d = as_config(config).model_dump(mode="json")
+    d = keyed_dump(as_config(config))
     return json.dumps([d["robot"], d["uncertainty"]["friction"], d["trajectory"], d["evaluation"]["torque_window"],
                        [ELBOW_MARGIN, JOINT_LIMIT, SPEED_LIMIT, DEGREE]], sort_keys=True)
 
