@@ -1,6 +1,6 @@
 """The package's layering, read from its import statements (docs/architecture.md).
 
-    model, control, sim.loop  the compiled numerical core: numpy, numba and math only (and _jit_cache)
+    model, control, sim.loop, sim.serial_loop  the compiled numerical core: numpy, numba and math only (and _jit_cache)
     controllers, config       the controller declarations and their registry; schemas and run identity
     sim                       compiling a config, the loop, the result and what is computed from it
     pipeline, store           studies and the runner; the HDF5 store
@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "tsm_pipeline"
-CORE = ("model", "control", "sim.loop")
+CORE = ("model", "control", "sim.loop", "sim.serial_loop")
 CORE_EXTERNAL = {"numpy", "numba", "math", "__future__", "collections"}  # collections: namedtuple records
 # model.jit imports _jit_cache before it defines the decorators: it only chooses where numba caches the kernels
 CORE_INTERNAL = (*CORE, "_jit_cache")

@@ -1,0 +1,204 @@
+"""Fixed-step closed loop of the TSM controller on a serial chain of n joints (the generic core; compiled).
+
+The loop of ``sim.loop`` for ``control.tsm_serial``, on arrays over n, in the part that the generic core
+covers so far: exact velocities, no measurement noise, no differentiators and no ``hardware`` effects. Per
+control step k (t_k = k * control period):
+
+1. the task-space sensor: e = f(q, X) - (p_d, 0) and e-dot = J(q, X) qd - (p_d', 0) of the extended task
+   (``model.extended``, with the objective, so that e^a is recorded also when the controller tracks e^e
+   only), with the true chain;
+2. J_hat, the extended Jacobian of the chain with the estimated link lengths X_hat at the same q (and, with
+   ``norms: true_norms``, ||J_hat||_F and ||dJ_hat/dq||_F);
+3. the TSM law (``tsm_serial_law``), Eqs (3.10)-(3.13), (3.23), (3.25)-(3.26); the integral of (3.10) by
+   forward Euler over the control period;
+4. the sample at t_k (on recording steps) and the running integrals of ||v||, ||v||^2 and the total
+   variation of v at the control rate, as ``sim.loop``;
+5. the plant (2.1) with the friction (2.3) over the control period by ``substeps`` RK4 steps of
+   ``model.serial.rk4_step``, v held.
+
+Every array is allocated by the caller (``sim.serial_run``): the loop allocates nothing.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+from ..control.tsm_serial import tsm_serial_law
+from ..model.extended import extended_kinematics, position_task_dq
+from ..model.jit import entry, kernel
+from ..model.records import NONFINITE, OK, RUNAWAY
+from ..model.serial import friction, rk4_step
+from ..model.trajectories import desired_motion
+
+# The constants of one run.
+SerialRun = namedtuple(
+    "SerialRun",
+    [
+        "chain",  # model.chain.Chain: the true arm (kinematics X and dynamics)
+        "chain_hat",  # Chain with the estimated link lengths X_hat (its kinematics only are read)
+        "objective",  # model.extended.TaskObjective: q_rest, c_A K_A, normalized
+        "d",  # (5, n) friction constants of (2.3) per joint
+        "q_init",  # (n,) q(0) [rad]
+        "qd_init",  # (n,) qd(0) [rad/s]
+        "traj_kind",  # int, model.trajectories
+        "traj_params",  # (5,) tuple
+        "bounds",  # model.records.Bounds
+        "ctl",  # controllers.tsm.Tsm
+        "n_steps", "substeps", "h", "record_every", "max_speed",  # the time grid and the runaway guard
+    ],
+)
+
+# The workspace: the chains' ChainData and TaskData and the loop's vectors.
+SerialWork = namedtuple(
+    "SerialWork",
+    ["data", "task", "data_hat", "task_hat", "q", "qd", "v", "v_prev", "e", "ed", "pdd", "integral", "w", "s"],
+)
+
+# The recording buffers, one row per sample: t, q, qd, v (n), e (n: e^e, e^a), s (nt), A, v_peak, cum (3).
+SerialRecording = namedtuple("SerialRecording", ["t", "q", "qd", "v", "e", "s", "A", "v_peak", "cum"])
+
+
+@kernel
+def sense(run, work, p, pd):
+    """Step 1: e = f(q, X) - (p_d, 0) and e-dot = J qd - (p_d', 0) into work.e, work.ed, Eq. (2.10)."""
+    n = run.chain.n
+    q, qd, task = work.q, work.qd, work.task
+    extended_kinematics(run.chain, work.data, task, run.objective, q, True)
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += task.J[i, k] * qd[k]
+        work.ed[i] = acc
+        work.e[i] = task.f[i]
+    work.e[0] -= p[0]
+    work.e[1] -= p[1]
+    work.ed[0] -= pd[0]
+    work.ed[1] -= pd[1]
+
+
+@kernel
+def estimated_jacobian(run, work):
+    """Step 2: J_hat at the seen q with X_hat, and (||J_hat||_F, ||dJ_hat/dq||_F) with ``true_norms``."""
+    ctl, hat = run.ctl, work.task_hat
+    extended_kinematics(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective)
+    if not ctl.true_norms:
+        return 0.0, 0.0
+    n = run.chain.n
+    nt = n if ctl.with_objective else 2
+    position_task_dq(run.chain_hat, work.data_hat, hat, run.objective, work.qd, ctl.with_objective)
+    nJ = ndJ = 0.0
+    for i in range(nt):
+        for k in range(n):
+            nJ += hat.J[i, k] * hat.J[i, k]
+            for l in range(n):
+                ndJ += hat.dJ[i, k, l] * hat.dJ[i, k, l]
+    return math.sqrt(nJ), math.sqrt(ndJ)
+
+
+@kernel
+def control_step(run, work, t):
+    """Steps 1-3 at time t and the state in work (q, qd, the integral of (3.10)): v, w and s into work.
+
+    Returns ``desired_motion`` at t.
+    """
+    pt = desired_motion(run.traj_kind, run.traj_params, t)
+    p, pd, pdd = pt
+    sense(run, work, p, pd)
+    norms = estimated_jacobian(run, work)
+    work.pdd[0], work.pdd[1] = pdd
+    tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
+                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, work.v, work.w, work.s)
+    return pt
+
+
+@entry
+def control_step_into(run, work, t):
+    """``control_step`` for Python (the oracle tests of the law)."""
+    control_step(run, work, t)
+
+
+@kernel
+def objective_value(q, obj, n):
+    """A(q) = c_A/2 <q - q_rest, K_A (q - q_rest)>, Eq. (2.9), K_A diagonal."""
+    acc = 0.0
+    for i in range(n):
+        acc += 0.5 * obj.cK[i] * (q[i] - obj.q_rest[i]) ** 2
+    return acc
+
+
+@kernel
+def record(rec, i, t, work, nt, n, peak, cum_v, cum_v2, cum_tv, obj):
+    """Step 4: row i of the recording buffers."""
+    rec.t[i] = t
+    for c in range(n):
+        rec.q[i, c] = work.q[c]
+        rec.qd[i, c] = work.qd[c]
+        rec.v[i, c] = work.v[c]
+        rec.e[i, c] = work.e[c]
+    for c in range(nt):
+        rec.s[i, c] = work.s[c]
+    rec.A[i] = objective_value(work.q, obj, n)
+    rec.v_peak[i] = peak
+    rec.cum[i, 0], rec.cum[i, 1], rec.cum[i, 2] = cum_v, cum_v2, cum_tv
+
+
+@entry
+def serial_closed_loop(run, work, rec):
+    """The closed loop of ``run`` (a SerialRun) on ``work`` (a SerialWork), steps 1-5 of the module docstring.
+
+    Fills ``rec`` (a SerialRecording). Returns (status, samples recorded, stop time).
+    """
+    chain, ctl = run.chain, run.ctl
+    n = chain.n
+    nt = n if ctl.with_objective else 2
+    Tc = run.h * run.substeps
+    q, qd, v, v_prev, integral, w = work.q, work.qd, work.v, work.v_prev, work.integral, work.w
+    for i in range(n):
+        q[i], qd[i], v_prev[i], integral[i], work.pdd[i] = run.q_init[i], run.qd_init[i], 0.0, 0.0, 0.0
+    fric = (run.d, run.q_init)
+    cum_v = cum_v2 = cum_tv = peak = 0.0
+    i_rec = until_record = 0
+    status = OK
+    t = 0.0
+    for k in range(run.n_steps + 1):
+        t = k * Tc
+        recording = until_record == 0
+        until_record = run.record_every - 1 if recording else until_record - 1
+        control_step(run, work, t)  # 1.-3.
+        for i in range(nt):
+            integral[i] += Tc * w[i]
+        nv2 = 0.0
+        dv2 = 0.0
+        for i in range(n):
+            nv2 += v[i] * v[i]
+            dv2 += (v[i] - v_prev[i]) ** 2
+        finite = math.isfinite(nv2)
+        nv = math.sqrt(nv2)
+        if k > 0:  # 4.
+            cum_tv += math.sqrt(dv2)
+        peak = peak if nv <= peak else nv
+        if recording:
+            record(rec, i_rec, t, work, nt, n, peak, cum_v, cum_v2, cum_tv, run.objective)
+            i_rec += 1
+            peak = 0.0
+        if not finite:
+            status = NONFINITE
+            break
+        cum_v += nv * Tc
+        cum_v2 += nv2 * Tc
+        for i in range(n):
+            v_prev[i] = v[i]
+        if k == run.n_steps:
+            break
+        for _ in range(run.substeps):  # 5.
+            rk4_step(chain, work.data, q, qd, v, run.h, friction, fric)
+        finite, fast = True, 0.0
+        for i in range(n):
+            finite = finite and math.isfinite(q[i]) and math.isfinite(qd[i])
+            fast = max(fast, abs(qd[i]))
+        if not finite or fast > run.max_speed:
+            status = NONFINITE if not finite else RUNAWAY
+            t = (k + 1) * Tc
+            break
+    return status, i_rec, t

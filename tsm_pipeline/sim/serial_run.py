@@ -1,0 +1,140 @@
+"""One run of the TSM controller on a serial chain (``sim.serial_loop``): its records, from arrays or a RunConfig.
+
+- ``serial_run(chain, X_hat, ...)`` builds the ``SerialRun`` of a planar chain of any n >= 3 from arrays;
+- ``serial_run_from_config(cfg)`` the one of a RunConfig of the paper's arm with ``dynamics: {kind:
+  physical}`` (the generic 3R beside the closed form, same parameters); what the generic loop does not
+  cover yet (differentiators, noise, hardware effects) is refused with the field to change;
+- ``simulate_serial(run)`` allocates the workspace and the recording, runs the compiled loop and returns
+  a ``SerialResult`` with the metrics of ``sim.metrics``.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from typing import Any
+
+import numpy as np
+
+from ..config.schemas import NoNoise, PhysicalDynamics, RunConfig, as_config
+from ..controllers.tsm import Tsm, record
+from ..model import serial as se
+from ..model.chain import Chain, chain_data, friction_coefficients, planar_chain
+from ..model.extended import extended_task, task_data, task_objective
+from ..model.records import STATUS_NAMES, Bounds, vec
+from .compile import bounds_params, friction_vector, model_params, q_rest, trajectory_params
+from .metrics import run_metrics
+from .serial_loop import SerialRecording, SerialRun, SerialWork, serial_closed_loop
+
+SerialResult = namedtuple("SerialResult", ["status", "t_stop", "steps", "recording", "metrics"])
+
+
+def hat_chain(chain: Chain, X_hat) -> Chain:
+    """The planar chain with the estimated link lengths X_hat (only its kinematics are read, Section 3)."""
+    X_hat = np.asarray(X_hat, dtype=float)
+    if X_hat.shape != (chain.n,):
+        raise ValueError(f"X_hat needs {chain.n} entries, one per link (n = {chain.n}), got {X_hat.shape[0]}")
+    return planar_chain(X_hat, chain.mass, chain.com[:, 0], chain.inertia, chain.gravity)
+
+
+def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objective: bool, delay: int = 0) -> float:
+    """b of the implicit switching, ``controllers.tsm.nominal_input_gain`` over n joints, Eqs (3.3), (3.23).
+
+    lambda_max of the symmetric part of J_hat M^-1 J_hat^T at q(0) times (d+1)^(d+1)/d^d (M of the true chain:
+    the TSM controller has no inertial estimate).
+    """
+    q0 = np.asarray(q0, float)
+    J_hat = extended_task(chain_hat, q0, objective.q_rest, objective.cK, objective.normalized).J
+    J_hat = J_hat[: chain.n if with_objective else 2]
+    G = J_hat @ np.linalg.solve(se.mass_matrix(chain, q0), J_hat.T)
+    return float(np.linalg.eigvalsh(0.5 * (G + G.T)).max()) * (delay + 1) ** (delay + 1) / delay**delay
+
+
+def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q_rest=None, cK=0.05,
+               normalized: bool = True, friction=(2.0, 2.0, 5.0, 2.0, 0.2), trajectory=(0, (0.4, 0.4, 0.15, 1.0, 0.0)),
+               t_final: float = 9.0, dt: float = 1e-5, control_period: float = 1e-5, record_period: float = 1e-3,
+               max_joint_speed: float = 1e3) -> SerialRun:
+    """The SerialRun of a planar chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
+
+    q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n values; ``friction`` d0..d4 of (2.3),
+    (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories`` (default: the paper's circle (4.6));
+    the time grid in s as ``simulation:``.
+    """
+    n = chain.n
+    q0 = np.ascontiguousarray(q0, dtype=float)
+    if q0.shape != (n,):
+        raise ValueError(f"q0 needs {n} entries, one per joint (n = {n}), got {q0.shape[0]}")
+    qd0 = np.zeros(n) if qd0 is None else np.ascontiguousarray(qd0, dtype=float)
+    kind, params = trajectory
+    substeps, n_steps = round(control_period / dt), round(t_final / control_period)
+    return SerialRun(
+        chain=chain, chain_hat=hat_chain(chain, X_hat),
+        objective=task_objective(q0 if q_rest is None else q_rest, cK, normalized),
+        d=friction_coefficients(friction, n), q_init=q0, qd_init=qd0, traj_kind=int(kind),
+        traj_params=vec(np.pad(np.asarray(params, float), (0, 5 - len(params)))), bounds=bounds, ctl=ctl,
+        n_steps=int(n_steps), substeps=int(substeps), h=float(dt), record_every=round(record_period / control_period),
+        max_speed=float(max_joint_speed),
+    )
+
+
+def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRun, RunConfig]:
+    """The SerialRun of a TSM run of the paper's arm given by its physical parameters, and the validated config."""
+    cfg = as_config(config)
+    ctl, dyn = cfg.controller, cfg.robot.dynamics
+    refused = [
+        (ctl.kind != "tsm", f"controller.kind = {ctl.kind!r}: the generic loop runs the TSM law only"),
+        (getattr(ctl, "velocities", "exact") != "exact", "controller.velocities: the generic loop has exact "
+         "velocities only (no differentiators yet); use 'exact'"),
+        (not isinstance(dyn, PhysicalDynamics), "robot.dynamics: the generic core needs the physical link "
+         "parameters ({kind: physical, masses, com, inertias})"),
+        (not isinstance(cfg.uncertainty.noise, NoNoise), "uncertainty.noise: the generic loop has no measurement "
+         "noise yet; use {kind: none}"),
+        (cfg.hardware != type(cfg.hardware)(), "hardware: the generic loop has no hardware effects yet; leave it out"),
+    ]
+    problems = [why for bad, why in refused if bad]
+    if problems:
+        raise ValueError("this run is outside the generic loop: " + "; ".join(problems))
+    s = cfg.simulation
+    chain = planar_chain(cfg.robot.X, dyn.masses, dyn.com, dyn.inertias, dyn.gravity)
+    model = model_params(cfg)
+    run = serial_run(
+        chain, cfg.uncertainty.X_hat, record(cfg, model), bounds_params(cfg), q0=cfg.robot.q0, qd0=cfg.robot.qd0,
+        q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
+        normalized=cfg.objective.null_space == "normalized", friction=friction_vector(cfg),
+        trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
+        record_period=s.record_period, max_joint_speed=s.max_joint_speed)
+    return run, cfg
+
+
+def serial_work(run: SerialRun) -> SerialWork:
+    """The loop's preallocated workspace."""
+    n = run.chain.n
+    z = np.zeros
+    return SerialWork(data=chain_data(run.chain), task=task_data(n), data_hat=chain_data(run.chain_hat),
+                      task_hat=task_data(n), q=z(n), qd=z(n), v=z(n), v_prev=z(n), e=z(n), ed=z(n), pdd=z(n),
+                      integral=z(n), w=z(n), s=z(n))
+
+
+def serial_recording(run: SerialRun) -> SerialRecording:
+    """The recording buffers of a run (``sim.serial_loop.SerialRecording``)."""
+    n, k = run.chain.n, run.n_steps // run.record_every + 1
+    nt = n if run.ctl.with_objective else 2
+    z = np.zeros
+    return SerialRecording(t=z(k), q=z((k, n)), qd=z((k, n)), v=z((k, n)), e=z((k, n)), s=z((k, nt)), A=z(k),
+                           v_peak=z(k), cum=z((k, 3)))
+
+
+def simulate_serial(run: SerialRun, evaluation=None) -> SerialResult:
+    """Run the generic closed loop; metrics of ``sim.metrics.run_metrics`` over the config's ``evaluation`` windows.
+
+    For n > 3 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|.
+    """
+    rec = serial_recording(run)
+    status, n_done, t_stop = serial_closed_loop(run, serial_work(run), rec)
+    rec = SerialRecording(*(a[:n_done] for a in rec))
+    e = rec.e if run.chain.n == 3 else np.column_stack([rec.e[:, :2], np.linalg.norm(rec.e[:, 2:], axis=1)])
+    windows = {} if evaluation is None else {"torque_window": evaluation.torque_window,
+                                             "error_window": evaluation.error_window,
+                                             "threshold": evaluation.settling_threshold}
+    metrics = run_metrics(rec.t, e, rec.A, rec.v_peak, rec.cum, **windows)
+    steps = int(round(t_stop / (run.h * run.substeps)))
+    return SerialResult(STATUS_NAMES[int(status)], float(t_stop), steps, rec, metrics)
