@@ -23,7 +23,8 @@ METRICS = (
     Quantity("torque_norm_l2", "N m s^1/2",
              "(1/2) sqrt(int ||v||^2 dt) over evaluation.torque_window: the L2 reading of its name"),
     Quantity("max_abs_ee", "m", "max_i |e^e_i| over evaluation.error_window"),
-    Quantity("max_abs_ea", "1/rad", "max |e^a| over evaluation.error_window"),
+    Quantity("max_abs_ea", "1/rad", "max |e^a| over evaluation.error_window (||e^a|| of its r components on an "
+             "arm with r > 1)"),
     Quantity("settling_time", "s",
              "first recorded time after which ||e^e|| stays below evaluation.settling_threshold; NaN if it never does"),
     Quantity("chattering_index", "N m/s", "total variation of v per second over evaluation.error_window"),
@@ -75,11 +76,13 @@ def torque_norms(t: np.ndarray, cum: np.ndarray, window=TORQUE_WINDOW) -> tuple[
 
 
 def max_abs_errors(t: np.ndarray, e: np.ndarray, window=ERROR_WINDOW) -> tuple[float, float]:
-    """(max |e^e_i|, max |e^a|) over ``window``; e is (N, 3) = (e^e, e^a)."""
+    """(max |e^e_i|, max |e^a|) over ``window``; e is (N, 2 + r) = (e^e, e^a), and for r > 1 the second is the max
+    of the Euclidean norm ||e^a|| of its r components."""
     if not _covered(t, window):
         return math.nan, math.nan
     sel = _mask(t, window)
-    return float(np.abs(e[sel, :2]).max()), float(np.abs(e[sel, 2]).max())
+    ea = np.abs(e[sel, 2]) if e.shape[1] == 3 else np.linalg.norm(e[sel, 2:], axis=1)  # r > 1: ||e^a||
+    return float(np.abs(e[sel, :2]).max()), float(ea.max())
 
 
 def settling_time(t: np.ndarray, e: np.ndarray, threshold: float = TRACKING_TOLERANCE) -> float:

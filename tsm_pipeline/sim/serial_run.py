@@ -10,19 +10,22 @@
 
 from __future__ import annotations
 
+import time
 from collections import namedtuple
 from typing import Any
 
 import numpy as np
 
-from ..config.schemas import NoNoise, PhysicalDynamics, RunConfig, as_config
+from ..config.schemas import NoNoise, PhysicalDynamics, PlanarArm, RunConfig, as_config
+from ..config.series import SERIES
 from ..controllers.tsm import Tsm, record
 from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients, planar_chain
 from ..model.extended import extended_task, task_data, task_objective
-from ..model.records import STATUS_NAMES, Bounds, vec
+from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, vec
 from .compile import bounds_params, friction_vector, model_params, q_rest, trajectory_params
 from .metrics import run_metrics
+from .result import SimulationResult
 from .serial_loop import SerialRecording, SerialRun, SerialWork, serial_closed_loop
 
 SerialResult = namedtuple("SerialResult", ["status", "t_stop", "steps", "recording", "metrics"])
@@ -76,16 +79,37 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
     )
 
 
+def true_chain(cfg: RunConfig) -> tuple[Chain, np.ndarray]:
+    """The true arm of a run as a Chain, and its friction constants (5, n) of Eq. (2.3) per joint.
+
+    A planar arm from its links (a link without ``friction`` has ``uncertainty.friction``); the paper's arm from
+    its physical parameters (``dynamics: {kind: physical}``), with ``uncertainty.friction`` at every joint.
+    """
+    robot, fr = cfg.robot, cfg.uncertainty.friction
+    if isinstance(robot, PlanarArm):
+        links = robot.links
+        chain = planar_chain(robot.X, [ln.mass for ln in links], [ln.com for ln in links],
+                             [ln.inertia for ln in links], robot.gravity)
+        d = np.array([[f.d0, f.d1, f.d2, f.d3, f.d4] for f in (ln.friction or fr for ln in links)], float).T
+        return chain, np.ascontiguousarray(d)
+    dyn = robot.dynamics
+    if not isinstance(dyn, PhysicalDynamics):
+        raise ValueError("robot.dynamics: the generic core needs the physical link parameters ({kind: physical, "
+                         "masses, com, inertias}), or a planar arm (robot: {kind: planar, links: [...]})")
+    return planar_chain(robot.X, dyn.masses, dyn.com, dyn.inertias, dyn.gravity), friction_coefficients(
+        friction_vector(cfg), 3)
+
+
 def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRun, RunConfig]:
-    """The SerialRun of a TSM run of the paper's arm given by its physical parameters, and the validated config."""
+    """The SerialRun of a TSM run on the generic core (a planar arm, or the paper's arm given by its physical
+    parameters), and the validated config. What the generic loop does not cover yet is refused, naming the field."""
     cfg = as_config(config)
-    ctl, dyn = cfg.controller, cfg.robot.dynamics
+    ctl = cfg.controller
     refused = [
-        (ctl.kind != "tsm", f"controller.kind = {ctl.kind!r}: the generic loop runs the TSM law only"),
+        (ctl.kind != "tsm", f"controller.kind = {ctl.kind!r}: the generic loop runs the TSM law only (the other "
+         "controllers run on the paper's arm)"),
         (getattr(ctl, "velocities", "exact") != "exact", "controller.velocities: the generic loop has exact "
          "velocities only (no differentiators yet); use 'exact'"),
-        (not isinstance(dyn, PhysicalDynamics), "robot.dynamics: the generic core needs the physical link "
-         "parameters ({kind: physical, masses, com, inertias})"),
         (not isinstance(cfg.uncertainty.noise, NoNoise), "uncertainty.noise: the generic loop has no measurement "
          "noise yet; use {kind: none}"),
         (cfg.hardware != type(cfg.hardware)(), "hardware: the generic loop has no hardware effects yet; leave it out"),
@@ -94,15 +118,29 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     if problems:
         raise ValueError("this run is outside the generic loop: " + "; ".join(problems))
     s = cfg.simulation
-    chain = planar_chain(cfg.robot.X, dyn.masses, dyn.com, dyn.inertias, dyn.gravity)
-    model = model_params(cfg)
+    chain, d = true_chain(cfg)
     run = serial_run(
-        chain, cfg.uncertainty.X_hat, record(cfg, model), bounds_params(cfg), q0=cfg.robot.q0, qd0=cfg.robot.qd0,
-        q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
-        normalized=cfg.objective.null_space == "normalized", friction=friction_vector(cfg),
+        chain, cfg.uncertainty.X_hat, _tsm_record(cfg, chain), bounds_params(cfg), q0=cfg.robot.q_init,
+        qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
+        normalized=cfg.objective.null_space == "normalized", friction=d,
         trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
         record_period=s.record_period, max_joint_speed=s.max_joint_speed)
     return run, cfg
+
+
+def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
+    """The Tsm record of the run's controller; for the implicit switching on a planar arm with ``b_nominal: model``,
+    b from the generic core (``nominal_input_gain``: the true M, as a planar arm has no inertial estimate)."""
+    ctl = cfg.controller
+    if not isinstance(cfg.robot, PlanarArm):
+        return record(cfg, model_params(cfg))
+    if ctl.switching != "implicit" or ctl.b_nominal != "model":
+        return record(cfg, None)  # the model is read for b_nominal: model only
+    obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
+                         cfg.objective.null_space == "normalized")
+    b = nominal_input_gain(chain, hat_chain(chain, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective)
+    at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
+    return record(at_b, None)
 
 
 def serial_work(run: SerialRun) -> SerialWork:
@@ -138,3 +176,24 @@ def simulate_serial(run: SerialRun, evaluation=None) -> SerialResult:
     metrics = run_metrics(rec.t, e, rec.A, rec.v_peak, rec.cum, **windows)
     steps = int(round(t_stop / (run.h * run.substeps)))
     return SerialResult(STATUS_NAMES[int(status)], float(t_stop), steps, rec, metrics)
+
+
+def simulate_generic(cfg: RunConfig) -> SimulationResult:
+    """``simulate`` of a run on the generic core (a planar arm): its SimulationResult, series as ``config.series``.
+
+    The controller sees the true state (exact velocities, no noise, no hardware effects: the rest is refused), so
+    e_hat is the true e of its task and v_cmd the applied v.
+    """
+    run, cfg = serial_run_from_config(cfg)
+    start = time.perf_counter()
+    rec = serial_recording(run)
+    status, n_done, t_stop = serial_closed_loop(run, serial_work(run), rec)
+    wall = time.perf_counter() - start
+    rec = SerialRecording(*(np.ascontiguousarray(a[:n_done]) for a in rec))
+    nt = rec.s.shape[1]
+    series = {"t": rec.t, "q": rec.q, "qd": rec.qd, "v": rec.v, "e": rec.e, "e_hat": rec.e[:, :nt].copy(),
+              "s": rec.s, "A": rec.A, "v_peak": rec.v_peak, "cum": rec.cum, "v_cmd": rec.v.copy()}
+    return SimulationResult(
+        config=cfg, series={s.name: series[s.name] for s in SERIES}, status=STATUS_NAMES[int(status)],
+        reason=STATUS_REASONS.get(int(status)), t_stop=float(t_stop), wall_time=wall,
+        steps=int(round(t_stop / cfg.simulation.control_period)))
