@@ -32,7 +32,7 @@ import numpy as np
 
 from ..config.identity import canonical_json
 from ..config.identity import run_id as compute_id
-from ..config.schemas import RunConfig
+from ..config.schemas import PaperArm, RunConfig
 from ..config.series import SERIES
 from ..sim.contract import floor_key
 from ..sim.floor import floor_metrics
@@ -133,14 +133,15 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
                    sim_wall_time=float(result.wall_time))
         rec["arrays"] = {s.name: np.ascontiguousarray(getattr(result, s.name), dtype=np.float64) for s in SERIES}
         metrics = {key: float(value) for key, value in result.metrics().items()}
-        if cfg.recording.diagnostics:
+        closed_form = isinstance(cfg.robot, PaperArm)  # the audit and the floor exist for the paper's arm only, yet
+        if cfg.recording.diagnostics and closed_form:
             try:
                 with first_compile("diagnostics"):
                     diagnostics = result.diagnostics()
                 rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in diagnostics.items()}
             except Exception as exc:  # diagnostics are extras: keep the run
                 rec["diagnostics_error"] = f"{type(exc).__name__}: {exc}"
-        if floor:
+        if floor and closed_form:
             try:
                 with first_compile("floor"):
                     extra = cached_floor_metrics(cfg)

@@ -229,7 +229,8 @@ def _constant(data: np.ndarray) -> bool:
 
 
 def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """``{"a": {"b": [1, 2]}}`` -> ``{"a.b[0]": 1, "a.b[1]": 2}``; None stays a single key."""
+    """``{"a": {"b": [1, 2], "c": [{"d": 3}]}}`` -> ``{"a.b[0]": 1, "a.b[1]": 2, "a.c[0].d": 3}``; None stays a
+    single key."""
     out: dict[str, Any] = {}
     for key, value in data.items():
         name = f"{prefix}{key}"
@@ -237,7 +238,10 @@ def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
             out.update(flatten(value, f"{name}."))
         elif isinstance(value, (list, tuple)):
             for i, item in enumerate(value):
-                out[f"{name}[{i}]"] = _as_text(item) if isinstance(item, (list, tuple, dict)) else item
+                if isinstance(item, dict):  # a section in a list (a planar arm's links): robot.links[0].mass
+                    out.update(flatten(item, f"{name}[{i}]."))
+                else:
+                    out[f"{name}[{i}]"] = _as_text(item) if isinstance(item, (list, tuple)) else item
         else:
             out[name] = value
     return out
