@@ -26,6 +26,7 @@ from .floors import floors_section
 from .floors import heading as floors_heading
 from .montecarlo import montecarlo_blocks
 from .output import publish, staging
+from .planar import planar_section
 from .render import Drawing, RenderStats
 from .runs import Context
 from .servo import servo_section
@@ -50,6 +51,7 @@ SECTIONS: dict[str, Callable[[Context], list[Block]]] = {
     "as_printed": asprinted_section,
     **{g.study: (lambda ctx, s=g.study: tuning_section(ctx, s)) for g in GRIDS},  # issue 11: the baselines' gains
     "servo_rate": servo_section,
+    "planar_arms": planar_section,
 }
 # The parts of each paper study's section generated from its structure (``studies.PARTS``; every other study
 # gets them all): Figs 2-11 are the experiments' time series, and the objective ablation's figure has the

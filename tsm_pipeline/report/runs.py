@@ -61,7 +61,7 @@ def derived_columns(runs: pd.DataFrame) -> pd.DataFrame:
 
 # --- the options of a run: where its configuration differs from the paper's defaults -----------
 
-_KINDS = ("controller.kind", "uncertainty.noise.kind", "trajectory.kind", "robot.dynamics.kind")
+_KINDS = ("controller.kind", "uncertainty.noise.kind", "trajectory.kind", "robot.kind", "robot.dynamics.kind")
 _DEFAULTS = flatten(RunConfig().model_dump(mode="json"))
 
 
@@ -166,7 +166,7 @@ def non_default_options(runs: pd.DataFrame) -> pd.Series:
             taken = np.zeros(len(rows), bool)
             for col in cols:  # the first column of a base that differs (and is present) names it, as per row
                 values = rows[col]
-                hit = _differs(values, default.get(col)) & ~taken
+                hit = _differs(values, default.get(col)) & ~taken & ~_missing(values)  # a kind without it: no
                 if hit.any() and text is None:
                     text = pd.Series("", index=rows.index, dtype=object)
                 if "[" in col:  # a vector: show every present component of the row
@@ -176,7 +176,6 @@ def non_default_options(runs: pd.DataFrame) -> pd.Series:
                         shown = np.array([_shorts(vector[c].iloc[at]) for c in vector], object).T
                         text.iloc[at] = [f"{base}=(" + ", ".join(v for v in vs if v is not None) + ")" for vs in shown]
                 else:
-                    hit &= ~_missing(values)  # the default has the field, this row has not (a kind without it)
                     if hit.any():
                         text.iloc[np.flatnonzero(hit)] = [f"{base}={_short(v)}" for v in values[hit]]
                 taken |= hit

@@ -1,0 +1,53 @@
+"""The planar-arms section (report.planar): n, r and the core read from the index, the cores compared, findings."""
+
+from __future__ import annotations
+
+import math
+
+import pandas as pd
+import pytest
+
+from tsm_pipeline.report.planar import US, _cores, _rows, arm_columns, findings
+
+
+def index(rows: list[dict]) -> pd.DataFrame:
+    base = {"status": "ok", "steps": 1000, "metrics.max_abs_ee": 1e-5, "metrics.max_abs_ea": 1e-5,
+            "metrics.torque_norm_l2": 40.0, "metrics.chattering_index": 2e3, "metrics.peak_torque": 1e3,
+            "evaluation.error_window[0]": 5.0, "evaluation.error_window[1]": 9.0,
+            "evaluation.torque_window[0]": 1.0, "evaluation.torque_window[1]": 9.0}
+    return pd.DataFrame([{**base, **r} for r in rows])
+
+
+def planar_row(n: int, **more) -> dict:
+    return {"robot.kind": "planar", **{f"robot.links[{i}].length": 0.2 for i in range(n)}, **more}
+
+
+FRAME = index([
+    {"robot.kind": "paper", "label": "(3.13),(3.23)", "sim_wall_time": 0.002},
+    {**planar_row(3), "label": "(3.13),(3.23)", "sim_wall_time": 0.004, "metrics.torque_norm_l2": 40.4},
+    {**planar_row(5), "label": "(3.13),(3.23)", "sim_wall_time": 0.010, "metrics.max_abs_ee": 2e-3},
+])
+
+
+def test_n_r_the_core_and_the_cost_per_step_come_from_the_index():
+    df = arm_columns(FRAME)
+    assert df["n"].tolist() == [3, 3, 5] and df["r"].tolist() == [1, 1, 3]
+    assert df["core"].tolist() == ["closed form", "generic", "generic"]
+    assert df[US].tolist() == pytest.approx([2.0, 4.0, 10.0])  # 1e6 * wall / steps [us]
+
+
+def test_the_generic_3r_is_compared_with_the_closed_form_metric_by_metric():
+    (row,) = _cores(arm_columns(FRAME))
+    torque = next(k for k in row if k.startswith("torque norm (L2)"))
+    assert row[torque] == pytest.approx(0.01) and row["cost per step, generic / closed form"] == pytest.approx(2.0)
+    assert all(v == 0.0 for k, v in row.items() if k.startswith("max |e^e|"))
+
+
+def test_the_rows_and_findings_say_what_the_runs_say():
+    df = arm_columns(FRAME)
+    assert [(r["n"], r["core"]) for r in _rows(df)] == [(3, "closed form"), (3, "generic"), (5, "generic")]
+    text = " ".join(findings(df))
+    assert "2 of 3 runs track within 1e-3 m" in text and "n = 5: 0 of 1" in text
+    assert "(3.13),(3.23) to 1.0e-02" in text and "2.00x to 2.00x the closed form's" in text
+    assert "from 4.00 us at n = 3 to 10.00 us at n = 5 (2.50x)" in text
+    assert not math.isnan(_rows(df)[0][US])
