@@ -63,7 +63,7 @@ def test_a_5r_arms_result_follows_n_and_tracks_the_circle():
 
 
 @pytest.mark.parametrize("more, field", [
-    ({"controller": {"kind": "osc"}}, "controller.kind = 'osc': the generic loop runs the TSM law only"),
+    ({"controller": {"kind": "zergeroglu"}}, "controller.kind = 'zergeroglu': the generic loop runs tsm, osc, jt_pd"),
     ({"uncertainty": {"noise": {"kind": "white", "std": 1e-4}}}, "uncertainty.noise: the generic loop has no"),
     ({"hardware": {"delay": 1}}, "hardware: the generic loop has no hardware effects yet"),
 ])

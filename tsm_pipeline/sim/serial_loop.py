@@ -1,8 +1,10 @@
-"""Fixed-step closed loop of the TSM controller on a serial chain of n joints (the generic core; compiled).
+"""Fixed-step closed loop of a controller on a serial chain of n joints (the generic core; compiled).
 
-The loop of ``sim.loop`` for ``control.tsm_serial``, on arrays over n, in the part that the generic core
-covers so far: exact velocities, no measurement noise, no differentiators and no ``hardware`` effects. Per
-control step k (t_k = k * control period):
+The loop of ``sim.loop`` on arrays over n, for the TSM law (``control.tsm_serial``) and the task-space baselines
+osc and jt_pd (``control.baselines_serial``), one compiled entry per controller kind with its step inlined
+(``serial_loop_for``), in the part that the generic core covers so far: exact velocities, no measurement noise,
+no differentiators and no ``hardware`` effects. Per control step k (t_k = k * control period), for the TSM law
+(a baseline reads e^e and e^e-dot of step 1 and computes its torque in step 3):
 
 1. the task-space sensor: e = f(q, X) - (p_d, 0) and e-dot = J(q, X) qd - (p_d', 0) of the extended task
    (``model.extended``, with the objective, so that e^a is recorded also when the controller tracks e^e
@@ -24,9 +26,10 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
+from ..control.baselines_serial import jt_pd_serial_law, osc_serial_law
 from ..control.tsm_serial import tsm_serial_law
 from ..model.extended import extended_kinematics, position_task_dq
-from ..model.jit import entry, kernel
+from ..model.jit import entry, kernel, leaf
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.serial import friction, rk4_step
 from ..model.trajectories import desired_motion
@@ -44,7 +47,8 @@ SerialRun = namedtuple(
         "traj_kind",  # int, model.trajectories
         "traj_params",  # (5,) tuple
         "bounds",  # model.records.Bounds
-        "ctl",  # controllers.tsm.Tsm
+        "ctl",  # the controller's record (controllers.tsm.Tsm, controllers.osc.Osc, controllers.jt_pd.JtPd)
+        "nt",  # int: the task dimension the controller uses (its s and state): n (TSM with A) or 2
         "n_steps", "substeps", "h", "record_every", "max_speed",  # the time grid and the runaway guard
     ],
 )
@@ -52,41 +56,54 @@ SerialRun = namedtuple(
 # The workspace: the chains' ChainData and TaskData and the loop's vectors.
 SerialWork = namedtuple(
     "SerialWork",
-    ["data", "task", "data_hat", "task_hat", "q", "qd", "v", "v_prev", "e", "ed", "pdd", "integral", "w", "s"],
+    ["data", "task", "data_hat", "task_hat", "q", "qd", "v", "v_prev", "e", "ed", "pdd", "integral", "w", "s",
+     "u", "a"],  # u, a: the baselines' work vectors
 )
 
 # The recording buffers, one row per sample: t, q, qd, v (n), e (n: e^e, e^a), s (nt), A, v_peak, cum (3).
 SerialRecording = namedtuple("SerialRecording", ["t", "q", "qd", "v", "e", "s", "A", "v_peak", "cum"])
 
 
-@kernel
-def sense(run, work, p, pd):
-    """Step 1: e = f(q, X) - (p_d, 0) and e-dot = J qd - (p_d', 0) into work.e, work.ed, Eq. (2.10)."""
-    n = run.chain.n
-    q, qd, task = work.q, work.qd, work.task
-    extended_kinematics(run.chain, work.data, task, run.objective, q, True)
+@leaf
+def extended(chain, data, task, obj, q, with_objective):
+    """``model.extended.extended_kinematics``, compiled once for the sensor and J_hat of every loop (not inlined)."""
+    extended_kinematics(chain, data, task, obj, q, with_objective)
+
+
+@leaf
+def extended_dq(chain, data, task, obj, qd, with_objective):
+    """``model.extended.position_task_dq``, compiled once (not inlined): ||dJ_hat/dq||_F of ``true_norms``."""
+    position_task_dq(chain, data, task, obj, qd, with_objective)
+
+
+@leaf
+def sense(chain, data, task, obj, q, qd, e, ed, p, pd):
+    """Step 1: e = f(q, X) - (p_d, 0) and e-dot = J qd - (p_d', 0) into e, ed, Eq. (2.10). Compiled once and called
+    by every controller's loop (the extended task is a large part of a loop's compile)."""
+    n = chain.n
+    extended(chain, data, task, obj, q, True)
     for i in range(n):
         acc = 0.0
         for k in range(n):
             acc += task.J[i, k] * qd[k]
-        work.ed[i] = acc
-        work.e[i] = task.f[i]
-    work.e[0] -= p[0]
-    work.e[1] -= p[1]
-    work.ed[0] -= pd[0]
-    work.ed[1] -= pd[1]
+        ed[i] = acc
+        e[i] = task.f[i]
+    e[0] -= p[0]
+    e[1] -= p[1]
+    ed[0] -= pd[0]
+    ed[1] -= pd[1]
 
 
 @kernel
 def estimated_jacobian(run, work):
     """Step 2: J_hat at the seen q with X_hat, and (||J_hat||_F, ||dJ_hat/dq||_F) with ``true_norms``."""
     ctl, hat = run.ctl, work.task_hat
-    extended_kinematics(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective)
+    extended(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective)
     if not ctl.true_norms:
         return 0.0, 0.0
     n = run.chain.n
     nt = n if ctl.with_objective else 2
-    position_task_dq(run.chain_hat, work.data_hat, hat, run.objective, work.qd, ctl.with_objective)
+    extended_dq(run.chain_hat, work.data_hat, hat, run.objective, work.qd, ctl.with_objective)
     nJ = ndJ = 0.0
     for i in range(nt):
         for k in range(n):
@@ -97,25 +114,66 @@ def estimated_jacobian(run, work):
 
 
 @kernel
-def control_step(run, work, t):
-    """Steps 1-3 at time t and the state in work (q, qd, the integral of (3.10)): v, w and s into work.
+def tsm_step(run, work, pt):
+    """Steps 2-3 of the TSM law: J_hat, then v, w and s into work, Eqs (3.10)-(3.13)."""
+    norms = estimated_jacobian(run, work)
+    work.pdd[0], work.pdd[1] = pt[2]
+    tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
+                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, work.v, work.w, work.s)
+
+
+@kernel
+def _shown(work):
+    """What a task-space baseline records as s: the e^e-dot it used; it has no state (w = 0)."""
+    work.s[0], work.s[1] = work.ed[0], work.ed[1]
+    work.w[0] = work.w[1] = 0.0
+
+
+@kernel
+def osc_step(run, work, pt):
+    """Steps 2-3 of osc (``control.baselines_serial.osc_serial_law``): v into work."""
+    osc_serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt[2],
+                   run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
+    _shown(work)
+
+
+@kernel
+def jt_pd_step(run, work, pt):
+    """Steps 2-3 of jt_pd (``control.baselines_serial.jt_pd_serial_law``): v into work."""
+    jt_pd_serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt,
+                     run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
+    _shown(work)
+
+
+@kernel
+def control_step(law, run, work, t):
+    """Steps 1-3 at time t and the state in work (q, qd, the controller's state): v, w and s into work.
 
     Returns ``desired_motion`` at t.
     """
     pt = desired_motion(run.traj_kind, run.traj_params, t)
-    p, pd, pdd = pt
-    sense(run, work, p, pd)
-    norms = estimated_jacobian(run, work)
-    work.pdd[0], work.pdd[1] = pdd
-    tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
-                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, work.v, work.w, work.s)
+    p, pd, _ = pt
+    sense(run.chain, work.data, work.task, run.objective, work.q, work.qd, work.e, work.ed, p, pd)
+    law(run, work, pt)
     return pt
 
 
 @entry
 def control_step_into(run, work, t):
-    """``control_step`` for Python (the oracle tests of the law)."""
-    control_step(run, work, t)
+    """``control_step`` of the TSM law for Python (the oracle tests of the law)."""
+    control_step(tsm_step, run, work, t)
+
+
+@entry
+def osc_step_into(run, work, t):
+    """``control_step`` of osc for Python (the oracle tests of the law)."""
+    control_step(osc_step, run, work, t)
+
+
+@entry
+def jt_pd_step_into(run, work, t):
+    """``control_step`` of jt_pd for Python (the oracle tests of the law)."""
+    control_step(jt_pd_step, run, work, t)
 
 
 @kernel
@@ -143,15 +201,42 @@ def record(rec, i, t, work, nt, n, peak, cum_v, cum_v2, cum_tv, obj):
     rec.cum[i, 0], rec.cum[i, 1], rec.cum[i, 2] = cum_v, cum_v2, cum_tv
 
 
-@entry
-def serial_closed_loop(run, work, rec):
-    """The closed loop of ``run`` (a SerialRun) on ``work`` (a SerialWork), steps 1-5 of the module docstring.
+@leaf
+def plant_steps(chain, data, q, qd, v, h, substeps, fric):
+    """Step 5: ``substeps`` RK4 steps of (2.1) with the friction (2.3) under the held v. Compiled once and called by
+    every controller's loop, not inlined into each: the plant is most of a loop's compile."""
+    for _ in range(substeps):
+        rk4_step(chain, data, q, qd, v, h, friction, fric)
+
+
+# The step of each controller kind the generic core runs.
+STEPS = {"tsm": tsm_step, "osc": osc_step, "jt_pd": jt_pd_step}
+_LOOPS: dict = {}
+
+
+def serial_loop_for(kind: str):
+    """The compiled closed loop of a controller kind on the generic core: ``closed_loop`` with its step inlined
+    (one cached entry per kind, as ``sim.loop.loop_for``)."""
+    if kind not in _LOOPS:
+        step = STEPS[kind]
+
+        def controller_loop(run, work, rec):
+            return closed_loop(step, run, work, rec)
+
+        _LOOPS[kind] = entry(controller_loop)
+    return _LOOPS[kind]
+
+
+@kernel
+def closed_loop(law, run, work, rec):
+    """The closed loop of ``run`` (a SerialRun) on ``work`` (a SerialWork) under the controller step ``law``, steps
+    1-5 of the module docstring.
 
     Fills ``rec`` (a SerialRecording). Returns (status, samples recorded, stop time).
     """
-    chain, ctl = run.chain, run.ctl
+    chain = run.chain
     n = chain.n
-    nt = n if ctl.with_objective else 2
+    nt = run.nt
     Tc = run.h * run.substeps
     q, qd, v, v_prev, integral, w = work.q, work.qd, work.v, work.v_prev, work.integral, work.w
     for i in range(n):
@@ -165,7 +250,7 @@ def serial_closed_loop(run, work, rec):
         t = k * Tc
         recording = until_record == 0
         until_record = run.record_every - 1 if recording else until_record - 1
-        control_step(run, work, t)  # 1.-3.
+        control_step(law, run, work, t)  # 1.-3.
         for i in range(nt):
             integral[i] += Tc * w[i]
         nv2 = 0.0
@@ -191,8 +276,7 @@ def serial_closed_loop(run, work, rec):
             v_prev[i] = v[i]
         if k == run.n_steps:
             break
-        for _ in range(run.substeps):  # 5.
-            rk4_step(chain, work.data, q, qd, v, run.h, friction, fric)
+        plant_steps(chain, work.data, q, qd, v, run.h, run.substeps, fric)  # 5.
         finite, fast = True, 0.0
         for i in range(n):
             finite = finite and math.isfinite(q[i]) and math.isfinite(qd[i])

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import time
 from collections import namedtuple
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
 from ..config.schemas import NoNoise, PhysicalDynamics, PlanarArm, RunConfig, as_config
 from ..config.series import SERIES
+from ..controllers.registry import declaration
 from ..controllers.tsm import Tsm, record
 from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients, planar_chain
@@ -26,7 +28,7 @@ from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, vec
 from .compile import bounds_params, friction_vector, model_params, q_rest, trajectory_params
 from .metrics import run_metrics
 from .result import SimulationResult
-from .serial_loop import SerialRecording, SerialRun, SerialWork, serial_closed_loop
+from .serial_loop import STEPS, SerialRecording, SerialRun, SerialWork, serial_loop_for
 
 SerialResult = namedtuple("SerialResult", ["status", "t_stop", "steps", "recording", "metrics"])
 
@@ -55,12 +57,13 @@ def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objec
 def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q_rest=None, cK=0.05,
                normalized: bool = True, friction=(2.0, 2.0, 5.0, 2.0, 0.2), trajectory=(0, (0.4, 0.4, 0.15, 1.0, 0.0)),
                t_final: float = 9.0, dt: float = 1e-5, control_period: float = 1e-5, record_period: float = 1e-3,
-               max_joint_speed: float = 1e3) -> SerialRun:
+               max_joint_speed: float = 1e3, nt: int | None = None) -> SerialRun:
     """The SerialRun of a planar chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
 
     q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n values; ``friction`` d0..d4 of (2.3),
     (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories`` (default: the paper's circle (4.6));
-    the time grid in s as ``simulation:``.
+    the time grid in s as ``simulation:``; ``nt`` the task dimension the controller uses (default: a Tsm
+    record's, n with the objective, else 2).
     """
     n = chain.n
     q0 = np.ascontiguousarray(q0, dtype=float)
@@ -74,7 +77,8 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
         objective=task_objective(q0 if q_rest is None else q_rest, cK, normalized),
         d=friction_coefficients(friction, n), q_init=q0, qd_init=qd0, traj_kind=int(kind),
         traj_params=vec(np.pad(np.asarray(params, float), (0, 5 - len(params)))), bounds=bounds, ctl=ctl,
-        n_steps=int(n_steps), substeps=int(substeps), h=float(dt), record_every=round(record_period / control_period),
+        nt=int(nt if nt is not None else (n if ctl.with_objective else 2)), n_steps=int(n_steps),
+        substeps=int(substeps), h=float(dt), record_every=round(record_period / control_period),
         max_speed=float(max_joint_speed),
     )
 
@@ -106,10 +110,12 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     cfg = as_config(config)
     ctl = cfg.controller
     refused = [
-        (ctl.kind != "tsm", f"controller.kind = {ctl.kind!r}: the generic loop runs the TSM law only (the other "
-         "controllers run on the paper's arm)"),
+        (ctl.kind not in STEPS, f"controller.kind = {ctl.kind!r}: the generic loop runs {', '.join(STEPS)} (the "
+         "other controllers run on the paper's arm)"),
         (getattr(ctl, "velocities", "exact") != "exact", "controller.velocities: the generic loop has exact "
          "velocities only (no differentiators yet); use 'exact'"),
+        (ctl.kind != "tsm" and cfg.uncertainty.Y_hat is not None, "uncertainty.Y_hat: the baselines on the "
+         "generic core take their model from the true link parameters (no inertial estimate yet); omit it"),
         (not isinstance(cfg.uncertainty.noise, NoNoise), "uncertainty.noise: the generic loop has no measurement "
          "noise yet; use {kind: none}"),
         (cfg.hardware != type(cfg.hardware)(), "hardware: the generic loop has no hardware effects yet; leave it out"),
@@ -119,13 +125,21 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
         raise ValueError("this run is outside the generic loop: " + "; ".join(problems))
     s = cfg.simulation
     chain, d = true_chain(cfg)
+    decl = declaration(ctl.kind)
+    ctl_record = _tsm_record(cfg, chain) if ctl.kind == "tsm" else decl.record(cfg, _NO_MODEL)
     run = serial_run(
-        chain, cfg.uncertainty.X_hat, _tsm_record(cfg, chain), bounds_params(cfg), q0=cfg.robot.q_init,
+        chain, cfg.uncertainty.X_hat, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
         qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
         normalized=cfg.objective.null_space == "normalized", friction=d,
         trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
-        record_period=s.record_period, max_joint_speed=s.max_joint_speed)
+        record_period=s.record_period, max_joint_speed=s.max_joint_speed,
+        nt=None if ctl.kind == "tsm" else decl.needs(ctl).nt)  # the TSM's: n with A (the paper arm's 3), else 2
     return run, cfg
+
+
+# The model a baseline's record reads on the paper's arm (its Y_hat); the generic core's baselines take their model
+# terms from the true chain instead (control.baselines_serial), so the record's Y_hat is left empty.
+_NO_MODEL = SimpleNamespace(Y=())
 
 
 def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
@@ -149,25 +163,25 @@ def serial_work(run: SerialRun) -> SerialWork:
     z = np.zeros
     return SerialWork(data=chain_data(run.chain), task=task_data(n), data_hat=chain_data(run.chain_hat),
                       task_hat=task_data(n), q=z(n), qd=z(n), v=z(n), v_prev=z(n), e=z(n), ed=z(n), pdd=z(n),
-                      integral=z(n), w=z(n), s=z(n))
+                      integral=z(n), w=z(n), s=z(n), u=z(n), a=z(n))
 
 
 def serial_recording(run: SerialRun) -> SerialRecording:
     """The recording buffers of a run (``sim.serial_loop.SerialRecording``)."""
     n, k = run.chain.n, run.n_steps // run.record_every + 1
-    nt = n if run.ctl.with_objective else 2
+    nt = run.nt
     z = np.zeros
     return SerialRecording(t=z(k), q=z((k, n)), qd=z((k, n)), v=z((k, n)), e=z((k, n)), s=z((k, nt)), A=z(k),
                            v_peak=z(k), cum=z((k, 3)))
 
 
-def simulate_serial(run: SerialRun, evaluation=None) -> SerialResult:
+def simulate_serial(run: SerialRun, evaluation=None, kind: str = "tsm") -> SerialResult:
     """Run the generic closed loop; metrics of ``sim.metrics.run_metrics`` over the config's ``evaluation`` windows.
 
     For n > 3 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|.
     """
     rec = serial_recording(run)
-    status, n_done, t_stop = serial_closed_loop(run, serial_work(run), rec)
+    status, n_done, t_stop = serial_loop_for(kind)(run, serial_work(run), rec)
     rec = SerialRecording(*(a[:n_done] for a in rec))
     e = rec.e if run.chain.n == 3 else np.column_stack([rec.e[:, :2], np.linalg.norm(rec.e[:, 2:], axis=1)])
     windows = {} if evaluation is None else {"torque_window": evaluation.torque_window,
@@ -187,7 +201,7 @@ def simulate_generic(cfg: RunConfig) -> SimulationResult:
     run, cfg = serial_run_from_config(cfg)
     start = time.perf_counter()
     rec = serial_recording(run)
-    status, n_done, t_stop = serial_closed_loop(run, serial_work(run), rec)
+    status, n_done, t_stop = serial_loop_for(cfg.controller.kind)(run, serial_work(run), rec)
     wall = time.perf_counter() - start
     rec = SerialRecording(*(np.ascontiguousarray(a[:n_done]) for a in rec))
     nt = rec.s.shape[1]
