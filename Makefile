@@ -34,7 +34,7 @@ report: $(VENV)/.main
 	$(BIN)/tsm run $(MAIN_STUDIES:%=experiments/%.yaml) --jobs $(JOBS)
 	$(BIN)/tsm report
 
-## report-all: every study of experiments/ (with step_size, tuning, servo_rate) and the full benchmark (1120 runs), then the report
+## report-all: every study of experiments/ (with step_size, tuning, servo_rate, the worst_case search) and the full benchmark (1120 runs), then the report
 report-all: $(VENV)/.main
 	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml benchmarks/benchmark_limited_full.yaml --jobs $(JOBS)
 	$(BIN)/tsm report

@@ -142,6 +142,10 @@ def cmd_validate(args) -> int:
         shape = (f"{max(len(study.cases), 1)} case(s) x {len(study.points())} point(s) x "
                  + (f"{study.sample.n} {'paired' if study.sample.paired else 'unpaired'} sample(s)" if study.sample
                     else f"{study.replicates} replicate(s)"))
+        if study.search is not None:
+            sr = study.search
+            shape += (f"; and its search: {', '.join(sr.optimizers)} x {len(sr.seeds)} seed(s) x {sr.budget} "
+                      f"evaluations per case, {n * len(sr.slots) * sr.budget} runs")
         print(f"{study.name}: {n} runs ({shape}), {ids} distinct ids  [{study.source}]")
         for warning in study_warnings(study, [run for run in runs if run.study == study.name]):
             _err(f"warning: {study.name}: {warning}")
@@ -151,12 +155,19 @@ def cmd_validate(args) -> int:
 
 def cmd_run(args) -> int:
     from .pipeline.cost import MAX_BYTES, MAX_SECONDS, estimate
-    from .pipeline.runner import RunnerError, describe, plan_statuses, run_planned
+    from .pipeline.runner import RunnerError, Summary, describe, plan_statuses, run_planned
     from .store import ResultStore
 
     if args.executor == "dask" and not args.scheduler:
         raise CLIError("--executor dask needs --scheduler ADDRESS, e.g. --scheduler tcp://127.0.0.1:8786")
     studies, runs = _expand(args.specs)
+    searches = [study for study in studies if study.search is not None]
+    if args.case == "worst":
+        return _replay_worst(searches, studies, args)
+    if searches and args.force:
+        raise CLIError(f"--force does not apply to a search ({searches[0].name}): its evaluations are decided by the "
+                       "stored ones; remove the study's runs (tsm rm --study NAME --with-runs) to search again")
+    runs = [run for run in runs if run.study not in {s.name for s in searches}]  # run_search runs their nominals
     members = None
     if args.sample is not None:  # one Monte Carlo sample of each study; the studies keep all their members
         members = runs
@@ -167,8 +178,10 @@ def cmd_run(args) -> int:
     first = {}
     for run in runs:
         first.setdefault(run.run_id, run)
-    cost = estimate((first[rid].config for rid, what in plan.items() if what in ("new", "retry", "rerun")),
-                    args.jobs)
+    searched = [nominal.config for study in searches for nominal in study.expand()
+                for _ in range(study.search.budget * len(study.search.slots))]  # at most, if none is stored
+    cost = estimate([*(first[rid].config for rid, what in plan.items() if what in ("new", "retry", "rerun")),
+                     *searched], args.jobs)
     if args.dry_run:
         rows = [(run.run_id, run.study, run.case, plan[run.run_id], _params(run)) for run in runs]
         widths = [max(len(r[i]) for r in [("run_id", "study", "case", "status", "varied"), *rows]) for i in range(4)]
@@ -176,6 +189,12 @@ def cmd_run(args) -> int:
             print("  ".join(cell.ljust(w) for cell, w in zip(row[:4], widths, strict=True)) + "  " + row[4])
         counts = {k: sum(v == k for v in plan.values()) for k in ("new", "done", "failed", "retry", "rerun")}
         todo = counts["new"] + counts["retry"] + counts["rerun"]
+        for study in searches:
+            sr = study.search
+            n = len(study.cases) or 1
+            print(f"search {study.name}: {', '.join(sr.optimizers)} x {len(sr.seeds)} seed(s) x {n} case(s) x "
+                  f"{sr.budget} evaluations = {len(sr.slots) * n * sr.budget} runs at most (those in the store are "
+                  "not run again)")
         print(f"\n{len(runs)} runs in {len(studies)} studies, {len(plan)} distinct: {counts['new']} new, "
               f"{counts['done']} complete, {counts['failed'] + counts['retry']} failed before; "
               f"{todo} would run (store {store.path}).")
@@ -195,16 +214,23 @@ def cmd_run(args) -> int:
     rerun = sum(v == "rerun" for v in plan.values())
     if rerun and not _confirm(f"--force would replace {rerun} complete runs in {store.path}", args.yes):
         return EXIT_OK
-    try:
-        summary = run_planned(runs, store, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
-                              force=args.force, retry_failed=args.retry_failed, wait=args.wait,
-                              floor=not args.no_floor, commit_every=args.commit_every, members=members)
-    except RunnerError as exc:
-        raise CLIError(str(exc)) from exc
-    print(describe(summary), file=sys.stderr)
     again = "tsm run " + " ".join(shlex.quote(str(s)) for s in args.specs)
     if str(store.path) != str(DEFAULT_STORE):
         again += f" --store {shlex.quote(str(store.path))}"
+    summary = Summary(store=store.path)
+    if runs or not searches:
+        try:
+            summary = run_planned(runs, store, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+                                  force=args.force, retry_failed=args.retry_failed, wait=args.wait,
+                                  floor=not args.no_floor, commit_every=args.commit_every, members=members)
+        except RunnerError as exc:
+            raise CLIError(str(exc)) from exc
+        print(describe(summary), file=sys.stderr)
+    if not summary.interrupted:
+        for study in searches:
+            summary = _search(study, store, args, summary)
+            if summary.interrupted:
+                break
     if summary.interrupted:
         name = signal.Signals(summary.signal).name if summary.signal else "interrupted"
         print(f"Stopped by {name}. Every completed run is saved; to resume, run the same command again:\n  {again}",
@@ -216,6 +242,59 @@ def cmd_run(args) -> int:
               f"re-run them with:\n  {again} --retry-failed", file=sys.stderr)
         return EXIT_FAILED_RUNS
     return EXIT_OK
+
+
+def _search(study, store, args, summary):
+    """Run the search of ``study`` (pipeline.search_runs) and fold what it did into ``summary``."""
+    from .pipeline.runner import RunnerError
+    from .pipeline.search import SearchError
+    from .pipeline.search_runs import describe_search, run_search
+
+    try:
+        result = run_search(study, store, jobs=args.jobs, executor=args.executor, scheduler=args.scheduler,
+                            floor=not args.no_floor, retry_failed=args.retry_failed,
+                            log=lambda text: print(text, file=sys.stderr, flush=True), quiet=True)
+    except (RunnerError, SearchError) as exc:
+        raise CLIError(str(exc)) from exc
+    print(describe_search(result, study), file=sys.stderr)
+    summary.interrupted, summary.signal = result.interrupted, result.signal
+    summary.failed_ids += [rid for rid in result.failed_ids if rid not in summary.failed_ids]
+    return summary
+
+
+def _replay_worst(searches, studies, args) -> int:
+    """``tsm run SPEC --case worst``: simulate the worst stored evaluation of each search again, in this process,
+    and compare its run id and every metric with the store's, bit for bit."""
+    import math
+
+    from .pipeline.runner import RunnerError, execute_run
+    from .pipeline.search_runs import worst_run
+
+    if not searches:
+        raise CLIError(f"--case worst replays the worst case of a search, and no study among "
+                       f"{', '.join(s.name for s in studies)} has a search: block")
+    store = open_store(args.store)
+    same = True
+    for study in searches:
+        try:
+            run = worst_run(study, store)
+        except RunnerError as exc:
+            raise CLIError(str(exc)) from None
+        stored = store.record(run.run_id)
+        rec = execute_run(run.run_id, run.config.model_dump(mode="json"), floor=not args.no_floor)
+        names = [k for k in stored["metrics"] if k in rec["metrics"]]
+        differ = [k for k in names if not (rec["metrics"][k] == stored["metrics"][k]
+                                           or math.isnan(rec["metrics"][k]) and math.isnan(stored["metrics"][k]))]
+        ok = rec["status"] == stored["status"] and not differ and rec["run_id"] == run.run_id
+        same &= ok
+        obj = study.search.objective
+        print(f"{study.name}: worst case {run.run_id} (case {run.case}, member {run.replicate}); "
+              f"{obj.text()}: {obj.value(rec['metrics'], rec['status']):.6g}")
+        for k in names:
+            print(f"  metrics.{k:<28} stored {stored['metrics'][k]!r:<24} replayed {rec['metrics'][k]!r}")
+        verdict = "identical to the store, bit for bit" if ok else "DIFFERS: " + ", ".join(differ or ["status"])
+        print(f"  replayed: status {rec['status']}, {verdict}")
+    return EXIT_OK if same else EXIT_FAILED_RUNS
 
 
 # --- ls / show -------------------------------------------------------------------------------
@@ -538,6 +617,8 @@ _RUN_EXAMPLES = """examples:
   tsm run experiments/exp1.yaml --force --yes     recompute and replace complete runs
   tsm run experiments/*.yaml --executor dask --scheduler tcp://127.0.0.1:8786
   tsm run experiments/exp1.yaml --store /tmp/x.h5 --wait   queue behind another writer of that store
+  tsm run experiments/worst_case.yaml             a search: block: its searches, resumed from the store
+  tsm run experiments/worst_case.yaml --case worst   replay the worst case found, checked bit for bit
 """
 _VALIDATE_EXAMPLES = """examples:
   tsm validate experiments/*.yaml                 expand and validate every run; no simulation
@@ -604,6 +685,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="if another tsm run writes to the store, wait for it (for SECONDS, or without limit)")
     p.add_argument("--no-floor", action="store_true",
                    help="store runs without the A-optimal perfect tracker's metrics (metrics.floor_*)")
+    p.add_argument("--case", choices=("worst",), help="worst: replay the worst case the search of each study with a "
+                   "search: block has stored, and check it against the store bit for bit (nothing is stored)")
     p.add_argument("--sample", type=_number("sample number", 0, fix=" (samples are numbered from 0)"), metavar="K",
                    help="run only Monte Carlo sample K (0-based) of studies with a sample: block (drawn from the "
                    "study seed and K alone: the same ids as in the whole study)")

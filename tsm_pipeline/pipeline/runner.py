@@ -430,7 +430,8 @@ def _first_of_each_law(todo: list[PlannedRun]) -> list[PlannedRun]:
     return [todo[i] for i in sorted(lead)] + [run for i, run in enumerate(todo) if i not in lead]
 
 
-def run_planned(runs: list[PlannedRun], store: ResultStore | str | Path, *, jobs: int = 2, executor: str = "local",
+def run_planned(runs: list[PlannedRun], store: ResultStore | str | Path, *, jobs: int = 2,
+                executor: str | LocalExecutor | DaskExecutor = "local",
                 scheduler: str | None = None, force: bool = False, retry_failed: bool = False,
                 wait: bool | float = False, floor: bool = True, simulate_fn: Callable | None = None,
                 progress: Progress | None = None, log: Callable[[str], None] | None = None,
@@ -444,7 +445,8 @@ def run_planned(runs: list[PlannedRun], store: ResultStore | str | Path, *, jobs
         study and keeps the study's whole membership; a member whose run is not stored is not in the index).
     store : the result store; its writer lock is held for the whole call.
     jobs : worker processes of the local executor.
-    executor, scheduler : "local", or "dask" with the scheduler address.
+    executor, scheduler : "local", or "dask" with the scheduler address; or an executor already started
+        (``LocalExecutor``, ``DaskExecutor``), which the call uses and leaves open (a search's batches share one).
     force : re-run complete runs too; retry_failed : re-run failed ones.
     wait : wait for another writer's lock (True, or seconds) instead of failing at once.
     floor : add torque-floor metrics (RunnerError if ``torque_floor.floor_metrics`` is missing).
@@ -517,7 +519,10 @@ class _Loop:
         self.suspects: deque[PlannedRun] = deque()  # in flight when a worker died: re-run alone
         self.alone: str | None = None  # the run id now running alone, if any
         self.death = ""  # how the workers of the last broken pool ended
-        if executor == "local":
+        self.owned = isinstance(executor, str)  # a started executor given by the caller stays open for its next call
+        if not self.owned:
+            self.executor = executor
+        elif executor == "local":
             self.executor = LocalExecutor(max(int(jobs), 1))
         elif executor == "dask":
             if not scheduler:
@@ -602,7 +607,8 @@ class _Loop:
             self.executor.close(abandon=True)
             raise
         else:
-            self.executor.close(abandon=self.abandon)
+            if self.owned or self.abandon:
+                self.executor.close(abandon=self.abandon)
             self.writer.commit()  # the last batch, while a signal still only sets a flag
         finally:
             for sig, handler in previous.items():

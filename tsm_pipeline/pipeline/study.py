@@ -46,6 +46,7 @@ from ..config.identity import LATER_UNIONS, run_id
 from ..config.schemas import RunConfig
 from .reportspec import FigureSpec, check_report
 from .sampling import Sample, SampleError, draw_run, is_float_field, stream_of
+from .search import Search, SearchError, box
 
 STUDY_SCHEMA_VERSION = 1
 DEFAULT_CASE = "base"
@@ -372,6 +373,8 @@ class Study(BaseModel):
                                      "section, checked against its index columns (pipeline.reportspec)")
     sample: Sample | None = Field(None, description="Monte Carlo draws of uncertain fields, n runs per case and "
                                   "point (pipeline.sampling)")
+    search: Search | None = Field(None, description="a falsification search over uncertain fields, per case "
+                                  "(pipeline.search)")
 
     _source: Path | None = PrivateAttr(None)
 
@@ -412,7 +415,38 @@ class Study(BaseModel):
             check_path(path)
         if self.sample is not None:
             self._check_sample(self.sample, seen)
+        if self.search is not None:
+            self._check_search(self.search)
         return self
+
+    def _check_search(self, search: Search) -> None:
+        """A search varies its fields over the cases alone: no grid, zip, replicates or sample beside it; its fields
+        exist and hold floats, and the paths of its ranges are fields."""
+        beside = [name for name, given in (("grid", self.grid), ("zip", self.zip), ("sample", self.sample),
+                                           ("replicates", self.replicates > 1)) if given]
+        if beside:
+            raise ValueError(f"search: and {beside[0]}: do not combine: a search study has cases only (one search per "
+                             f"case); put the {beside[0]} in another study")
+        for path, dist in search.fields.items():
+            where = f"search.fields.{path}: {dist.text()}"
+            try:
+                check_path(path)
+            except StudyError as exc:
+                raise ValueError(f"{where}: {exc}") from None
+            if not is_float_field(path):
+                raise ValueError(f"{where}: {path} does not hold numbers, so it cannot be searched")
+            base = split_element(path)[0]
+            others = [p for p in search.fields if p != path and split_element(p)[0] in (path, base)]
+            if others:
+                raise ValueError(f"{where}: {others[0]!r} is searched too; search a vector whole or by elements")
+            for bound in dist.uniform or ():
+                if isinstance(bound, str):
+                    try:
+                        check_path(bound)
+                    except StudyError as exc:
+                        raise ValueError(f"{where}: bound {bound!r}: {exc}") from None
+                    if bound in search.fields or split_element(bound)[0] in search.fields:
+                        raise ValueError(f"{where}: bound {bound!r} is searched too; a range is read before the search")
 
     def _check_sample(self, sample: Sample, seen: dict[str, str]) -> None:
         """The sample block's fields exist, hold floats, are not also varied, and its paths are fields."""
@@ -449,7 +483,7 @@ class Study(BaseModel):
     def seeded(self) -> bool:
         """True when runs get ``simulation.seed`` from the study seed: replicates > 1, or ``seed`` given (not with
         ``sample:``, whose draws derive from the seed instead and leave simulation.seed as configured)."""
-        return self.sample is None and (self.replicates > 1 or "seed" in self.model_fields_set)
+        return self.sample is None and self.search is None and (self.replicates > 1 or "seed" in self.model_fields_set)
 
     @property
     def source(self) -> Path | None:
@@ -463,7 +497,9 @@ class Study(BaseModel):
 
     @property
     def size(self) -> int:
-        """Number of runs the study expands into."""
+        """Number of runs the study expands into (with a search: its nominal runs and every evaluation)."""
+        if self.search is not None:
+            return max(len(self.cases), 1) * (1 + len(self.search.slots) * self.search.budget)
         n = max(len(self.cases), 1) * (self.sample.n if self.sample else self.replicates)
         for values in self.grid.values():
             n *= len(values)
@@ -534,7 +570,9 @@ class Study(BaseModel):
                             where += f", sample {rep}"
                             params.update(drawn)
                         cfg = self._configure(case_data, params)
-                    except (StudyError, SampleError) as exc:
+                        if self.search is not None:  # the nominal run; its box must lie in the admissible set
+                            box(self.search, cfg.model_dump(mode="json"))
+                    except (StudyError, SampleError, SearchError) as exc:
                         errors.append(f"{where}: {exc}")
                         invalid += 1
                         continue

@@ -29,6 +29,7 @@ from .output import publish, staging
 from .planar import planar_section
 from .render import Drawing, RenderStats
 from .runs import Context
+from .search import search_blocks
 from .servo import servo_section
 from .stepsize import stepsize_section
 from .studies import PARTS, generated_blocks
@@ -128,8 +129,11 @@ def _section(name: str, ctx: Context) -> list[Block]:
     maker = SECTIONS.get(name)
     if maker:
         blocks += _guarded(f"section {name}", "This section", lambda: maker(ctx))
-    blocks += _guarded(f"generated part of {name}", "The part generated from the study",
-                       lambda: generated_blocks(ctx, name, df, GENERATED.get(name, PARTS)))
+    if (ctx.specs.get(name) or {}).get("search"):  # thousands of searched points: its own part says what they show
+        blocks += _guarded(f"search part of {name}", "The search", lambda: search_blocks(ctx, name, df))
+    else:
+        blocks += _guarded(f"generated part of {name}", "The part generated from the study",
+                           lambda: generated_blocks(ctx, name, df, GENERATED.get(name, PARTS)))
     blocks += _guarded(f"Monte Carlo part of {name}", "The robustness statistics",
                        lambda: montecarlo_blocks(ctx, name, df))
     blocks += _guarded(f"actuator part of {name}", "The comparison with the unlimited benchmark",

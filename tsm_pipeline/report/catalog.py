@@ -193,6 +193,12 @@ STUDIES = (
     StudyInfo("planar_arms", "Arms of any size: the TSM law on planar arms of 3 to 7 joints",
               "whether the law tracks with 1 to 5 degrees of redundancy on the generic serial core, what it costs "
               "per step, and whether the generic 3R is the closed-form 3R"),
+    StudyInfo("worst_case", "The worst case: a falsification search over the uncertainty set",
+              "differential evolution and random search look for the model error within Theorem 1's admissible set "
+              f"that breaks the {paper.TRACKING_TOLERANCE:g} m tracking of each controller (issue 23)"),
+    StudyInfo("worst_case_seeds", "The worst case on 10 seeds: differential evolution against random search",
+              "whether DE finds a lower rho_track than random search at the same budget on at least 8 of 10 seeds "
+              "(issue 23's acceptance), for (4.5), osc and jt_pd over a 1 s horizon"),
 )
 STUDY_NAMES = tuple(s.name for s in STUDIES)
 
