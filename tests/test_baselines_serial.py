@@ -1,4 +1,4 @@
-"""osc and jt_pd on the generic core (control.baselines_serial) against their closed forms on the paper's arm.
+"""osc and jt_pd on the generic core (control.osc.serial_law, control.jt_pd.serial_law) against their closed forms.
 
 - One control step at 50 random states = ``control.osc.step`` / ``control.jt_pd.step`` of the closed form, to
   1e-12, for every option (null space at the acceleration or the torque level; exact or damped pseudo-inverse),
@@ -20,16 +20,17 @@ from tsm_pipeline.model.kinematics import link_trig
 from tsm_pipeline.model.trajectories import desired_motion
 from tsm_pipeline.sim.compile import compile_config
 from tsm_pipeline.sim.loop import task_error
-from tsm_pipeline.sim.serial_loop import jt_pd_step_into, osc_step_into
+from tsm_pipeline.sim.serial_loop import control_step_into
 from tsm_pipeline.sim.serial_run import serial_run_from_config, serial_work
 
 PHYSICAL = {"kind": "physical", "masses": [3.0, 2.5, 1.5], "com": [0.2, 0.18, 0.15], "inertias": [0.04, 0.027, 0.011]}
 CASES = {
-    "osc": (osc_step_into, osc_closed.step, {"kind": "osc"}),
-    "osc_torque_null": (osc_step_into, osc_closed.step, {"kind": "osc", "null_space": "torque"}),
-    "osc_damped": (osc_step_into, osc_closed.step, {"kind": "osc", "pseudo_inverse": "damped", "mu": 0.05}),
-    "jt_pd": (jt_pd_step_into, jt_pd_closed.step, {"kind": "jt_pd"}),
-    "jt_pd_damped": (jt_pd_step_into, jt_pd_closed.step, {"kind": "jt_pd", "pseudo_inverse": "damped", "mu": 0.05}),
+    "osc": (osc_closed.serial_step, osc_closed.step, {"kind": "osc"}),
+    "osc_torque_null": (osc_closed.serial_step, osc_closed.step, {"kind": "osc", "null_space": "torque"}),
+    "osc_damped": (osc_closed.serial_step, osc_closed.step, {"kind": "osc", "pseudo_inverse": "damped", "mu": 0.05}),
+    "jt_pd": (jt_pd_closed.serial_step, jt_pd_closed.step, {"kind": "jt_pd"}),
+    "jt_pd_damped": (jt_pd_closed.serial_step, jt_pd_closed.step,
+                     {"kind": "jt_pd", "pseudo_inverse": "damped", "mu": 0.05}),
 }
 
 
@@ -44,7 +45,7 @@ def test_one_step_of_each_baseline_is_the_closed_forms(case, rng):
     for _ in range(50):
         q, qd, t = rng.uniform(-np.pi, np.pi, 3), rng.uniform(-2.0, 2.0, 3), rng.uniform(0.0, 9.0)
         work.q[:], work.qd[:] = q, qd
-        ours_step(run, work, t)
+        control_step_into(ours_step, run, work, t)
         qt, qdt = tuple(q), tuple(qd)
         trig, pt = link_trig(qt), desired_motion(m.traj_kind, m.traj_params, t)
         e, ed = task_error(trig, qt, qdt, pt, m)

@@ -34,6 +34,9 @@ REQUIRED = {
     "trajectory[setpoint]": {"point": [0.5, 0.3]},
     "uncertainty.noise[white]": {"std": 1e-3},
 }
+# Branches that need a section elsewhere: computed bounds need the links (the paper arm's regressor has none).
+CONTEXT = {"uncertainty.bounds[computed]": {"robot": {"dynamics": {"kind": "physical",
+                                                                   **REQUIRED["robot[paper].dynamics[physical]"]}}}}
 SEGMENT = re.compile(r"^(\w+)(?:\[(\w+)\])?$")
 
 
@@ -52,6 +55,9 @@ def field_info(path: str):
 def base_for(path: str, overrides: dict | None = None) -> dict:
     """A config dict that selects every branch on ``path`` (filling the branch's required fields)."""
     data: dict = copy.deepcopy(overrides or {})
+    for branch, context in CONTEXT.items():
+        if path.startswith(branch):
+            data = {**copy.deepcopy(context), **data}
     node, prefix = data, ""
     for part in path.split(".")[:-1]:
         name, kind = SEGMENT.match(part).groups()
@@ -147,11 +153,11 @@ def test_every_branch_of_a_union_has_its_own_id():
     branches (regressor, no noise, tsm, circle) are the default run."""
     ids = {path.rsplit(".", 1)[0]: run_id(RunConfig.model_validate(base_for(path)))
            for path in schema_paths() if path.endswith(".kind")}
-    assert len(ids) == 15  # with the baselines osc and jt_pd (issue 11) and the robots' kinds (issue 21)
+    assert len(ids) == 16  # with the baselines osc and jt_pd (issue 11), the robots' kinds and computed bounds (21)
     default = [branch for branch, rid in ids.items() if rid == run_id(RunConfig())]
     assert sorted(default) == ["controller[tsm]", "robot[paper]", "robot[paper].dynamics[regressor]",
                                "trajectory[circle]", "uncertainty.noise[none]"]
-    assert len(set(ids.values())) == 15 - 5 + 1
+    assert len(set(ids.values())) == 16 - 5 + 1
 
 
 # --- every option changes the result ------------------------------------------------------------

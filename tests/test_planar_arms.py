@@ -18,13 +18,17 @@ LINKS = [{"length": 0.4, "mass": 3.0, "com": 0.2, "inertia": 0.04},
          {"length": 0.36, "mass": 2.5, "com": 0.18, "inertia": 0.027},
          {"length": 0.3, "mass": 1.5, "com": 0.15, "inertia": 0.011}]
 PHYSICAL = {"kind": "physical", "masses": [3.0, 2.5, 1.5], "com": [0.2, 0.18, 0.15], "inertias": [0.04, 0.027, 0.011]}
-PAPER_UNCERTAINTY = {"X_hat": [0.5, 0.28, 0.35], "X_lower": [0.3, 0.25, 0.25], "X_upper": [0.55, 0.45, 0.4]}
+PAPER_UNCERTAINTY = {"X_hat": [0.5, 0.28, 0.35], "X_lower": [0.3, 0.25, 0.25], "X_upper": [0.55, 0.45, 0.4],
+                     "bounds": {}}
 SHORT = {"simulation": {"t_final": 2.0}, "evaluation": {"torque_window": [0.5, 2.0], "error_window": [1.5, 2.0]},
          "controller": {"kind": "tsm", "switching": "boundary_layer"}}
 
 
 def planar(links=LINKS, **more) -> dict:
-    return {**SHORT, "robot": {"kind": "planar", "links": links}, **more}
+    """A planar arm's run with the paper's printed bounds (its default, computed, makes the explicit switching's
+    gain some 1e3 times larger: it diverges at dt = 1e-5, docs/interpretation.md)."""
+    unc = {"bounds": {}, **more.pop("uncertainty", {})}
+    return {**SHORT, "robot": {"kind": "planar", "links": links}, "uncertainty": unc, **more}
 
 
 def test_the_planar_3r_is_the_paper_arm_given_by_its_physical_parameters():

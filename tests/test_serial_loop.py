@@ -19,6 +19,7 @@ import pytest
 import tsm_pipeline as tp
 from tsm_pipeline.config.schemas import RunConfig
 from tsm_pipeline.control.tsm import Seen, step
+from tsm_pipeline.control.tsm_serial import serial_step as tsm_serial_step
 from tsm_pipeline.controllers.tsm import Tsm
 from tsm_pipeline.model.chain import planar_chain
 from tsm_pipeline.model.kinematics import link_trig
@@ -72,7 +73,7 @@ def test_every_option_of_the_law_is_the_closed_forms(option, null_space, rng):
         q, qd = rng.uniform(-np.pi, np.pi, 3), rng.uniform(-2.0, 2.0, 3)
         integral, t = rng.uniform(-1.0, 1.0, 3) * (np.arange(3) < nt), rng.uniform(0.0, 9.0)
         work.q[:], work.qd[:], work.integral[:] = q, qd, integral
-        control_step_into(run, work, t)
+        control_step_into(tsm_serial_step, run, work, t)
         qt, qdt = tuple(q), tuple(qd)
         trig, pt = link_trig(qt), desired_motion(m.traj_kind, m.traj_params, t)
         e, ed = task_error(trig, qt, qdt, pt, m)

@@ -18,7 +18,7 @@ from tsm_pipeline.report.tuning import GRIDS
 from tsm_pipeline.store import flatten
 
 # Integers that count or name things, not quantities.
-_NOT_QUANTITIES = {"schema_version", "simulation.seed"}
+_NOT_QUANTITIES = {"schema_version", "simulation.seed", "uncertainty.bounds.seed"}
 
 
 def _leaves(model=RunConfig, prefix=""):

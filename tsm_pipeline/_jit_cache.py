@@ -32,7 +32,8 @@ import numba
 
 PACKAGE = Path(__file__).resolve().parent
 # The modules that define kernels (``model.jit.kernel``); tests/test_jit_cache.py keeps this list true.
-CORE_SOURCES = ("model/*.py", "control/*.py", "sim/loop.py", "sim/diagnostics.py", "sim/floor.py", "sim/serial_loop.py")
+CORE_SOURCES = ("model/*.py", "control/*.py", "sim/loop.py", "sim/diagnostics.py", "sim/floor.py", "sim/serial_loop.py",
+                "sim/serial_diagnostics.py", "sim/bounds_estimate.py")
 
 
 def core_sources(package: Path = PACKAGE) -> list[Path]:

@@ -96,6 +96,10 @@ _RENAMED_FIELDS: dict[str, str] = {
 # other branches are hashed whole, kind included (issue 21: the paper's arm and planar arms of any n).
 LATER_UNIONS: dict[str, str] = {"robot": "paper"}
 
+# Branches added after schema version 1 beside a version-1 section that keeps its form and has no kind (issue 21:
+# ``uncertainty.bounds`` given as values, or computed): hashed whole, kind included, as no run stored before had them.
+_ADDED_BRANCHES = ("uncertainty.bounds[computed]",)
+
 
 def keyed_dump(config: RunConfig) -> dict[str, Any]:
     """``config.model_dump(mode="json")`` with the kind of each later union's version-1 branch left out, as a cache
@@ -132,7 +136,8 @@ def _new_branch(path: str) -> bool:
     """Whether ``path`` lies in a branch added to a later union (``robot[planar].links``): hashed whole, as a
     version-1 field is, since no run stored before had it."""
     head = path.split(".", 1)[0]
-    return head.endswith("]") and head.split("[", 1)[0] in LATER_UNIONS
+    return (head.endswith("]") and head.split("[", 1)[0] in LATER_UNIONS) or any(
+        path == b or path.startswith(b + ".") for b in _ADDED_BRANCHES)
 
 
 def _identity_tree(model: BaseModel, dump: dict[str, Any], prefix: str) -> dict[str, Any]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, Tag, field_validator, model_validator
+from pydantic import Discriminator, Field, Tag, field_validator, model_validator
 from pydantic.fields import FieldInfo
 
 from .. import paper
@@ -198,6 +198,38 @@ class ModelBounds(Spec):
     friction: FrictionBounds = FrictionBounds()
 
 
+class ComputedBounds(Spec):
+    """Theorem 1's bounds estimated from the true arm over the region the run visits (``sim.bounds_estimate``,
+    docs/interpretation.md, "Theorem 1's bounds for a new arm"). ``computed`` for short.
+    """
+
+    kind: Literal["computed"] = "computed"
+    margin: float = field(0.2, ge=0, description="half width of the box around each reference posture (q(0), the "
+                          "approach, the A-optimal exact tracker) that the region adds, per joint", unit="rad")
+    samples: int = field(8, ge=0, description="seeded uniform postures per reference box (and X_hat per box (2.6) "
+                         "beside its corners)", unit="1")
+    safety: float = field(1.1, ge=1, description="each estimated upper bound is multiplied by it, a divided by it",
+                          unit="1")
+    seed: int = Field(0, ge=0, description="seed of the sampled postures and X_hat")
+    friction: FrictionBounds | Literal["computed"] = Field(
+        "computed", description="alpha_0's terms (2.4): 'computed' from the true friction (2.3) per joint (max d0_i, "
+        "max d1_i, ||d2||, ||d3||, min d4_i), or given as values")
+
+
+def _bounds_kind(value: object) -> str:
+    if isinstance(value, dict):
+        return value.get("kind", "values")
+    return getattr(value, "kind", "values")
+
+
+# Theorem 1's bounds: given as values (the paper's printed ones by default; ModelBounds has no kind, so that every
+# stored id reads as before) or ``computed`` (ComputedBounds).
+BoundsSection = Annotated[
+    Annotated[ModelBounds, Tag("values")] | Annotated[ComputedBounds, Tag("computed")],
+    Discriminator(_bounds_kind),
+]
+
+
 class NoNoise(Spec):
     kind: Literal["none"] = "none"
 
@@ -251,8 +283,20 @@ class Uncertainty(Spec):
         unit=(*Y_UNITS, "N m/rad", "N m s/rad"),
     )
     friction: Friction = Friction()
-    bounds: ModelBounds = ModelBounds()
+    bounds: BoundsSection = Field(
+        ModelBounds(), description="Theorem 1's bounds: values (the paper's printed ones by default, on any arm) or "
+        "their estimate for the arm: 'computed' or {kind: computed, margin, samples, safety, seed, friction}")
     noise: Noise = NoNoise()
+
+    @field_validator("bounds", mode="before")
+    @classmethod
+    def _computed_short(cls, value: Any) -> Any:
+        if isinstance(value, str):
+            if value != "computed":
+                raise ValueError(f"uncertainty.bounds = {value!r}: write 'computed', {{kind: computed, ...}} or the "
+                                 "values {a, Lambda_max, c1, ..., c6, friction}")
+            return {"kind": "computed"}
+        return value
 
     @model_validator(mode="after")
     def _consistent(self) -> Uncertainty:
@@ -504,7 +548,8 @@ class RunConfig(Spec):
     @classmethod
     def _planar_defaults(cls, data: Any) -> Any:
         # a planar arm's per-joint estimates default by a rule of n (docs/interpretation.md, "Arms of any size"):
-        # exact kinematics inside (2.6)'s box [0.7 X, 1.4 X], K_A = 0.05 per joint as in Section 4
+        # exact kinematics inside (2.6)'s box [0.7 X, 1.4 X], K_A = 0.05 per joint as in Section 4 (Theorem 1's
+        # bounds stay the printed ones unless computed is asked for: docs/interpretation.md, item 15)
         if not isinstance(data, dict) or not isinstance(data.get("robot"), dict):
             return data
         robot = data["robot"]
@@ -538,7 +583,11 @@ class RunConfig(Spec):
         if isinstance(self.robot, PlanarArm) and self.uncertainty.Y_hat is not None:
             raise ValueError("uncertainty.Y_hat is the paper arm's estimate (Y_1..Y_9, d0, d1 of (4.2)-(4.4)); a "
                              "planar arm's model-based controllers use its true link parameters: omit Y_hat")
-        unc = self.uncertainty
+        if (isinstance(unc.bounds, ComputedBounds) and isinstance(self.robot, PaperArm)
+                and not isinstance(self.robot.dynamics, PhysicalDynamics)):
+            raise ValueError("uncertainty.bounds: computed estimates the bounds from the arm's links, which the "
+                             "regressor Y_1..Y_9 does not give: give robot.dynamics as {kind: physical, masses, com, "
+                             "inertias}, or the bounds as values")
         for i, (lo, x, hi) in enumerate(zip(unc.X_lower, self.robot.X, unc.X_upper, strict=True)):
             if not lo <= x <= hi:
                 raise ValueError(f"robot.X[{i}] = {x} lies outside [X_lower, X_upper] = [{lo}, {hi}] (2.6)")

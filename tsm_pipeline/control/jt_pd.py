@@ -27,6 +27,7 @@ from __future__ import annotations
 
 from ..model.jit import kernel
 from ..model.kinematics import tail_sums
+from ..model.serial import forward_kinematics, frame_bias_acceleration, frame_jacobian
 from ..model.vec3 import ZERO3
 from .redundancy import (
     jacobian_rate_times,
@@ -37,6 +38,7 @@ from .redundancy import (
     pseudo_inverse,
     transpose_times,
 )
+from .redundancy_serial import model_torque_into, null_project_into, pinv2, shown_rate, transpose_into
 
 
 @kernel
@@ -85,3 +87,34 @@ def step(trig, seen, pt, state, m, bnd, gains, scratch):
     No internal state. Returns (v, 0, the e^e and the e^e-dot it used, to record as e_hat and s).
     """
     return jt_pd_controller(trig, seen, pt, m, gains), ZERO3, seen.e, seen.ed
+
+
+@kernel
+def serial_law(chain_hat, data_hat, chain_m, data_m, q, qd, e, ed, pt, gains, obj, n, v, u, a):
+    """Torque v of the approximate-Jacobian transpose law with feed-forward over n joints on the generic core (module
+    docstring; ``control.redundancy_serial`` for J_hat, J_hat# and the model terms;
+    ``jt_pd_law``). ``pt`` = (p_d, p_d', p_d''), ``gains`` the JtPd record (Y_hat not read)."""
+    _, ped, pedd = pt
+    forward_kinematics(chain_hat, data_hat, q)
+    frame_jacobian(chain_hat, data_hat)
+    J = data_hat.J
+    y0, y1 = pinv2(J, gains.mu2, ped[0], ped[1], n)
+    transpose_into(J, y0, y1, u, n)  # qd_d = J_hat# pd_d
+    frame_bias_acceleration(chain_hat, data_hat, u)  # J_hat-dot(q, qd_d) qd_d
+    y0, y1 = pinv2(J, gains.mu2, pedd[0] - data_hat.a_ee[0], pedd[1] - data_hat.a_ee[1], n)
+    transpose_into(J, y0, y1, a, n)  # qdd_d
+    model_torque_into(chain_m, data_m, q, u, a, v, n)  # v holds the feed-forward for now
+    f0, f1 = gains.Kp * e[0] + gains.Kv * ed[0], gains.Kp * e[1] + gains.Kv * ed[1]
+    for k in range(n):
+        v[k] -= J[0, k] * f0 + J[1, k] * f1 + gains.Kq * (qd[k] - u[k])
+        a[k] = gains.k_null * obj.cK[k] * (q[k] - obj.q_rest[k])  # k_N grad A
+    null_project_into(J, gains.mu2, a, u, n)
+    for k in range(n):
+        v[k] -= u[k]
+
+@kernel
+def serial_step(run, work, pt):
+    """The jt_pd law as the generic loop calls every controller (``sim.serial_loop``): v into ``work``."""
+    serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt, run.ctl,
+               run.objective, run.chain.n, work.v, work.u, work.a)
+    shown_rate(work)

@@ -29,6 +29,14 @@ from ..model.jit import kernel
 from ..model.kinematics import tail_sums
 from ..model.vec3 import ZERO3
 from .redundancy import jacobian_rate_times, model_torque, null_project, objective_gradient, pinv_times, pseudo_inverse
+from .redundancy_serial import (
+    estimated_jacobian,
+    model_torque_into,
+    null_project_into,
+    pinv2,
+    shown_rate,
+    transpose_into,
+)
 
 
 @kernel
@@ -73,3 +81,40 @@ def step(trig, seen, pt, state, m, bnd, gains, scratch):
     No internal state. Returns (v, 0, the e^e and the e^e-dot it used, to record as e_hat and s).
     """
     return osc_controller(trig, seen, pt[2], m, gains), ZERO3, seen.e, seen.ed
+
+
+@kernel
+def serial_law(chain_hat, data_hat, chain_m, data_m, q, qd, e, ed, pdd, gains, obj, n, v, u, a):
+    """Torque v of the operational-space law over n joints on the generic core (module docstring; ``osc_law``):
+    J_hat and J_hat-dot qd of the chain with X_hat, M_hat qdd_r + C_hat qd + G_hat by the RNEA of ``chain_m``
+    (``control.redundancy_serial``).
+
+    ``e``, ``ed`` the seen task error and its rate (e^e: the first two components), ``pdd`` = p_d'' (2-tuple),
+    ``gains`` the Osc record (its Y_hat is not read: ``chain_m`` is the model), ``obj`` the TaskObjective of A.
+    """
+    estimated_jacobian(chain_hat, data_hat, q, qd)
+    J = data_hat.J
+    b0 = pdd[0] - gains.Kd * ed[0] - gains.Kp * e[0] - data_hat.a_ee[0]
+    b1 = pdd[1] - gains.Kd * ed[1] - gains.Kp * e[1] - data_hat.a_ee[1]
+    y0, y1 = pinv2(J, gains.mu2, b0, b1, n)
+    transpose_into(J, y0, y1, a, n)  # the task part J_hat# (xdd_r - J_hat-dot qd)
+    for k in range(n):  # xi = -K_dn qd - k_A grad A, grad A = c_A K_A (q - q_rest) of (2.9)
+        u[k] = -gains.Kdn * qd[k] - gains.kA * obj.cK[k] * (q[k] - obj.q_rest[k])
+    null_project_into(J, gains.mu2, u, v, n)  # v holds P xi for now
+    if gains.torque_null:
+        for k in range(n):
+            u[k] = v[k]
+        model_torque_into(chain_m, data_m, q, qd, a, v, n)
+        for k in range(n):
+            v[k] += u[k]
+        return
+    for k in range(n):
+        a[k] += v[k]
+    model_torque_into(chain_m, data_m, q, qd, a, v, n)
+
+@kernel
+def serial_step(run, work, pt):
+    """The osc law as the generic loop calls every controller (``sim.serial_loop``): v into ``work``."""
+    serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt[2], run.ctl,
+               run.objective, run.chain.n, work.v, work.u, work.a)
+    shown_rate(work)

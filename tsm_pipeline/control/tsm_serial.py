@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 from ..model.jit import kernel, leaf
+from .redundancy_serial import extended, extended_dq
 from .tsm import implicit_unit_scale, sig
 
 
@@ -102,3 +103,32 @@ def tsm_serial_law(q, qd, e, ed, pdd, integral, J_hat, norms, q_init, q_rest, ct
         for i in range(nt):
             acc += J_hat[i, k] * s[i]
         v[k] = scale * acc
+
+
+@kernel
+def estimated_jacobian(run, work):
+    """J_hat at the seen q with X_hat (``work.task_hat``), and (||J_hat||_F, ||dJ_hat/dq||_F) with ``true_norms``."""
+    ctl, hat = run.ctl, work.task_hat
+    extended(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective)
+    if not ctl.true_norms:
+        return 0.0, 0.0
+    n = run.chain.n
+    nt = n if ctl.with_objective else 2
+    extended_dq(run.chain_hat, work.data_hat, hat, run.objective, work.qd, ctl.with_objective)
+    nJ = ndJ = 0.0
+    for i in range(nt):
+        for k in range(n):
+            nJ += hat.J[i, k] * hat.J[i, k]
+            for l in range(n):
+                ndJ += hat.dJ[i, k, l] * hat.dJ[i, k, l]
+    return math.sqrt(nJ), math.sqrt(ndJ)
+
+
+@kernel
+def serial_step(run, work, pt):
+    """The TSM law as the generic loop calls every controller (``sim.serial_loop``): J_hat, then v, w and s into
+    ``work``, Eqs (3.10)-(3.13)."""
+    norms = estimated_jacobian(run, work)
+    work.pdd[0], work.pdd[1] = pt[2]
+    tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
+                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, work.v, work.w, work.s)

@@ -100,7 +100,10 @@ class Declaration:
       that label states, from the index columns ``naming`` (column -> value of a row that lacks it);
     - ``colors``: label -> colour of its labels in every figure, its main label first;
     - ``added_fields``: its fields added after schema version 1, with the default they had then
-      (``config.identity``: they are hashed only off that default, so run ids stay stable).
+      (``config.identity``: they are hashed only off that default, so run ids stay stable);
+    - ``serial_law()``: the hook that returns its step on the generic serial core, ``step(run, work, pt)``
+      writing v, the state rate w and the shown s into ``work`` (``sim.serial_loop``); None where it runs on the
+      paper's arm only.
     """
 
     schema: type[Spec]
@@ -111,6 +114,7 @@ class Declaration:
     naming: Mapping[str, Any]
     colors: Mapping[str, str]
     added_fields: Mapping[str, Any] = field(default_factory=dict)
+    serial_law: Callable[[], Any] | None = None
 
     @property
     def kind(self) -> str:

@@ -56,6 +56,12 @@ def needs(ctl: JtPdController) -> Needs:
     return Needs(task_sensor=True, nt=2, ns=2, n_state=0)
 
 
+def _serial_law():
+    from ..control.jt_pd import serial_step
+
+    return serial_step
+
+
 def _law():
     from ..control.jt_pd import step
 
@@ -66,6 +72,7 @@ DECLARATION = Declaration(
     schema=JtPdController,
     record=record,
     law=_law,
+    serial_law=_serial_law,
     needs=needs,
     name=named_by_kind("jt_pd"),
     naming={"controller.velocities": "exact"},

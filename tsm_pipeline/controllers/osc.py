@@ -71,6 +71,12 @@ def needs(ctl: OSCController) -> Needs:
     return Needs(task_sensor=True, nt=2, ns=2, n_state=0)
 
 
+def _serial_law():
+    from ..control.osc import serial_step
+
+    return serial_step
+
+
 def _law():
     from ..control.osc import step
 
@@ -81,6 +87,7 @@ DECLARATION = Declaration(
     schema=OSCController,
     record=record,
     law=_law,
+    serial_law=_serial_law,
     needs=needs,
     name=named_by_kind("osc"),
     naming={"controller.velocities": "exact"},

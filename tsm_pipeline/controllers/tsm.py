@@ -181,6 +181,12 @@ def name(values: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     return (paper.C323.label if exact else paper.C329.label), section
 
 
+def _serial_law():
+    from ..control.tsm_serial import serial_step
+
+    return serial_step
+
+
 def _law():
     from ..control.tsm import step
 
@@ -191,6 +197,7 @@ DECLARATION = Declaration(
     schema=TSMController,
     record=record,
     law=_law,
+    serial_law=_serial_law,
     needs=needs,
     name=name,
     naming={"controller.objective": True, "controller.switching": "unit_vector", "controller.velocities": "exact"},

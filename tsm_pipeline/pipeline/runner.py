@@ -32,8 +32,9 @@ import numpy as np
 
 from ..config.identity import canonical_json
 from ..config.identity import run_id as compute_id
-from ..config.schemas import PaperArm, RunConfig
+from ..config.schemas import ComputedBounds, PaperArm, RunConfig
 from ..config.series import SERIES
+from ..sim.compile import bounds_metrics
 from ..sim.contract import floor_key
 from ..sim.floor import floor_metrics
 from ..sim.simulate import simulate
@@ -133,8 +134,10 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
                    sim_wall_time=float(result.wall_time))
         rec["arrays"] = {s.name: np.ascontiguousarray(getattr(result, s.name), dtype=np.float64) for s in SERIES}
         metrics = {key: float(value) for key, value in result.metrics().items()}
-        closed_form = isinstance(cfg.robot, PaperArm)  # the audit and the floor exist for the paper's arm only, yet
-        if cfg.recording.diagnostics and closed_form:
+        if isinstance(cfg.uncertainty.bounds, ComputedBounds):  # the bounds the law was given, stored with the run
+            metrics.update(bounds_metrics(cfg))
+        closed_form = isinstance(cfg.robot, PaperArm)  # the floor exists for the paper's arm only, yet
+        if cfg.recording.diagnostics:
             try:
                 with first_compile("diagnostics"):
                     diagnostics = result.diagnostics()

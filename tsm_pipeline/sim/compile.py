@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
-from ..config.schemas import Circle, Lemniscate, NoNoise, PhysicalDynamics, RunConfig, SetPoint
+from ..config.identity import keyed_dump
+from ..config.schemas import (
+    Circle,
+    ComputedBounds,
+    FrictionBounds,
+    Lemniscate,
+    ModelBounds,
+    NoNoise,
+    PhysicalDynamics,
+    RunConfig,
+    SetPoint,
+)
 from ..control.differentiator import DISCRETIZATIONS
 from ..controllers.base import Differentiator
 from ..controllers.registry import declaration
+from ..controllers.tsm import TSMController
 from ..model import trajectories
 from ..model.dynamics import regressor_from_physical
 from ..model.records import Bounds, Diff, Hardware, Model, Objective, Run, Sim, vec
+from .arm_chain import true_chain
+from .bounds_estimate import BoundsEstimate, estimate_bounds
 
 
 def true_regressor(cfg: RunConfig) -> np.ndarray:
@@ -62,13 +78,62 @@ def model_params(cfg: RunConfig) -> Model:
 
 
 def bounds_params(cfg: RunConfig) -> Bounds:
+    """The Bounds record of the law: ``uncertainty.bounds`` as given, or computed (``sim.bounds_estimate``)."""
     b = cfg.uncertainty.bounds
+    if isinstance(b, ComputedBounds):
+        return computed_bounds(cfg).record()
     f = b.friction
     return Bounds(
         a=float(b.a), Lambda_max=float(b.Lambda_max),
         c1=float(b.c1), c2=float(b.c2), c3=float(b.c3), c4=float(b.c4), c5=float(b.c5), c6=float(b.c6),
         dbar=vec([f.d0_upper, f.d1_upper, f.d2_upper, f.d3_upper, f.d4_lower]),
     )
+
+
+def computed_bounds(cfg: RunConfig) -> BoundsEstimate:
+    """``bounds_estimate.estimate_bounds`` of a run with ``uncertainty.bounds: computed`` (its options) on its true
+    chain, for its task (j alone when the TSM controller runs without A); cached per process on what it reads."""
+    d = keyed_dump(cfg)
+    ctl = cfg.controller
+    with_obj = not (isinstance(ctl, TSMController) and not ctl.objective)
+    key = repr((d["robot"], d["uncertainty"], d["objective"], d["trajectory"], cfg.simulation.t_final, with_obj))
+    if key not in _BOUNDS_CACHE:
+        _BOUNDS_CACHE[key] = _estimate(cfg, with_obj)
+    return _BOUNDS_CACHE[key]
+
+
+_BOUNDS_CACHE: dict[str, BoundsEstimate] = {}  # a study's runs of one arm and trajectory share one estimate
+
+
+def _estimate(cfg: RunConfig, with_obj: bool) -> BoundsEstimate:
+    chain, d = true_chain(cfg)
+    unc, b, obj = cfg.uncertainty, cfg.uncertainty.bounds, cfg.objective
+    est = estimate_bounds(
+        chain, X_hat=unc.X_hat, X_lower=unc.X_lower, X_upper=unc.X_upper, q0=cfg.robot.q_init, q_rest=q_rest(cfg),
+        cK=obj.c_A * np.array(obj.K_A, float), normalized=obj.null_space == "normalized",
+        trajectory=trajectory_params(cfg), t_final=cfg.simulation.t_final, with_objective=with_obj, friction=d,
+        margin=b.margin, samples=b.samples, safety=b.safety, seed=b.seed)
+    if b.friction == "computed":
+        return est
+    f = b.friction
+    return replace(est, d0_upper=f.d0_upper, d1_upper=f.d1_upper, d2_upper=f.d2_upper, d3_upper=f.d3_upper,
+                   d4_lower=f.d4_lower)
+
+
+def bounds_as_values(cfg: RunConfig) -> RunConfig:
+    """The run with computed bounds replaced by their values (``ModelBounds``), for what reads
+    ``uncertainty.bounds`` as values (a controller's record: b_nominal = a, Zergeroglu's h b_R); else itself."""
+    if not isinstance(cfg.uncertainty.bounds, ComputedBounds):
+        return cfg
+    v = computed_bounds(cfg).values()
+    friction = FrictionBounds(**{k: v[k] for k in FrictionBounds.model_fields})
+    values = ModelBounds(**{k: v[k] for k in ModelBounds.model_fields if k != "friction"}, friction=friction)
+    return cfg.model_copy(update={"uncertainty": cfg.uncertainty.model_copy(update={"bounds": values})})
+
+
+def bounds_metrics(cfg: RunConfig) -> dict[str, float]:
+    """``contract.BOUNDS_METRICS`` of a run with computed bounds: the values its law was given."""
+    return {f"bounds_{k}": v for k, v in computed_bounds(cfg).values().items()}
 
 
 def compile_config(cfg: RunConfig) -> Run:
@@ -97,7 +162,7 @@ def compile_config(cfg: RunConfig) -> Run:
     )
     sim = Sim(n_steps=int(s.n_steps), substeps=int(s.substeps), h=float(s.dt), record_every=int(s.record_every),
               max_speed=float(s.max_joint_speed), noise=noisy, hardware=hardware)
-    return Run(decl.needs(ctl), model, bounds_params(cfg), diff, decl.record(cfg, model), sim)
+    return Run(decl.needs(ctl), model, bounds_params(cfg), diff, decl.record(bounds_as_values(cfg), model), sim)
 
 
 def compiled_law(cfg: RunConfig):

@@ -97,6 +97,28 @@ FLOOR_METRICS = (
 )
 
 
+# --- Theorem 1's bounds of a run with ``uncertainty.bounds: computed`` (``bounds_estimate.config_bounds``) -----------
+
+# Stored beside its metrics (metrics.bounds_* in the index; NaN for a run given its bounds as values, which its
+# configuration columns uncertainty.bounds.* hold).
+BOUNDS_METRICS = tuple(Quantity(f"bounds_{name}", unit, f"{what}, computed (sim.bounds_estimate)")
+                       for name, unit, what in (
+    ("a", _JMJ, "a of (3.3), lower bound of lambda_min(J_hat M^-1 J_hat^T)"),
+    ("Lambda_max", "1/(kg m^2)", "Lambda_max of (2.13), bound on ||M^-1||_F"),
+    ("c1", "kg m^2", "c1 of (2.13), ||C qd|| <= c1 ||qd||^2"),
+    ("c2", "N m", "c2 of (2.13), ||G|| <= c2"),
+    ("c3", _J, "c3 of (2.15), ||J||_F <= c3 + c4 ||q - q_rest||"),
+    ("c4", _DJ, "c4 of (2.15)"),
+    ("c5", _DJ, "c5 of (2.15), ||dJ/dq||_F <= c5 + c6 ||q - q_rest||"),
+    ("c6", "m/rad^3 (e^e rows), 1/rad^4 (e^a row)", "c6 of (2.15)"),
+    ("d0_upper", "N m/rad", "d0 bar of alpha_0 (2.4)"),
+    ("d1_upper", "N m s/rad", "d1 bar of alpha_0 (2.4)"),
+    ("d2_upper", "N m", "d2 bar of alpha_0 (2.4)"),
+    ("d3_upper", "N m", "d3 bar of alpha_0 (2.4)"),
+    ("d4_lower", "s^2/rad^2", "d4 (lower) of alpha_0 (2.4)"),
+))
+
+
 def floor_key(config: RunConfig | dict) -> str:
     """What the A-optimal perfect tracker depends on (robot, friction, objective, trajectory, recording grid), as a
     cache key."""

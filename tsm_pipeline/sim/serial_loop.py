@@ -1,7 +1,7 @@
 """Fixed-step closed loop of a controller on a serial chain of n joints (the generic core; compiled).
 
-The loop of ``sim.loop`` on arrays over n, for the TSM law (``control.tsm_serial``) and the task-space baselines
-osc and jt_pd (``control.baselines_serial``), one compiled entry per controller kind with its step inlined
+The loop of ``sim.loop`` on arrays over n, for the TSM law (``control.tsm_serial``) and the task-space
+baselines (each controller's declared ``serial_law``), one compiled entry per controller with its step inlined
 (``serial_loop_for``), in the part that the generic core covers so far: exact velocities, no measurement noise,
 no differentiators and no ``hardware`` effects. Per control step k (t_k = k * control period), for the TSM law
 (a baseline reads e^e and e^e-dot of step 1 and computes its torque in step 3):
@@ -26,9 +26,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from ..control.baselines_serial import jt_pd_serial_law, osc_serial_law
-from ..control.tsm_serial import tsm_serial_law
-from ..model.extended import extended_kinematics, position_task_dq
+from ..control.redundancy_serial import extended
 from ..model.jit import entry, kernel, leaf
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.serial import friction, rk4_step
@@ -47,7 +45,7 @@ SerialRun = namedtuple(
         "traj_kind",  # int, model.trajectories
         "traj_params",  # (5,) tuple
         "bounds",  # model.records.Bounds
-        "ctl",  # the controller's record (controllers.tsm.Tsm, controllers.osc.Osc, controllers.jt_pd.JtPd)
+        "ctl",  # the controller's parameter record (its declaration's ``record``)
         "nt",  # int: the task dimension the controller uses (its s and state): n (TSM with A) or 2
         "n_steps", "substeps", "h", "record_every", "max_speed",  # the time grid and the runaway guard
     ],
@@ -62,18 +60,6 @@ SerialWork = namedtuple(
 
 # The recording buffers, one row per sample: t, q, qd, v (n), e (n: e^e, e^a), s (nt), A, v_peak, cum (3).
 SerialRecording = namedtuple("SerialRecording", ["t", "q", "qd", "v", "e", "s", "A", "v_peak", "cum"])
-
-
-@leaf
-def extended(chain, data, task, obj, q, with_objective):
-    """``model.extended.extended_kinematics``, compiled once for the sensor and J_hat of every loop (not inlined)."""
-    extended_kinematics(chain, data, task, obj, q, with_objective)
-
-
-@leaf
-def extended_dq(chain, data, task, obj, qd, with_objective):
-    """``model.extended.position_task_dq``, compiled once (not inlined): ||dJ_hat/dq||_F of ``true_norms``."""
-    position_task_dq(chain, data, task, obj, qd, with_objective)
 
 
 @leaf
@@ -95,57 +81,6 @@ def sense(chain, data, task, obj, q, qd, e, ed, p, pd):
 
 
 @kernel
-def estimated_jacobian(run, work):
-    """Step 2: J_hat at the seen q with X_hat, and (||J_hat||_F, ||dJ_hat/dq||_F) with ``true_norms``."""
-    ctl, hat = run.ctl, work.task_hat
-    extended(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective)
-    if not ctl.true_norms:
-        return 0.0, 0.0
-    n = run.chain.n
-    nt = n if ctl.with_objective else 2
-    extended_dq(run.chain_hat, work.data_hat, hat, run.objective, work.qd, ctl.with_objective)
-    nJ = ndJ = 0.0
-    for i in range(nt):
-        for k in range(n):
-            nJ += hat.J[i, k] * hat.J[i, k]
-            for l in range(n):
-                ndJ += hat.dJ[i, k, l] * hat.dJ[i, k, l]
-    return math.sqrt(nJ), math.sqrt(ndJ)
-
-
-@kernel
-def tsm_step(run, work, pt):
-    """Steps 2-3 of the TSM law: J_hat, then v, w and s into work, Eqs (3.10)-(3.13)."""
-    norms = estimated_jacobian(run, work)
-    work.pdd[0], work.pdd[1] = pt[2]
-    tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
-                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, work.v, work.w, work.s)
-
-
-@kernel
-def _shown(work):
-    """What a task-space baseline records as s: the e^e-dot it used; it has no state (w = 0)."""
-    work.s[0], work.s[1] = work.ed[0], work.ed[1]
-    work.w[0] = work.w[1] = 0.0
-
-
-@kernel
-def osc_step(run, work, pt):
-    """Steps 2-3 of osc (``control.baselines_serial.osc_serial_law``): v into work."""
-    osc_serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt[2],
-                   run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
-    _shown(work)
-
-
-@kernel
-def jt_pd_step(run, work, pt):
-    """Steps 2-3 of jt_pd (``control.baselines_serial.jt_pd_serial_law``): v into work."""
-    jt_pd_serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt,
-                     run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
-    _shown(work)
-
-
-@kernel
 def control_step(law, run, work, t):
     """Steps 1-3 at time t and the state in work (q, qd, the controller's state): v, w and s into work.
 
@@ -159,21 +94,9 @@ def control_step(law, run, work, t):
 
 
 @entry
-def control_step_into(run, work, t):
-    """``control_step`` of the TSM law for Python (the oracle tests of the law)."""
-    control_step(tsm_step, run, work, t)
-
-
-@entry
-def osc_step_into(run, work, t):
-    """``control_step`` of osc for Python (the oracle tests of the law)."""
-    control_step(osc_step, run, work, t)
-
-
-@entry
-def jt_pd_step_into(run, work, t):
-    """``control_step`` of jt_pd for Python (the oracle tests of the law)."""
-    control_step(jt_pd_step, run, work, t)
+def control_step_into(step, run, work, t):
+    """``control_step`` of a controller's ``step`` for Python (the oracle tests of the laws)."""
+    control_step(step, run, work, t)
 
 
 @kernel
@@ -209,22 +132,19 @@ def plant_steps(chain, data, q, qd, v, h, substeps, fric):
         rk4_step(chain, data, q, qd, v, h, friction, fric)
 
 
-# The step of each controller kind the generic core runs.
-STEPS = {"tsm": tsm_step, "osc": osc_step, "jt_pd": jt_pd_step}
 _LOOPS: dict = {}
 
 
-def serial_loop_for(kind: str):
-    """The compiled closed loop of a controller kind on the generic core: ``closed_loop`` with its step inlined
-    (one cached entry per kind, as ``sim.loop.loop_for``)."""
-    if kind not in _LOOPS:
-        step = STEPS[kind]
+def serial_loop_for(step):
+    """The compiled closed loop of a controller on the generic core: ``closed_loop`` with its ``step`` (its
+    declaration's ``serial_law``) inlined, one cached entry per step, as ``sim.loop.loop_for``."""
+    if step not in _LOOPS:
 
         def controller_loop(run, work, rec):
             return closed_loop(step, run, work, rec)
 
-        _LOOPS[kind] = entry(controller_loop)
-    return _LOOPS[kind]
+        _LOOPS[step] = entry(controller_loop)
+    return _LOOPS[step]
 
 
 @kernel

@@ -17,28 +17,21 @@ from typing import Any
 
 import numpy as np
 
-from ..config.schemas import NoNoise, PhysicalDynamics, PlanarArm, RunConfig, as_config
+from ..config.schemas import NoNoise, PlanarArm, RunConfig, as_config
 from ..config.series import SERIES
-from ..controllers.registry import declaration
+from ..controllers.registry import declaration, declarations
 from ..controllers.tsm import Tsm, record
 from ..model import serial as se
-from ..model.chain import Chain, chain_data, friction_coefficients, planar_chain
+from ..model.chain import Chain, chain_data, friction_coefficients
 from ..model.extended import extended_task, task_data, task_objective
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, vec
-from .compile import bounds_params, friction_vector, model_params, q_rest, trajectory_params
+from .arm_chain import hat_chain, true_chain
+from .compile import bounds_as_values, bounds_params, model_params, q_rest, trajectory_params
 from .metrics import run_metrics
 from .result import SimulationResult
-from .serial_loop import STEPS, SerialRecording, SerialRun, SerialWork, serial_loop_for
+from .serial_loop import SerialRecording, SerialRun, SerialWork, serial_loop_for
 
 SerialResult = namedtuple("SerialResult", ["status", "t_stop", "steps", "recording", "metrics"])
-
-
-def hat_chain(chain: Chain, X_hat) -> Chain:
-    """The planar chain with the estimated link lengths X_hat (only its kinematics are read, Section 3)."""
-    X_hat = np.asarray(X_hat, dtype=float)
-    if X_hat.shape != (chain.n,):
-        raise ValueError(f"X_hat needs {chain.n} entries, one per link (n = {chain.n}), got {X_hat.shape[0]}")
-    return planar_chain(X_hat, chain.mass, chain.com[:, 0], chain.inertia, chain.gravity)
 
 
 def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objective: bool, delay: int = 0) -> float:
@@ -83,25 +76,9 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
     )
 
 
-def true_chain(cfg: RunConfig) -> tuple[Chain, np.ndarray]:
-    """The true arm of a run as a Chain, and its friction constants (5, n) of Eq. (2.3) per joint.
-
-    A planar arm from its links (a link without ``friction`` has ``uncertainty.friction``); the paper's arm from
-    its physical parameters (``dynamics: {kind: physical}``), with ``uncertainty.friction`` at every joint.
-    """
-    robot, fr = cfg.robot, cfg.uncertainty.friction
-    if isinstance(robot, PlanarArm):
-        links = robot.links
-        chain = planar_chain(robot.X, [ln.mass for ln in links], [ln.com for ln in links],
-                             [ln.inertia for ln in links], robot.gravity)
-        d = np.array([[f.d0, f.d1, f.d2, f.d3, f.d4] for f in (ln.friction or fr for ln in links)], float).T
-        return chain, np.ascontiguousarray(d)
-    dyn = robot.dynamics
-    if not isinstance(dyn, PhysicalDynamics):
-        raise ValueError("robot.dynamics: the generic core needs the physical link parameters ({kind: physical, "
-                         "masses, com, inertias}), or a planar arm (robot: {kind: planar, links: [...]})")
-    return planar_chain(robot.X, dyn.masses, dyn.com, dyn.inertias, dyn.gravity), friction_coefficients(
-        friction_vector(cfg), 3)
+def generic_kinds() -> tuple[str, ...]:
+    """The controller kinds that run on the generic core (their declaration has a ``serial_law``)."""
+    return tuple(d.kind for d in declarations() if d.serial_law is not None)
 
 
 def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRun, RunConfig]:
@@ -110,8 +87,8 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     cfg = as_config(config)
     ctl = cfg.controller
     refused = [
-        (ctl.kind not in STEPS, f"controller.kind = {ctl.kind!r}: the generic loop runs {', '.join(STEPS)} (the "
-         "other controllers run on the paper's arm)"),
+        (declaration(ctl.kind).serial_law is None, f"controller.kind = {ctl.kind!r}: the generic loop runs "
+         f"{', '.join(generic_kinds())} (the other controllers run on the paper's arm)"),
         (getattr(ctl, "velocities", "exact") != "exact", "controller.velocities: the generic loop has exact "
          "velocities only (no differentiators yet); use 'exact'"),
         (ctl.kind != "tsm" and cfg.uncertainty.Y_hat is not None, "uncertainty.Y_hat: the baselines on the "
@@ -145,6 +122,7 @@ _NO_MODEL = SimpleNamespace(Y=())
 def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
     """The Tsm record of the run's controller; for the implicit switching on a planar arm with ``b_nominal: model``,
     b from the generic core (``nominal_input_gain``: the true M, as a planar arm has no inertial estimate)."""
+    cfg = bounds_as_values(cfg)  # b_nominal: a reads the bounds' a
     ctl = cfg.controller
     if not isinstance(cfg.robot, PlanarArm):
         return record(cfg, model_params(cfg))
@@ -181,7 +159,7 @@ def simulate_serial(run: SerialRun, evaluation=None, kind: str = "tsm") -> Seria
     For n > 3 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|.
     """
     rec = serial_recording(run)
-    status, n_done, t_stop = serial_loop_for(kind)(run, serial_work(run), rec)
+    status, n_done, t_stop = serial_loop_for(declaration(kind).serial_law())(run, serial_work(run), rec)
     rec = SerialRecording(*(a[:n_done] for a in rec))
     e = rec.e if run.chain.n == 3 else np.column_stack([rec.e[:, :2], np.linalg.norm(rec.e[:, 2:], axis=1)])
     windows = {} if evaluation is None else {"torque_window": evaluation.torque_window,
@@ -201,7 +179,8 @@ def simulate_generic(cfg: RunConfig) -> SimulationResult:
     run, cfg = serial_run_from_config(cfg)
     start = time.perf_counter()
     rec = serial_recording(run)
-    status, n_done, t_stop = serial_loop_for(cfg.controller.kind)(run, serial_work(run), rec)
+    status, n_done, t_stop = serial_loop_for(declaration(cfg.controller.kind).serial_law())(run, serial_work(run),
+                                                                                          rec)
     wall = time.perf_counter() - start
     rec = SerialRecording(*(np.ascontiguousarray(a[:n_done]) for a in rec))
     nt = rec.s.shape[1]

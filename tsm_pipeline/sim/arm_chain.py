@@ -1,0 +1,41 @@
+"""A run's arm as a serial chain of the generic core (``model.chain``): the true one and the one of X_hat.
+
+Apart from ``sim.serial_run`` so that ``sim.compile`` (computed bounds, ``sim.bounds_estimate``) reads the chain
+without importing the closed loop.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config.schemas import PhysicalDynamics, PlanarArm, RunConfig
+from ..model.chain import Chain, friction_coefficients, planar_chain
+
+
+def hat_chain(chain: Chain, X_hat) -> Chain:
+    """The planar chain with the estimated link lengths X_hat (only its kinematics are read, Section 3)."""
+    X_hat = np.asarray(X_hat, dtype=float)
+    if X_hat.shape != (chain.n,):
+        raise ValueError(f"X_hat needs {chain.n} entries, one per link (n = {chain.n}), got {X_hat.shape[0]}")
+    return planar_chain(X_hat, chain.mass, chain.com[:, 0], chain.inertia, chain.gravity)
+
+
+def true_chain(cfg: RunConfig) -> tuple[Chain, np.ndarray]:
+    """The true arm of a run as a Chain, and its friction constants (5, n) of Eq. (2.3) per joint.
+
+    A planar arm from its links (a link without ``friction`` has ``uncertainty.friction``); the paper's arm from
+    its physical parameters (``dynamics: {kind: physical}``), with ``uncertainty.friction`` at every joint.
+    """
+    robot, fr = cfg.robot, cfg.uncertainty.friction
+    if isinstance(robot, PlanarArm):
+        links = robot.links
+        chain = planar_chain(robot.X, [ln.mass for ln in links], [ln.com for ln in links],
+                             [ln.inertia for ln in links], robot.gravity)
+        d = np.array([[f.d0, f.d1, f.d2, f.d3, f.d4] for f in (ln.friction or fr for ln in links)], float).T
+        return chain, np.ascontiguousarray(d)
+    dyn = robot.dynamics
+    if not isinstance(dyn, PhysicalDynamics):
+        raise ValueError("robot.dynamics: the generic core needs the physical link parameters ({kind: physical, "
+                         "masses, com, inertias}), or a planar arm (robot: {kind: planar, links: [...]})")
+    return planar_chain(robot.X, dyn.masses, dyn.com, dyn.inertias, dyn.gravity), friction_coefficients(
+        [fr.d0, fr.d1, fr.d2, fr.d3, fr.d4], 3)

@@ -1,0 +1,73 @@
+"""The hypotheses of Theorem 1 along a recorded motion of a serial chain of any n (the generic core).
+
+The audit of ``sim.diagnostics`` (its docstring says what each quantity is and which bound it is paired with) on
+``model.serial`` and ``model.extended``, for a planar arm: the same names, ``contract.DIAGNOSTICS``, in its order.
+J is the task Jacobian of the run: the extended one (n x n), or j (2 x n) when the TSM controller runs without A;
+det_J is the determinant of the true extended Jacobian; D the friction (2.3) with its constants per joint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..config.schemas import RunConfig, TSMController
+from ..model import serial as se
+from ..model.chain import chain_data
+from ..model.extended import task_objective
+from .arm_chain import hat_chain, true_chain
+from .bounds_estimate import TaskAt
+from .compile import bounds_params, q_rest
+
+
+def friction_torque(q: np.ndarray, qd: np.ndarray, q_init, d: np.ndarray) -> np.ndarray:
+    """(N, n) D = d0 (q - q(0)) + d1 qd + (d2 + d3 exp(-d4 ||qd||^2)) sign(qd), Eq. (2.3), d (5, n) per joint."""
+    ex = np.exp(-d[4] * np.sum(qd**2, axis=1)[:, None])
+    return d[0] * (q - np.asarray(q_init, float)) + d[1] * qd + (d[2] + d[3] * ex) * np.sign(qd)
+
+
+def serial_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict[str, np.ndarray]:
+    """Per-sample diagnostics of a planar arm's run, each (N,), keyed by the names of ``contract.DIAGNOSTICS``."""
+    chain, d = true_chain(cfg)
+    b = bounds_params(cfg)
+    ctl = cfg.controller
+    with_obj = not (isinstance(ctl, TSMController) and not ctl.objective)
+    delta = 1.0 - 1.0 / (ctl.c if isinstance(ctl, TSMController) else TSMController().c)
+    n, nt, n_s = chain.n, chain.n if with_obj else 2, t.shape[0]
+    o = cfg.objective
+    obj = task_objective(q_rest(cfg), o.c_A * np.array(o.K_A, float), o.null_space == "normalized")
+    true_ext, true_task = TaskAt(chain, obj, True), TaskAt(chain, obj, with_obj)
+    hat = TaskAt(hat_chain(chain, cfg.uncertainty.X_hat), obj, with_obj)
+    data = chain_data(chain)
+    q, qd = np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float)
+    J, J_hat, Minv = np.empty((n_s, nt, n)), np.empty((n_s, nt, n)), np.empty((n_s, n, n))
+    norm_dJ, det_J = np.empty(n_s), np.empty(n_s)
+    for i in range(n_s):
+        qi = q[i]
+        det_J[i] = np.linalg.det(true_ext(qi).J)
+        tk = true_task(qi, second=True)
+        J[i], norm_dJ[i] = tk.J[:nt], np.linalg.norm(tk.dJ[:nt])
+        J_hat[i] = hat(qi).J[:nt]
+        se.crba_into(chain, data, qi)
+        Minv[i] = np.linalg.inv(data.M)
+    A = J_hat @ Minv @ np.swapaxes(J_hat, 1, 2)
+    lambda_min = np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, 1, 2)))[:, 0]
+    r = np.linalg.norm(q - obj.q_rest, axis=1)
+    norm_J = np.linalg.norm(J, axis=(1, 2))
+    nqd = np.linalg.norm(qd, axis=1)
+    dbar = b.dbar
+    return {
+        "norm_J": norm_J,
+        "norm_J_bound": b.c3 + b.c4 * r if with_obj else np.full(n_s, b.c3),
+        "norm_dJ": norm_dJ,
+        "norm_dJ_bound": b.c5 + b.c6 * r if with_obj else np.full(n_s, b.c5),
+        "norm_Minv": np.linalg.norm(Minv, axis=(1, 2)),
+        "Lambda_max": np.full(n_s, b.Lambda_max),
+        "lambda_min": lambda_min,
+        "a": np.full(n_s, b.a),
+        "norm_J_err": np.linalg.norm(J_hat - J, axis=(1, 2)),
+        "norm_J_err_bound": b.a * delta / (b.Lambda_max * norm_J),
+        "norm_D": np.linalg.norm(friction_torque(q, qd, cfg.robot.q_init, d), axis=1),
+        "alpha0": dbar[0] * np.linalg.norm(q - np.asarray(cfg.robot.q_init, float), axis=1) + dbar[1] * nqd + dbar[2]
+        + dbar[3] * np.exp(-dbar[4] * nqd**2),
+        "det_J": det_J,
+    }
