@@ -263,6 +263,35 @@ def test_the_core_matches_pinocchio(case):
     _assert_within(errors, 1e-10)
 
 
+def test_the_planar_short_path_is_the_3d_sweep(rng):
+    """A chain of z joints with unrotated placements (``chain.planar``) takes the planar sweep of M and C qd + G; it
+    gives the 3-D sweep's terms of (2.1), also with placements, centres of mass and gravity off the plane and full
+    inertia tensors (only their I_zz acts)."""
+    n = 6
+    placements = [(np.eye(3), rng.uniform(-0.3, 0.3, 3)) for _ in range(n)]
+    bodies = []
+    for _ in range(n):
+        A = rng.normal(size=(3, 3))
+        bodies.append((rng.uniform(0.5, 3.0), rng.uniform(-0.2, 0.2, 3), 0.01 * (A @ A.T + np.eye(3))))
+    chain = serial_chain(placements, [(0.0, 0.0, 1.0)] * n, bodies, rng.normal(size=3) * 5.0)
+    assert chain.planar
+    spatial = chain._replace(planar=False)
+    data, data3 = chain_data(chain), chain_data(spatial)
+    d = friction_coefficients(PAPER_FRICTION, n)
+    for q, qd, tau in random_states(rng, n, count=20):
+        a, a3 = np.zeros(n), np.zeros(n)
+        se.forward_dynamics_into(chain, data, q, qd, tau, d, q, a)
+        se.forward_dynamics_into(spatial, data3, q, qd, tau, d, q, a3)
+        np.testing.assert_allclose(data.M, data3.M, rtol=0, atol=1e-13 * np.abs(data3.M).max())
+        np.testing.assert_allclose(data.tau, data3.tau, rtol=0, atol=1e-13 * np.abs(data3.tau).max())
+        np.testing.assert_allclose(a, a3, rtol=0, atol=1e-11 * np.abs(a3).max())
+    assert not serial_chain(placements, [(1.0, 0.0, 0.0)] + [(0.0, 0.0, 1.0)] * (n - 1), bodies).planar
+    assert not serial_chain([(RZ_QUARTER, np.zeros(3))] + placements[1:], [(0.0, 0.0, 1.0)] * n, bodies).planar
+
+
+RZ_QUARTER = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+
+
 # --- finite differences --------------------------------------------------------------------------
 
 def _vee(S):

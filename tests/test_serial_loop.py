@@ -2,12 +2,12 @@
 
 - The paper's arm given by physical parameters, the paper's Section 4 setting, (3.13),(3.23) with exact
   velocities: a whole 9 s run of the generic loop gives the whole-run metrics of ``tsm_pipeline.simulate`` to
-  1e-9 relative (measured: 6e-11 at most).
+  1e-9 relative (measured: 1.7e-13 at most) and its motion to 1e-12 rad.
 - Every option of the law (unit vector (3.12), boundary layer (3.23), implicit, objective off (3.25)-(3.26),
   ``norms: true_norms``, the unnormalised N): one control step at random states = ``control.tsm.step``'s to
   1e-12; and the smooth ones (the boundary layer, implicit) on a smooth plant (no Coulomb or Stribeck friction,
   so that the roundoff of the two cores is not decided by a sign(qd) at qd ~ 0, see
-  ``test_the_start_is_a_stick``) give the closed loop's motion and torque to 1e-9 over 0.3 s.
+  ``test_the_start_amplifies_roundoff``) give the closed loop's motion and torque to 1e-9 over 0.3 s.
 - A 5R arm tracks the paper's circle with the same law and bounds, e^a in two components.
 """
 
@@ -45,8 +45,8 @@ def test_generic_3r_boundary_layer_run_matches_the_closed_form():
     assert list(ours.metrics) == list(theirs)
     for name, value in theirs.items():
         assert ours.metrics[name] == pytest.approx(value, rel=1e-9, abs=0.0), name
-    # the motion parts by ~2e-8 rad in the first steps (test_the_start_is_a_stick) and never by more
-    np.testing.assert_allclose(ours.recording.q, ref.q, rtol=0, atol=1e-7)
+    # measured: 1.3e-15 rad, though 1 ulp of q(0) moves the motion by 3e-10 rad (test_the_start_amplifies_roundoff)
+    np.testing.assert_allclose(ours.recording.q, ref.q, rtol=0, atol=1e-12)
 
 
 OPTIONS = {
@@ -111,16 +111,17 @@ def test_the_smooth_laws_close_the_loop_as_the_closed_form(option, null_space):
         assert ours.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-15, nan_ok=True), name
 
 
-def test_the_start_is_a_stick():
+def test_the_start_amplifies_roundoff():
     """Why the option matrix runs on a smooth plant: at q(0) the law's v1 = v2, so qdd_1 = 0 up to roundoff, and
-    the sign(qd_1) of (2.3) at the next RK4 stage is the roundoff's sign; the two cores then part by ~1e-10 rad in
-    one step (the generic core: qdd_1 = 0 exactly), which the paper's windows [1, 9] and [5, 9] forget."""
+    the sign(qd_1) of (2.3) at the next RK4 stage is the roundoff's sign. A 1-ulp change of q(0) moves the closed
+    form's own motion by more than 1e-11 rad in the first step (the paper's windows [1, 9] and [5, 9] forget it)."""
     T = 0.01
-    ours, ref = _pair({"controller": {"kind": "tsm", "switching": "boundary_layer"}, "robot": {"dynamics": PHYSICAL},
-                       "simulation": {"t_final": T, "record_period": 1e-5},
-                       "evaluation": {"torque_window": [0.0, T], "error_window": [0.0, T]}})
+    base = {"controller": {"kind": "tsm", "switching": "boundary_layer"}, "simulation": {"t_final": T,
+            "record_period": 1e-5}, "evaluation": {"torque_window": [0.0, T], "error_window": [0.0, T]}}
+    ref = tp.simulate(base)
+    ulp = tp.simulate({**base, "robot": {"q0": [-np.pi / 2, np.nextafter(np.pi / 2, 4.0), 0.0]}})
     assert ref.v[0, 0] == pytest.approx(ref.v[0, 1], rel=1e-15)
-    assert np.abs(ours.recording.q[1] - ref.q[1]).max() > 1e-11
+    assert np.abs(ulp.q[1] - ref.q[1]).max() > 1e-11
 
 
 def test_a_5r_arm_tracks_the_circle():

@@ -34,9 +34,10 @@ Chain = namedtuple(
         "gravity",  # (3,) gravitational acceleration in the base frame [m/s^2]
         "ee_R",  # (3, 3) rotation of the end-effector frame in the last joint's frame
         "ee_p",  # (3,) translation of the end-effector frame in the last joint's frame [m]
-        # derived by the builders, so the kernels take the short path of the common joints
+        # derived by the builders, so the kernels take the short path of the common joints and of planar chains
         "axis_kind",  # (n,) int: RX, RY, RZ (the axis is +x, +y or +z exactly) or UNALIGNED
         "rotated",  # (n,) bool: joint_R[i] is not the identity
+        "planar",  # bool: every axis is RZ and no placement is rotated, so the chain moves in planes z = const
     ],
 )
 
@@ -150,7 +151,8 @@ def serial_chain(
                          dtype=np.int64)
     rotated = np.array([not np.array_equal(R, np.eye(3)) for R in joint_R], dtype=bool)
     return Chain(n=n, joint_R=joint_R, joint_p=joint_p, axis=axis, mass=mass, com=com, inertia=inertia,
-                 gravity=_array(gravity, (3,), "gravity"), ee_R=ee_R, ee_p=ee_p, axis_kind=axis_kind, rotated=rotated)
+                 gravity=_array(gravity, (3,), "gravity"), ee_R=ee_R, ee_p=ee_p, axis_kind=axis_kind, rotated=rotated,
+                 planar=bool(np.all(axis_kind == RZ) and not rotated.any()))
 
 
 def planar_chain(lengths, masses, coms, inertias, gravity=9.81) -> Chain:

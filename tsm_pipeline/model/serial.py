@@ -271,13 +271,73 @@ def crba(chain, data):
 
 
 @kernel
+def planar_dynamics_terms(chain, data, q, qd):
+    """data.M = M(q) and data.tau = C(q, qd) qd + G(q) of Eq. (2.1), a planar chain (``chain.planar``), two sweeps.
+
+    Every axis is z and no placement rotates, so each link turns in a plane z = const at the angle
+    theta_i = q_1 + ... + q_i; only the x, y parts of the positions and of gravity and each link's I_zz act on
+    the joints. At qdd = 0 the links have no angular acceleration, so (Newton-Euler in the plane, from the base)
+    the joint origins accelerate as a_(i+1) = a_i - omega_i^2 (p_(i+1) - p_i) from a_1 = -g, with omega_i =
+    qd_1 + ... + qd_i, and the centre of mass c_i of link i as a_i - omega_i^2 (c_i - p_i); its force is
+    F_i = m_i a(c_i) and its moment about c_i is 0. From the tip, f_i = F_i + f_(i+1) and the moment about p_i,
+    n_i = (c_i - p_i) x F_i + n_(i+1) + (p_(i+1) - p_i) x f_(i+1), is tau_i. M by composite bodies about p_j
+    (CRBA in the plane): M_ij = B_j + (p_j - p_i) . H_j for i <= j, with H_j = sum_(k >= j) m_k (c_k - p_j) and
+    B_j = sum_(k >= j) (m_k |c_k - p_j|^2 + I_zz,k), shifted from p_(j+1) to p_j. Writes data.p, data.c and data.f
+    (F, c - p).
+    """
+    n = chain.n
+    th, c, s = 0.0, 1.0, 0.0
+    px = py = w = 0.0
+    ax, ay = -chain.gravity[0], -chain.gravity[1]
+    f = data.f
+    for i in range(n):
+        pjx, pjy = chain.joint_p[i, 0], chain.joint_p[i, 1]
+        dx, dy = c * pjx - s * pjy, s * pjx + c * pjy  # p_i - p_(i-1)
+        ax, ay = ax - w * w * dx, ay - w * w * dy
+        px, py = px + dx, py + dy
+        th += q[i]
+        c, s = math.cos(th), math.sin(th)
+        w += qd[i]
+        lx, ly = chain.com[i, 0], chain.com[i, 1]
+        rx, ry = c * lx - s * ly, s * lx + c * ly  # c_i - p_i
+        m = chain.mass[i]
+        f[i, 0], f[i, 1] = m * (ax - w * w * rx), m * (ay - w * w * ry)
+        f[i, 2], f[i, 3] = rx, ry
+        data.p[i, 0], data.p[i, 1] = px, py
+    fx = fy = nz = 0.0
+    mC = hx = hy = B = 0.0  # the composite of links > j about p_(j+1), then about p_j
+    ex = ey = 0.0  # p_(j+1) - p_j
+    for j in range(n - 1, -1, -1):
+        Fx, Fy, rx, ry = f[j, 0], f[j, 1], f[j, 2], f[j, 3]
+        nz += rx * Fy - ry * Fx + ex * fy - ey * fx
+        fx, fy = fx + Fx, fy + Fy
+        data.tau[j] = nz
+        m = chain.mass[j]
+        B += 2.0 * (ex * hx + ey * hy) + mC * (ex * ex + ey * ey) + m * (rx * rx + ry * ry) + chain.inertia[j, 2, 2]
+        hx, hy = hx + mC * ex + m * rx, hy + mC * ey + m * ry
+        mC += m
+        pxj, pyj = data.p[j, 0], data.p[j, 1]
+        for i in range(j + 1):
+            mij = B + (pxj - data.p[i, 0]) * hx + (pyj - data.p[i, 1]) * hy
+            data.M[i, j] = mij
+            data.M[j, i] = mij
+        if j > 0:
+            ex, ey = pxj - data.p[j - 1, 0], pyj - data.p[j - 1, 1]
+
+
+@kernel
 def dynamics_terms(chain, data, q, qd):
     """The terms of Eq. (2.1) at (q, qd): data.M = M(q) and data.tau = C(q, qd) qd + G(q), in two sweeps.
+
+    A planar chain (``chain.planar``) takes ``planar_dynamics_terms``.
 
     forward_kinematics (without the end-effector), link_inertias, rnea at qdd = 0 and crba fused: one
     sweep from the base computes each frame, inertia and link force, one from the tip accumulates the
     composite inertias (for M) and the forces (for the torques). Writes data.z, s, Io, f (not the frames R, p, c).
     """
+    if chain.planar:
+        planar_dynamics_terms(chain, data, q, qd)
+        return
     n = chain.n
     g = chain.gravity
     R, p = IDENTITY, ZERO

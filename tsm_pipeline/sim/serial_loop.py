@@ -18,7 +18,8 @@ no differentiators and no ``hardware`` effects. Per control step k (t_k = k * co
 5. the plant (2.1) with the friction (2.3) over the control period by ``substeps`` RK4 steps of
    ``model.serial.rk4_step``, v held.
 
-Every array is allocated by the caller (``sim.serial_run``): the loop allocates nothing.
+Every array is allocated by the caller (``sim.serial_run``): the loop allocates nothing, and it is compiled
+without reference counting (``model.jit.borrowing_entry``).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ import math
 from collections import namedtuple
 
 from ..control.redundancy_serial import extended
-from ..model.jit import entry, kernel, leaf
+from ..model.jit import borrowing_entry, entry, kernel, leaf
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.serial import friction, rk4_step
 from ..model.trajectories import desired_motion
@@ -143,7 +144,7 @@ def serial_loop_for(step):
         def controller_loop(run, work, rec):
             return closed_loop(step, run, work, rec)
 
-        _LOOPS[step] = entry(controller_loop)
+        _LOOPS[step] = borrowing_entry(controller_loop)
     return _LOOPS[step]
 
 
