@@ -264,9 +264,9 @@ def test_the_core_matches_pinocchio(case):
 
 
 def test_the_planar_short_path_is_the_3d_sweep(rng):
-    """A chain of z joints with unrotated placements (``chain.planar``) takes the planar sweep of M and C qd + G; it
-    gives the 3-D sweep's terms of (2.1), also with placements, centres of mass and gravity off the plane and full
-    inertia tensors (only their I_zz acts)."""
+    """A chain of z joints with unrotated placements (``chain.planar``) takes the planar sweep of M and C qd + G and
+    the planar kinematics; they give the 3-D sweep's terms of (2.1), frames, J and dJ/dq, also with placements,
+    centres of mass and gravity off the plane and full inertia tensors (only their I_zz acts)."""
     n = 6
     placements = [(np.eye(3), rng.uniform(-0.3, 0.3, 3)) for _ in range(n)]
     bodies = []
@@ -285,6 +285,13 @@ def test_the_planar_short_path_is_the_3d_sweep(rng):
         np.testing.assert_allclose(data.M, data3.M, rtol=0, atol=1e-13 * np.abs(data3.M).max())
         np.testing.assert_allclose(data.tau, data3.tau, rtol=0, atol=1e-13 * np.abs(data3.tau).max())
         np.testing.assert_allclose(a, a3, rtol=0, atol=1e-11 * np.abs(a3).max())
+    for q, qd, _ in random_states(rng, n, count=20):  # and its kinematics: frames, J, dJ/dq (the task's short path)
+        se.kinematics_into(spatial, data3, q, qd)
+        se.forward_kinematics(spatial, data3, q)
+        se.planar_kinematics(chain, data, q)
+        for name in ("p", "z", "ee_p", "ee_R", "J", "dJ"):
+            ours, theirs = getattr(data, name), getattr(data3, name)
+            np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-14 * max(1.0, np.abs(theirs).max()), err_msg=name)
     assert not serial_chain(placements, [(1.0, 0.0, 0.0)] + [(0.0, 0.0, 1.0)] * (n - 1), bodies).planar
     assert not serial_chain([(RZ_QUARTER, np.zeros(3))] + placements[1:], [(0.0, 0.0, 1.0)] * n, bodies).planar
 

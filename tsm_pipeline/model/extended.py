@@ -34,7 +34,7 @@ import numpy as np
 
 from .chain import Chain, chain_data
 from .jit import entry, kernel
-from .serial import forward_kinematics, frame_jacobian, kinematic_hessian
+from .serial import forward_kinematics, frame_jacobian, kinematic_hessian, planar_kinematics
 from .spatial import add, cross, row3
 
 M_TASK = 2  # the planar position task (x, y)
@@ -152,9 +152,7 @@ def _reduced_gradient_basis(data, task, n):
             x0 = dJ[0, 0, l] * Z[0, a] + dJ[0, 1, l] * Z[1, a] + dJ[0, 2 + a, l]
             x1 = dJ[1, 0, l] * Z[0, a] + dJ[1, 1, l] * Z[1, a] + dJ[1, 2 + a, l]
             dZ[0, a, l] = -(b00 * x0 + b01 * x1)
-            dZ[1, a, l] = -(b10 * x0 + b11 * x1)
-            for i in range(2, n):
-                dZ[i, a, l] = 0.0
+            dZ[1, a, l] = -(b10 * x0 + b11 * x1)  # rows 2.. of dZ stay 0 (``task_data`` allocates zeros)
     return b00, b01, b10, b11
 
 
@@ -184,14 +182,15 @@ def position_task(chain, data, task, obj, q, with_objective):
     else:
         _reduced_gradient_basis(data, task, n)
     Z, dZ = task.Z, task.dZ
+    rows = 3 if r == 1 else 2  # the reduced-gradient basis: rows 2.. of Z are the identity, of dZ zero
     for a in range(r):
-        ea = 0.0
-        for i in range(n):
+        ea = 0.0 if r == 1 else g[2 + a]
+        for i in range(rows):
             ea += Z[i, a] * g[i]
         f[2 + a] = ea
         for k in range(n):
             acc = Z[k, a] * cK[k]
-            for i in range(n):
+            for i in range(rows):
                 acc += dZ[i, a, k] * g[i]
             J[2 + a, k] = acc
 
@@ -301,10 +300,14 @@ def position_task_dq(chain, data, task, obj, qd, with_objective):
 
 @kernel
 def extended_kinematics(chain, data, task, obj, q, with_objective):
-    """Frames, j and dj/dq at q, then the extended task and its Jacobian (``position_task``), Eqs (2.8)-(2.10)."""
-    forward_kinematics(chain, data, q)
-    frame_jacobian(chain, data)
-    kinematic_hessian(chain, data)
+    """Frames, j and dj/dq at q (a planar chain: ``planar_kinematics``), then the extended task and its Jacobian
+    (``position_task``), Eqs (2.8)-(2.10)."""
+    if chain.planar:
+        planar_kinematics(chain, data, q)
+    else:
+        forward_kinematics(chain, data, q)
+        frame_jacobian(chain, data)
+        kinematic_hessian(chain, data)
     position_task(chain, data, task, obj, q, with_objective)
 
 

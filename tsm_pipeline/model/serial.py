@@ -223,6 +223,42 @@ def kinematic_hessian(chain, data):
                 data.dJ[3 + r, k, l] = ang[r]
 
 
+@kernel
+def planar_kinematics(chain, data, q):
+    """``forward_kinematics``, ``frame_jacobian`` and ``kinematic_hessian`` of a planar chain (``chain.planar``).
+
+    Every axis is z = (0, 0, 1) and no placement rotates, so joint i's frame turns by theta_i = q_1 + ... + q_i
+    about z: p_i = p_(i-1) + Rot(theta_(i-1)) pj_i, the linear Jacobian column is z x (p_e - p_k) =
+    (-(p_e - p_k)_y, (p_e - p_k)_x, 0), the angular one z, and dJ_lin[:, k, l] = z x J_lin[:, max(k, l)] =
+    (-J_y, J_x, 0), the angular rows 0. Writes data.p, z, ee_p, ee_R, J and dJ (rows 3..5 of dJ stay 0), not R, s.
+    """
+    n = chain.n
+    th, c, s = 0.0, 1.0, 0.0
+    px, py, pz = 0.0, 0.0, 0.0
+    for i in range(n):
+        pjx, pjy = chain.joint_p[i, 0], chain.joint_p[i, 1]
+        px, py, pz = px + c * pjx - s * pjy, py + s * pjx + c * pjy, pz + chain.joint_p[i, 2]
+        data.p[i, 0], data.p[i, 1], data.p[i, 2] = px, py, pz
+        data.z[i, 0], data.z[i, 1], data.z[i, 2] = 0.0, 0.0, 1.0
+        th += q[i]
+        c, s = math.cos(th), math.sin(th)
+    E = mat_mul((c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0), mat33(chain.ee_R))
+    ex, ey = chain.ee_p[0], chain.ee_p[1]
+    pex, pey = px + c * ex - s * ey, py + s * ex + c * ey
+    data.ee_p[0], data.ee_p[1], data.ee_p[2] = pex, pey, pz + chain.ee_p[2]
+    for r in range(3):
+        for k in range(3):
+            data.ee_R[r, k] = E[3 * r + k]
+    J, dJ = data.J, data.dJ
+    for k in range(n):
+        J[0, k], J[1, k], J[2, k] = -(pey - data.p[k, 1]), pex - data.p[k, 0], 0.0
+        J[3, k], J[4, k], J[5, k] = 0.0, 0.0, 1.0
+    for k in range(n):
+        for l in range(n):
+            hi = max(k, l)
+            dJ[0, k, l], dJ[1, k, l], dJ[2, k, l] = -J[1, hi], J[0, hi], 0.0
+
+
 # ---------------------------------------------------------------------------------------------
 # Dynamics, Eq. (2.1).
 
