@@ -365,15 +365,13 @@ def planar_dynamics_terms(chain, data, q, qd):
 def dynamics_terms(chain, data, q, qd):
     """The terms of Eq. (2.1) at (q, qd): data.M = M(q) and data.tau = C(q, qd) qd + G(q), in two sweeps.
 
-    A planar chain (``chain.planar``) takes ``planar_dynamics_terms``.
+    ``forward_dynamics`` and ``rk4_step`` take ``planar_dynamics_terms`` instead for a planar chain
+    (``chain.planar``), choosing once per call: a branch inside each stage costs 15 % with reference counting.
 
     forward_kinematics (without the end-effector), link_inertias, rnea at qdd = 0 and crba fused: one
     sweep from the base computes each frame, inertia and link force, one from the tip accumulates the
     composite inertias (for M) and the forces (for the torques). Writes data.z, s, Io, f (not the frames R, p, c).
     """
-    if chain.planar:
-        planar_dynamics_terms(chain, data, q, qd)
-        return
     n = chain.n
     g = chain.gravity
     R, p = IDENTITY, ZERO
@@ -466,7 +464,10 @@ def forward_dynamics(chain, data, q, qd, tau, fric, params, qdd):
     D = fric(q, qd, params, out) is the friction callback (``friction`` for Eq. (2.3)). CRBA for M,
     RNEA at qdd = 0 for C qd + G, a Cholesky solve; data.M and data.L hold M and its factor.
     """
-    dynamics_terms(chain, data, q, qd)
+    if chain.planar:
+        planar_dynamics_terms(chain, data, q, qd)
+    else:
+        dynamics_terms(chain, data, q, qd)
     fric(q, qd, params, data.D)
     solve_accelerations(data.M, data.L, data.Li, tau, data.tau, data.D, qdd, chain.n)
 
@@ -487,13 +488,23 @@ def rk4_step(chain, data, q, qd, tau, h, fric, params):
     The stages are those of ``dynamics.rk4_step``: forward_dynamics at (q, qd) gives a, at
     (q + h/2 qd, qd + h/2 a) b, at (q + h/2 (qd + h/2 a), qd + h/2 b) c, and so on; data.qs, data.vs
     hold the stage's state, data.qdd its acceleration, data.dq, data.dv the weighted sums (1, 2, 2, 1).
+    A planar chain (``chain.planar``) takes ``planar_dynamics_terms`` for M and C qd + G.
     """
+    if chain.planar:
+        rk4_stages(chain, data, q, qd, tau, h, fric, params, planar_dynamics_terms)
+    else:
+        rk4_stages(chain, data, q, qd, tau, h, fric, params, dynamics_terms)
+
+
+@kernel
+def rk4_stages(chain, data, q, qd, tau, h, fric, params, terms):
+    """``rk4_step`` with ``terms(chain, data, q, qd)`` for data.M and data.tau = C qd + G."""
     n = chain.n
     qs, vs, qdd, dq, dv = data.qs, data.vs, data.qdd, data.dq, data.dv
     for i in range(n):
         qs[i], vs[i], dq[i], dv[i] = q[i], qd[i], 0.0, 0.0
     for st in range(4):  # forward_dynamics, written out: as a kernel call here it costs ~20% (numba refcounts data)
-        dynamics_terms(chain, data, qs, vs)
+        terms(chain, data, qs, vs)
         fric(qs, vs, params, data.D)
         solve_accelerations(data.M, data.L, data.Li, tau, data.tau, data.D, qdd, n)
         w = 1.0 if st == 0 or st == 3 else 2.0
