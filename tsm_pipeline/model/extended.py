@@ -160,7 +160,8 @@ def _reduced_gradient_basis(data, task, n):
 def position_task(chain, data, task, obj, q, with_objective):
     """The extended task f = (p_e, e^a) and its Jacobian J = [j; d e^a/dq] into ``task``, Eqs (2.8)-(2.10).
 
-    After ``forward_kinematics``, ``frame_jacobian`` and ``kinematic_hessian`` at q on ``data``. r = 1: e^a =
+    After ``forward_kinematics``, ``frame_jacobian`` and ``kinematic_hessian`` (or ``planar_kinematics``) at q on
+    ``data``. r = 1: e^a =
     N . grad A with N the generalised cross product of the rows of j (``obj.normalized``: unit N); r > 1:
     e^a = Z^T grad A with the reduced-gradient basis Z (module docstring). Without the objective only the
     first two entries of f and rows of J (p_e and j) are written.
