@@ -35,12 +35,14 @@ from _kernels import plant_only  # noqa: E402
 from bench_serial import loop_rk4_no_nrt  # noqa: E402
 
 from tsm_pipeline.config.schemas import as_config  # noqa: E402
+from tsm_pipeline.config.series import row_width  # noqa: E402
+from tsm_pipeline.control.tsm_serial import serial_step  # noqa: E402
 from tsm_pipeline.model.chain import chain_data, planar_chain  # noqa: E402
-from tsm_pipeline.model.records import Noise, Recording  # noqa: E402
+from tsm_pipeline.model.records import Noise  # noqa: E402
 from tsm_pipeline.model.serial import gravity_torque  # noqa: E402
 from tsm_pipeline.sim.compile import bounds_params, compile_config, compiled_law  # noqa: E402
 from tsm_pipeline.sim.loop import simulate_loop  # noqa: E402
-from tsm_pipeline.sim.serial_loop import serial_closed_loop  # noqa: E402
+from tsm_pipeline.sim.serial_loop import serial_loop_for  # noqa: E402
 from tsm_pipeline.sim.serial_run import serial_recording, serial_run, serial_run_from_config, serial_work  # noqa: E402
 
 STEP = 1e-5  # s
@@ -63,8 +65,7 @@ def closed_form_case(horizon: float):
     run = compile_config(cfg)
     k = run.sim.n_steps // run.sim.record_every + 1
     z = np.zeros
-    rec = Recording(t=z(k), q=z((k, 3)), qd=z((k, 3)), v=z((k, 3)), e=z((k, 3)), e_hat=z((k, 3)), s=z((k, 3)),
-                    A=z(k), v_peak=z(k), cum=z((k, 3)), v_cmd=z((k, 3)))
+    rec = z((k, row_width(3)))  # the recorded rows of config.series
     return simulate_loop, (compiled_law(cfg), run, Noise(z((1, 3)), z((1, 3))), rec), run
 
 
@@ -79,7 +80,7 @@ def generic_case(n: int, horizon: float, paper_ctl):
         q0[:2] = (-np.pi / 2, np.pi / 2)
         run = serial_run(chain, lengths * np.array(X_HAT_RATIO[:n]), paper_ctl, bounds_params(as_config({})), q0=q0,
                          t_final=horizon)
-    return serial_closed_loop, (run, serial_work(run), serial_recording(run)), run
+    return serial_loop_for(serial_step), (run, serial_work(run), serial_recording(run)), run
 
 
 def cpu_of(fn, args) -> float:

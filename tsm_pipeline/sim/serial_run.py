@@ -115,7 +115,7 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
 
 
 # The model a baseline's record reads on the paper's arm (its Y_hat); the generic core's baselines take their model
-# terms from the true chain instead (control.baselines_serial), so the record's Y_hat is left empty.
+# terms from the true chain instead (control.redundancy_serial.model_torque_into): the record's Y_hat stays empty.
 _NO_MODEL = SimpleNamespace(Y=())
 
 
