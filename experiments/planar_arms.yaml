@@ -1,20 +1,26 @@
 schema_version: 1
 name: planar_arms
 description: >
-  The TSM law on planar arms of n = 3, 4, 5 and 7 joints (r = n - 2 = 1, 2, 3, 5 degrees of redundancy) on the
-  generic serial core, beside the closed-form 3R of the same parameters; the paper's circle, gains and bounds;
-  each arm a chain of uniform rods of 7.5 kg/m reaching 1.06 m, like the paper's arm, under the paper's kinematic
-  error pattern X_hat = X (1.25, 0.778, 1.167, 1.25, ...); exact velocities, no noise (what the generic loop
-  covers so far). The bounds of Theorem 1 are the paper's printed values, given explicitly (uncertainty.bounds:
+  The TSM law and the task-space baselines osc and jt_pd on planar arms of n = 3, 4, 5 and 7 joints (r = n - 2 =
+  1, 2, 3, 5 degrees of redundancy) on the generic serial core, beside the closed-form 3R of the same parameters;
+  the paper's circle, gains and bounds; each arm a chain of uniform rods of 7.5 kg/m reaching 1.06 m, like the
+  paper's arm, under the paper's kinematic error pattern X_hat = X (1.25, 0.778, 1.167, 1.25, ...); exact
+  velocities, no noise (what the generic loop covers so far; (4.5) does not run on it yet). The bounds of
+  Theorem 1 are the paper's printed values, given explicitly (uncertainty.bounds:
   {}, every arm's default): the bounds computed for the arm (uncertainty.bounds: computed, sim.bounds_estimate)
   give gains c/a (V + W + c') some 1e3 times larger, with which the explicit switchings (3.12), (3.23) diverge
   at the first steps at dt = 1e-5 (docs/interpretation.md, "Theorem 1's bounds for a new arm").
-# Four TSM variants per arm: objective on/off x unit-vector (3.12) / boundary-layer (3.23) switching.
+# Per arm: four TSM variants (objective on/off x unit-vector (3.12) / boundary-layer (3.23) switching) and the
+# task-space baselines osc and jt_pd at their tuned gains (their model terms from the true links, as Y_hat null).
 grid:
-  controller.objective: [true, false]
-  controller.switching: [unit_vector, boundary_layer]
+  controller:
+    - {kind: tsm}
+    - {kind: tsm, switching: boundary_layer}
+    - {kind: tsm, objective: false}
+    - {kind: tsm, objective: false, switching: boundary_layer}
+    - {kind: osc}
+    - {kind: jt_pd}
 base:
-  controller: {kind: tsm}
   uncertainty: {bounds: {}}   # the paper's printed bounds (ModelBounds' defaults) on every arm
 cases:
   closed-form-3R:   # the paper's arm, closed-form kernels, with the 3R's physical parameters

@@ -190,7 +190,7 @@ STUDIES = (
               f"whether 'chattering-free' and 'tracks to {paper.TRACKING_TOLERANCE:g} m' survive a 1-10 kHz torque "
               "loop, and which "
               "discretisation of the switching and the differentiators makes them hold"),
-    StudyInfo("planar_arms", "Arms of any size: the TSM law on planar arms of 3 to 7 joints",
+    StudyInfo("planar_arms", "Arms of any size: the TSM law and the baselines on planar arms of 3 to 7 joints",
               "whether the law tracks with 1 to 5 degrees of redundancy on the generic serial core, what it costs "
               "per step, and whether the generic 3R is the closed-form 3R"),
     StudyInfo("worst_case", "The worst case: a falsification search over the uncertainty set",

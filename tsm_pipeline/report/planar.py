@@ -88,7 +88,7 @@ def draw_planar(df: pd.DataFrame, headers: dict[str, str]):
         ax.set_xlabel("n (joints)")
         ax.set_ylabel(headers.get(m, m), fontsize=8)
     axes[0, 0].legend(fontsize=7)
-    fig.suptitle("The TSM law against the number of joints n (generic core; open squares: closed-form 3R)")
+    fig.suptitle("Each controller against the number of joints n (generic core; open squares: closed-form 3R)")
     return fig
 
 
@@ -101,7 +101,7 @@ def planar_section(ctx: Context) -> list[Block]:
     ok = df[df["status"] == "ok"]
     headers = {m: metric_header(m, df) for m in METRICS} | {US: US}
     blocks: list[Block] = [Para(
-        f"**The TSM law on arms of n = {', '.join(str(n) for n in sorted(set(df['n'])))} joints.** The planar "
+        f"**The controllers on arms of n = {', '.join(str(n) for n in sorted(set(df['n'])))} joints.** The planar "
         "arms run on the generic serial core (Featherstone's RNEA and CRBA, the extended task over n with N the "
         "generalised cross product for r = 1 and the reduced-gradient basis for r > 1, docs/interpretation.md); "
         "the closed-form 3R is the paper's arm with the same physical parameters. Each run's cost per step is its "
