@@ -12,19 +12,19 @@ Vectors are arrays of n.
 from __future__ import annotations
 
 from ..model.extended import extended_kinematics, position_task_dq
-from ..model.jit import kernel, leaf
+from ..model.jit import kernel
 from ..model.serial import forward_kinematics, frame_bias_acceleration, frame_jacobian, link_inertias, rnea
 
 
-@leaf
+@kernel
 def extended(chain, data, task, obj, q, with_objective):
-    """``model.extended.extended_kinematics``, compiled once for the sensor and J_hat of every loop (not inlined)."""
+    """``model.extended.extended_kinematics`` (the sensor's and J_hat's)."""
     extended_kinematics(chain, data, task, obj, q, with_objective)
 
 
-@leaf
+@kernel
 def extended_dq(chain, data, task, obj, qd, with_objective):
-    """``model.extended.position_task_dq``, compiled once (not inlined): ||dJ_hat/dq||_F of ``true_norms``."""
+    """``model.extended.position_task_dq``: dJ_hat/dq for ||dJ_hat/dq||_F of ``true_norms``."""
     position_task_dq(chain, data, task, obj, qd, with_objective)
 
 

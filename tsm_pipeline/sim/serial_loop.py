@@ -28,7 +28,7 @@ import math
 from collections import namedtuple
 
 from ..control.redundancy_serial import extended
-from ..model.jit import borrowing_entry, entry, kernel, leaf
+from ..model.jit import borrowing_entry, entry, kernel
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.serial import friction, rk4_step
 from ..model.trajectories import desired_motion
@@ -63,10 +63,9 @@ SerialWork = namedtuple(
 SerialRecording = namedtuple("SerialRecording", ["t", "q", "qd", "v", "e", "s", "A", "v_peak", "cum"])
 
 
-@leaf
+@kernel
 def sense(chain, data, task, obj, q, qd, e, ed, p, pd):
-    """Step 1: e = f(q, X) - (p_d, 0) and e-dot = J qd - (p_d', 0) into e, ed, Eq. (2.10). Compiled once and called
-    by every controller's loop (the extended task is a large part of a loop's compile)."""
+    """Step 1: e = f(q, X) - (p_d, 0) and e-dot = J qd - (p_d', 0) into e, ed, Eq. (2.10)."""
     n = chain.n
     extended(chain, data, task, obj, q, True)
     for i in range(n):
@@ -125,10 +124,9 @@ def record(rec, i, t, work, nt, n, peak, cum_v, cum_v2, cum_tv, obj):
     rec.cum[i, 0], rec.cum[i, 1], rec.cum[i, 2] = cum_v, cum_v2, cum_tv
 
 
-@leaf
+@kernel
 def plant_steps(chain, data, q, qd, v, h, substeps, fric):
-    """Step 5: ``substeps`` RK4 steps of (2.1) with the friction (2.3) under the held v. Compiled once and called by
-    every controller's loop, not inlined into each: the plant is most of a loop's compile."""
+    """Step 5: ``substeps`` RK4 steps of (2.1) with the friction (2.3) under the held v."""
     for _ in range(substeps):
         rk4_step(chain, data, q, qd, v, h, friction, fric)
 
