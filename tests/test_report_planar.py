@@ -51,3 +51,13 @@ def test_the_rows_and_findings_say_what_the_runs_say():
     assert "(3.13),(3.23) to 1.0e-02" in text and "2.00x to 2.00x the closed form's" in text
     assert "from 4.00 us at n = 3 to 10.00 us at n = 5 (2.50x)" in text
     assert not math.isnan(_rows(df)[0][US])
+
+
+def test_no_two_controllers_share_a_colour_in_the_figure():
+    from tsm_pipeline.report.catalog import controller_color
+    from tsm_pipeline.report.planar import distinct_colors
+
+    labels = ["(3.25)-(3.26) with (3.23)", "(3.13),(3.23)", "osc", "jt_pd"]
+    colors = distinct_colors(labels)
+    assert len(set(colors.values())) == len(labels)
+    assert colors["(3.13),(3.23)"] == controller_color("(3.13),(3.23)")  # the catalog's where it is free

@@ -18,6 +18,7 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
+from matplotlib.colors import to_hex
 
 from .catalog import TOL, controller_color
 from .doc import Block, Bullets, Figure, Para, Table
@@ -71,14 +72,28 @@ def _cores(df: pd.DataFrame) -> list[dict]:
     return rows
 
 
+def distinct_colors(labels: list[str]) -> dict[str, str]:
+    """Each label's controller colour, or, where an earlier label has it (osc and (3.25)-(3.26) with (3.23) share
+    sky blue in the catalog), a colour of matplotlib's tab10 that no label has."""
+    out: dict[str, str] = {}
+    spare = iter(c for c in plt.get_cmap("tab10").colors)
+    for label in labels:
+        c = controller_color(label)
+        while c in out.values():
+            c = to_hex(next(spare))
+        out[label] = c
+    return out
+
+
 def draw_planar(df: pd.DataFrame, headers: dict[str, str]):
     """2 x 2: max |e^e|, the L2 torque norm, the chattering index and the cost per step against n, one line per
     controller on the generic core; the closed-form 3R as open markers."""
     fig, axes = plt.subplots(2, 2, figsize=(8.4, 6.0))
     panels = ("metrics.max_abs_ee", "metrics.torque_norm_l2", "metrics.chattering_index", US)
+    colors = distinct_colors(sorted(set(df["label"])))
     for ax, m in zip(axes.ravel(), panels, strict=True):
         for label, g in df.groupby("label", sort=True):
-            c = controller_color(label)
+            c = colors[label]
             gen = g[g["core"] == "generic"].sort_values("n")
             ax.plot(gen["n"], gen[m], "o-", color=c, label=label)
             cf = g[g["core"] == "closed form"]
