@@ -18,7 +18,6 @@ import math
 import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
-from matplotlib.colors import to_hex
 
 from .catalog import TOL, controller_color
 from .doc import Block, Bullets, Figure, Para, Table
@@ -29,6 +28,7 @@ STUDY = "planar_arms"
 METRICS = ("metrics.max_abs_ee", "metrics.max_abs_ea", "metrics.torque_norm_l2", "metrics.chattering_index",
            "metrics.peak_torque")
 US = "cost per step [us]"
+SPARE_COLORS = ("#8c564b", "#000000", "#e377c2", "#7f7f7f")  # brown, black, pink, grey (matplotlib's tab10)
 
 
 def arm_columns(df: pd.DataFrame) -> pd.DataFrame:
@@ -74,13 +74,13 @@ def _cores(df: pd.DataFrame) -> list[dict]:
 
 def distinct_colors(labels: list[str]) -> dict[str, str]:
     """Each label's controller colour, or, where an earlier label has it (osc and (3.25)-(3.26) with (3.23) share
-    sky blue in the catalog), a colour of matplotlib's tab10 that no label has."""
+    sky blue in the catalog), the next of ``SPARE_COLORS``, which no controller of the catalog has."""
     out: dict[str, str] = {}
-    spare = iter(c for c in plt.get_cmap("tab10").colors)
+    spare = iter(SPARE_COLORS)
     for label in labels:
         c = controller_color(label)
         while c in out.values():
-            c = to_hex(next(spare))
+            c = next(spare)
         out[label] = c
     return out
 
