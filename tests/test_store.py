@@ -502,7 +502,9 @@ def test_readers_see_whole_commits_while_the_writer_compacts(tmp_path):
     """A reader polling a store that a writer subprocess commits to (compacting every other commit) sees
     only whole batches, and every run it lists resolves to its data."""
     store = ResultStore(tmp_path / "r.h5")
-    proc = writer_process(store.path, 0, 150, 3, 50, max_log=1)
+    # 400 commits: enough that the reader's first, slow reads (cold imports and caches on a fresh machine) do not
+    # outlast the writer (150 gave 2 overlapping reads on a fresh clone, where 3 were asked for)
+    proc = writer_process(store.path, 0, 400, 3, 50, max_log=1)
     seen, live = set(), 0
     try:
         assert proc.stdout.readline() == "ready\n"
@@ -519,4 +521,4 @@ def test_readers_see_whole_commits_while_the_writer_compacts(tmp_path):
         out, err = proc.communicate(timeout=120)
     assert proc.returncode == 0, err
     assert live >= 3, live  # reads overlapped the commits (the writer compacts every other one)
-    assert set(store.run_ids()) == {fake_record(i)["run_id"] for i in range(450)}
+    assert set(store.run_ids()) == {fake_record(i)["run_id"] for i in range(1200)}
