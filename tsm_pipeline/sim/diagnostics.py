@@ -20,10 +20,11 @@ import math
 
 import numpy as np
 
-from ..config.schemas import PlanarArm, RunConfig, TSMController
+from ..config.schemas import PlanarArm, RunConfig
 from ..model.dynamics import friction_terms, mass_entries, solve_spd3, trig3
 from ..model.jit import entry, kernel
 from ..model.kinematics import extended_jacobian_dq_into, extended_kinematics, frobenius_rows, link_trig, tail_sums
+from .audit import audit_constants, paired_with_bounds
 from .compile import bounds_params, model_params
 
 
@@ -112,34 +113,12 @@ def assumption_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.
         return serial_diagnostics(cfg, t, q, qd)
     m = model_params(cfg)
     b = bounds_params(cfg)
-    ctl = cfg.controller
-    with_obj = not (isinstance(ctl, TSMController) and not ctl.objective)
-    c_gain = ctl.c if isinstance(ctl, TSMController) else TSMController().c
-    delta = 1.0 - 1.0 / c_gain
+    with_obj, delta = audit_constants(cfg.controller)
     n_s, nt = t.shape[0], 3 if with_obj else 2
     q, qd = np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float)
     J, J_hat = np.empty((n_s, nt, 3)), np.empty((n_s, nt, 3))
     norm_dJ, Minv, norm_D = np.empty(n_s), np.empty((n_s, 3, 3)), np.empty(n_s)
     det_J, lambda_min = np.empty(n_s), np.empty(n_s)
     _along_motion(q, qd, m, with_obj, J, J_hat, norm_dJ, Minv, norm_D, det_J, lambda_min)
-    r = np.linalg.norm(q - m.objective.q_rest, axis=1)
-    norm_J = np.linalg.norm(J, axis=(1, 2))
-    nqd = np.linalg.norm(qd, axis=1)
-    dbar = b.dbar
-    return {
-        "norm_J": norm_J,
-        "norm_J_bound": b.c3 + b.c4 * r if with_obj else np.full(n_s, b.c3),
-        "norm_dJ": norm_dJ,
-        "norm_dJ_bound": b.c5 + b.c6 * r if with_obj else np.full(n_s, b.c5),
-        "norm_Minv": np.linalg.norm(Minv, axis=(1, 2)),
-        "Lambda_max": np.full(n_s, b.Lambda_max),
-        "lambda_min": lambda_min,
-        "a": np.full(n_s, b.a),
-        "norm_J_err": np.linalg.norm(J_hat - J, axis=(1, 2)),
-        "norm_J_err_bound": b.a * delta / (b.Lambda_max * norm_J),
-        "norm_D": norm_D,
-        # alpha_0 of (2.4), vectorised
-        "alpha0": dbar[0] * np.linalg.norm(q - m.q_init, axis=1) + dbar[1] * nqd + dbar[2]
-        + dbar[3] * np.exp(-dbar[4] * nqd**2),
-        "det_J": det_J,
-    }
+    return paired_with_bounds(q, qd, m.q_init, m.objective.q_rest, b, with_obj, delta, J, J_hat, norm_dJ, Minv,
+                              lambda_min, norm_D, det_J)

@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config.schemas import RunConfig, TSMController
+from ..config.schemas import RunConfig
 from ..model import serial as se
 from ..model.chain import chain_data
 from ..model.extended import task_objective
 from .arm_chain import hat_chain, true_chain
+from .audit import audit_constants, paired_with_bounds
 from .bounds_estimate import TaskAt
 from .compile import bounds_params, q_rest
 
@@ -29,9 +30,7 @@ def serial_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndar
     """Per-sample diagnostics of a planar arm's run, each (N,), keyed by the names of ``contract.DIAGNOSTICS``."""
     chain, d = true_chain(cfg)
     b = bounds_params(cfg)
-    ctl = cfg.controller
-    with_obj = not (isinstance(ctl, TSMController) and not ctl.objective)
-    delta = 1.0 - 1.0 / (ctl.c if isinstance(ctl, TSMController) else TSMController().c)
+    with_obj, delta = audit_constants(cfg.controller)
     n, nt, n_s = chain.n, chain.n if with_obj else 2, t.shape[0]
     o = cfg.objective
     obj = task_objective(q_rest(cfg), o.c_A * np.array(o.K_A, float), o.null_space == "normalized")
@@ -51,23 +50,6 @@ def serial_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndar
         Minv[i] = np.linalg.inv(data.M)
     A = J_hat @ Minv @ np.swapaxes(J_hat, 1, 2)
     lambda_min = np.linalg.eigvalsh(0.5 * (A + np.swapaxes(A, 1, 2)))[:, 0]
-    r = np.linalg.norm(q - obj.q_rest, axis=1)
-    norm_J = np.linalg.norm(J, axis=(1, 2))
-    nqd = np.linalg.norm(qd, axis=1)
-    dbar = b.dbar
-    return {
-        "norm_J": norm_J,
-        "norm_J_bound": b.c3 + b.c4 * r if with_obj else np.full(n_s, b.c3),
-        "norm_dJ": norm_dJ,
-        "norm_dJ_bound": b.c5 + b.c6 * r if with_obj else np.full(n_s, b.c5),
-        "norm_Minv": np.linalg.norm(Minv, axis=(1, 2)),
-        "Lambda_max": np.full(n_s, b.Lambda_max),
-        "lambda_min": lambda_min,
-        "a": np.full(n_s, b.a),
-        "norm_J_err": np.linalg.norm(J_hat - J, axis=(1, 2)),
-        "norm_J_err_bound": b.a * delta / (b.Lambda_max * norm_J),
-        "norm_D": np.linalg.norm(friction_torque(q, qd, cfg.robot.q_init, d), axis=1),
-        "alpha0": dbar[0] * np.linalg.norm(q - np.asarray(cfg.robot.q_init, float), axis=1) + dbar[1] * nqd + dbar[2]
-        + dbar[3] * np.exp(-dbar[4] * nqd**2),
-        "det_J": det_J,
-    }
+    norm_D = np.linalg.norm(friction_torque(q, qd, cfg.robot.q_init, d), axis=1)
+    return paired_with_bounds(q, qd, cfg.robot.q_init, obj.q_rest, b, with_obj, delta, J, J_hat, norm_dJ, Minv,
+                              lambda_min, norm_D, det_J)
