@@ -1,8 +1,10 @@
-"""osc and jt_pd on the generic core (control.osc.serial_law, control.jt_pd.serial_law) against their closed forms.
+"""The baselines on the generic core (control.osc.serial_law, control.jt_pd.serial_law, control.zergeroglu.serial_law)
+against their closed forms.
 
-- One control step at 50 random states = ``control.osc.step`` / ``control.jt_pd.step`` of the closed form, to
-  1e-12, for every option (null space at the acceleration or the torque level; exact or damped pseudo-inverse),
-  on the paper's arm given by physical parameters (its Y_hat null: the true model, as on the generic core).
+- One control step at 50 random states = ``control.osc.step`` / ``control.jt_pd.step`` / ``control.zergeroglu.step``
+  of the closed form, to 1e-12, for every option (null space at the acceleration or the torque level; exact or
+  damped pseudo-inverse; (4.5) with the true or the estimated kinematics, its smooth or implicit v_R, its signs as
+  printed), on the paper's arm given by physical parameters (its Y_hat null: the true model, as on the generic core).
 - A closed loop of each on a smooth plant, 0.3 s: the motion and torque of the closed form's loop, to 1e-9.
 - On a planar 5R arm both track the paper's circle (a run through ``simulate``).
 """
@@ -15,6 +17,7 @@ import pytest
 import tsm_pipeline as tp
 from tsm_pipeline.control import jt_pd as jt_pd_closed
 from tsm_pipeline.control import osc as osc_closed
+from tsm_pipeline.control import zergeroglu as zerg_closed
 from tsm_pipeline.control.tsm import Seen
 from tsm_pipeline.model.kinematics import link_trig
 from tsm_pipeline.model.trajectories import desired_motion
@@ -31,6 +34,11 @@ CASES = {
     "jt_pd": (jt_pd_closed.serial_step, jt_pd_closed.step, {"kind": "jt_pd"}),
     "jt_pd_damped": (jt_pd_closed.serial_step, jt_pd_closed.step,
                      {"kind": "jt_pd", "pseudo_inverse": "damped", "mu": 0.05}),
+    "zergeroglu": (zerg_closed.serial_step, zerg_closed.step, {"kind": "zergeroglu"}),
+    "zergeroglu_estimated_implicit": (zerg_closed.serial_step, zerg_closed.step,
+                                      {"kind": "zergeroglu", "kinematics": "estimated", "robust_term": "implicit"}),
+    "zergeroglu_as_printed": (zerg_closed.serial_step, zerg_closed.step,
+                              {"kind": "zergeroglu", "r_sign": "as_printed", "null_space_sign": "as_printed"}),
 }
 
 
@@ -50,10 +58,12 @@ def test_one_step_of_each_baseline_is_the_closed_forms(case, rng):
         trig, pt = link_trig(qt), desired_motion(m.traj_kind, m.traj_params, t)
         e, ed = task_error(trig, qt, qdt, pt, m)
         seen = Seen(qt, qdt, (e[0], e[1], 0.0), (ed[0], ed[1], 0.0))
-        v, _, _, s_ref = closed_step(trig, seen, pt, (0.0, 0.0, 0.0), m, closed.bounds, closed.ctl,
-                                     np.zeros((3, 3, 3)))
+        v, _, e_ref, s_ref = closed_step(trig, seen, pt, (0.0, 0.0, 0.0), m, closed.bounds, closed.ctl,
+                                         np.zeros((3, 3, 3)))
         worst = max(worst, float(np.abs(work.v - np.array(v)).max() / np.abs(v).max()))
-        np.testing.assert_allclose(work.s[:2], s_ref[:2], rtol=1e-12, atol=1e-14)  # the e^e-dot it used
+        ns = closed.needs.ns  # the e^e-dot it used; the r of (4.5)
+        np.testing.assert_allclose(work.s[:ns], s_ref[:ns], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(work.e[:2], e_ref[:2], rtol=1e-12, atol=1e-14)  # the e^e it used or computed
     assert worst < 1e-12
 
 

@@ -3,7 +3,8 @@
 - n = 3 with the paper arm's links and the same ``uncertainty`` block is the paper's arm with ``dynamics:
   {kind: physical}`` of those parameters: the two cores (generic, closed form) give the same run to 1e-9.
 - Friction per joint: a link's own friction equal to ``uncertainty.friction`` is the same run; another one is
-  not. The result's series follow n; what the generic loop does not cover yet is refused, naming the field.
+  not. The result's series follow n; what the generic loop does not cover yet is refused, naming the field
+  (the options of the closed loop: tests/test_serial_loop_options.py).
 """
 
 from __future__ import annotations
@@ -66,11 +67,7 @@ def test_a_5r_arms_result_follows_n_and_tracks_the_circle():
     assert metrics["max_abs_ee"] < 5e-3 and metrics["max_abs_ea"] < 1e-3  # ||e^a||, 3 components, over [3, 4] s
 
 
-@pytest.mark.parametrize("more, field", [
-    ({"controller": {"kind": "zergeroglu"}}, "controller.kind = 'zergeroglu': the generic loop runs tsm, osc, jt_pd"),
-    ({"uncertainty": {"noise": {"kind": "white", "std": 1e-4}}}, "uncertainty.noise: the generic loop has no"),
-    ({"hardware": {"delay": 1}}, "hardware: the generic loop has no hardware effects yet"),
-])
-def test_what_the_generic_loop_does_not_cover_yet_is_refused_naming_the_field(more, field):
-    with pytest.raises(ValueError, match=field.replace("(", r"\(").replace(")", r"\)")):
-        tp.simulate(planar(**more))
+def test_what_the_generic_loop_does_not_cover_yet_is_refused_naming_the_field():
+    """A baseline's inertial estimate is the paper arm's regressor Y_hat; a planar arm's schema refuses it."""
+    with pytest.raises(ValueError, match=r"uncertainty.Y_hat is the paper arm's estimate"):
+        tp.simulate(planar(controller={"kind": "osc"}, uncertainty={"Y_hat": [1.0] * 11}))

@@ -143,8 +143,8 @@ def test_a_5r_arm_tracks_the_circle():
 
 
 def test_what_the_generic_loop_does_not_cover_is_named():
-    with pytest.raises(ValueError, match="controller.velocities: the generic loop has exact velocities only"):
-        serial_run_from_config({"controller": {"kind": "tsm", "velocities": "differentiator"},
-                                "robot": {"dynamics": PHYSICAL}})
+    with pytest.raises(ValueError, match="uncertainty.Y_hat: the baselines on the generic core take their model"):
+        serial_run_from_config({"controller": {"kind": "zergeroglu"}, "robot": {"dynamics": PHYSICAL},
+                                "uncertainty": {"Y_hat": [7.7, 2.4, 0.4, 2.6, 1.3, 1.2, 128.0, 64.0, 16.0, 2.0, 2.0]}})
     with pytest.raises(ValueError, match=r"robot.dynamics: the generic core needs the physical link parameters"):
         serial_run_from_config({})

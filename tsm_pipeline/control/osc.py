@@ -115,6 +115,6 @@ def serial_law(chain_hat, data_hat, chain_m, data_m, q, qd, e, ed, pdd, gains, o
 @kernel
 def serial_step(run, work, pt):
     """The osc law as the generic loop calls every controller (``sim.serial_loop``): v into ``work``."""
-    serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt[2], run.ctl,
+    serial_law(run.chain_hat, work.data_hat, run.chain_m, work.data, work.q, work.qd, work.e, work.ed, pt[2], run.ctl,
                run.objective, run.chain.n, work.v, work.u, work.a)
     shown_rate(work)

@@ -14,6 +14,12 @@ The robust term v_R is a smoothed Delta r/||r||. ``robust_term: implicit`` repla
 Euler step of v_R in Delta Sgn(r) (Acary & Brogliato 2010): M r' = -v_R + ..., so with the nominal
 r_(k+1) = r_k - h b_R v_R + ... and b_R = Lambda_max >= ||M^-1||_F (2.13) (no direction overshoots
 inside the layer), v_R = Delta r / max(||r||, h b_R Delta) (``tsm.implicit_unit_scale``).
+
+On the generic serial core (``serial_law``, any n) the same law on arrays: j and dj/dq of the chain of the
+controller's kinematics, M_hat d/dt(qd_r) + C_hat(q, qd) qd_r + G_hat by the RNEA of the model chain. The RNEA gives
+C(q, u) u only; the Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w) whose B(u, u) = C(q, u) u (its
+symbols are symmetric in the two velocity indices), so by polarisation
+M a + C(q, qd) w + G = RNEA(q, (qd + w)/2, a) - RNEA(q, (qd - w)/2, 0) without gravity in the second: two sweeps.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ import math
 from ..model.dynamics import coriolis_times, gravity_entries, mass_entries, trig3
 from ..model.jit import kernel, leaf
 from ..model.kinematics import tail_sums
+from ..model.serial import forward_kinematics, frame_jacobian, kinematic_hessian, link_inertias, planar_kinematics, rnea
 from ..model.vec3 import ZERO3
 from .tsm import implicit_unit_scale
 
@@ -162,3 +169,115 @@ def step(trig, seen, pt, state, m, bnd, zp, scratch):
     """
     v, r, ee = zergeroglu_controller(trig, seen.q, seen.qd, pt, m, zp)
     return v, ZERO3, (ee[0], ee[1], 0.0), r
+
+
+@kernel
+def chain_kinematics(chain, data, q):
+    """Frames, j (data.J) and dj/dq (data.dJ) of a chain at q (a planar chain: ``planar_kinematics``)."""
+    if chain.planar:
+        planar_kinematics(chain, data, q)
+    else:
+        forward_kinematics(chain, data, q)
+        frame_jacobian(chain, data)
+        kinematic_hessian(chain, data)
+
+
+@kernel
+def _jd(dJ, row, k, qd, n):
+    """Entry (row, k) of dj/dt = sum_l dj[row, k]/dq_l qd_l."""
+    acc = 0.0
+    for l in range(n):
+        acc += dJ[row, k, l] * qd[l]
+    return acc
+
+
+@kernel
+def serial_law(chain_kin, data_kin, chain_m, data_m, q, qd, q_init, pt, zp, d, obj, n, v, qr, ar, r, ee):
+    """Torque v of Eq. (4.5) over n joints on the generic core (module docstring; ``zergeroglu_law``), into ``v``.
+
+    j, dj/dq and f_e of ``chain_kin`` (the controller's kinematics, X or X_hat) at the seen q; Theta Y_hat =
+    M_hat d/dt(qd_r) + C_hat(q, qd) qd_r + G_hat (4.1) by two RNEA sweeps of ``chain_m`` (polarisation, module
+    docstring) plus d0_hat (q - q(0)) + d1_hat qd with ``d`` (5, n) the friction constants (rows d0, d1 read).
+    ``pt`` = (p_d, p_d', p_d''), ``zp`` the Zerg record (its Y_hat and X_model are not read), ``obj`` the
+    TaskObjective of A. Writes v (n,), qd_r and d/dt qd_r into ``qr``, ``ar``, the filtered error r into ``r`` and
+    the e^e it computes into ``ee[0:2]``.
+    """
+    pe, ped, pedd = pt
+    chain_kinematics(chain_kin, data_kin, q)
+    J, dJ = data_kin.J, data_kin.dJ
+    ee0, ee1 = data_kin.ee_p[0] - pe[0], data_kin.ee_p[1] - pe[1]
+    # j qd, A = j j^T, B = jd j^T + j jd^T, and j g, jd g, j gd with g = dA/dq, gd = d/dt dA/dq
+    eed0 = eed1 = A00 = A01 = A11 = B00 = B01 = B11 = 0.0
+    jg0 = jg1 = jdg0 = jdg1 = jgd0 = jgd1 = 0.0
+    for k in range(n):
+        j0, j1 = J[0, k], J[1, k]
+        jd0, jd1 = _jd(dJ, 0, k, qd, n), _jd(dJ, 1, k, qd, n)
+        g, gd = obj.cK[k] * (q[k] - obj.q_rest[k]), obj.cK[k] * qd[k]
+        eed0 += j0 * qd[k]
+        eed1 += j1 * qd[k]
+        A00 += j0 * j0
+        A01 += j0 * j1
+        A11 += j1 * j1
+        B00 += 2.0 * jd0 * j0
+        B01 += jd0 * j1 + j0 * jd1
+        B11 += 2.0 * jd1 * j1
+        jg0 += j0 * g
+        jg1 += j1 * g
+        jdg0 += jd0 * g
+        jdg1 += jd1 * g
+        jgd0 += j0 * gd
+        jgd1 += j1 * gd
+    eed0 -= ped[0]
+    eed1 -= ped[1]
+    # P = (j j^T)^-1, Pd = -P B P (symmetric 2x2, stored 00, 01, 11)
+    det = A00 * A11 - A01 * A01
+    P00, P01, P11 = A11 / det, -A01 / det, A00 / det
+    T00, T01 = B00 * P00 + B01 * P01, B00 * P01 + B01 * P11
+    T10, T11 = B01 * P00 + B11 * P01, B01 * P01 + B11 * P11
+    Pd00, Pd01, Pd11 = -(P00 * T00 + P01 * T10), -(P00 * T01 + P01 * T11), -(P01 * T01 + P11 * T11)
+    x0, x1 = ped[0] - zp.alpha * ee0, ped[1] - zp.alpha * ee1
+    xd0, xd1 = pedd[0] - zp.alpha * eed0, pedd[1] - zp.alpha * eed1
+    kn = zp.null_sign * zp.k_null
+    nr2 = 0.0
+    for k in range(n):  # row k of j# = j[:, k]^T P and of d/dt j# = jd[:, k]^T P + j[:, k]^T Pd
+        j0, j1 = J[0, k], J[1, k]
+        jd0, jd1 = _jd(dJ, 0, k, qd, n), _jd(dJ, 1, k, qd, n)
+        g, gd = obj.cK[k] * (q[k] - obj.q_rest[k]), obj.cK[k] * qd[k]
+        jp0, jp1 = j0 * P00 + j1 * P01, j0 * P01 + j1 * P11
+        jpd0 = jd0 * P00 + jd1 * P01 + j0 * Pd00 + j1 * Pd01
+        jpd1 = jd0 * P01 + jd1 * P11 + j0 * Pd01 + j1 * Pd11
+        qr[k] = jp0 * x0 + jp1 * x1 + kn * (g - jp0 * jg0 - jp1 * jg1)  # qd_r = j# x + nu k (g - j# j g)
+        ar[k] = (jpd0 * x0 + jpd1 * x1 + jp0 * xd0 + jp1 * xd1
+                 + kn * (gd - jpd0 * jg0 - jpd1 * jg1 - jp0 * (jdg0 + jgd0) - jp1 * (jdg1 + jgd1)))
+        r[k] = zp.r_sign * (qr[k] - qd[k])
+        nr2 += r[k] * r[k]
+        v[k] = -(j0 * ee0 + j1 * ee1)  # - j^T e^e
+    nr = math.sqrt(nr2)
+    if zp.implicit:  # v_R in Delta Sgn(r) by implicit Euler: -k of implicit_unit_scale, eps = h b_R Delta
+        rob = -implicit_unit_scale(nr, zp.Delta, zp.hb)
+    else:
+        rob = zp.Delta * zp.Delta / (nr * zp.Delta + zp.eps_R)  # v_R = r Delta^2 / (||r|| Delta + eps)
+    ee[0], ee[1] = ee0, ee1
+    # Theta Y_hat: M_hat ar + C_hat(q, qd) qd_r + G_hat by polarisation (module docstring)
+    forward_kinematics(chain_m, data_m, q)
+    link_inertias(chain_m, data_m)
+    half, zero = data_m.vs, data_m.qdd  # the RK4 stages' scratch, free during the control step
+    for k in range(n):
+        half[k], zero[k] = 0.5 * (qd[k] - qr[k]), 0.0
+    rnea(chain_m, data_m, half, zero, 0.0)
+    for k in range(n):
+        v[k] -= data_m.tau[k]
+        half[k] = 0.5 * (qd[k] + qr[k])
+    rnea(chain_m, data_m, half, ar, 1.0)
+    for k in range(n):
+        v[k] += (data_m.tau[k] + d[0, k] * (q[k] - q_init[k]) + d[1, k] * qd[k] + zp.K * r[k] + rob * r[k])
+
+
+@kernel
+def serial_step(run, work, pt):
+    """The baseline (4.5) as the generic loop calls every controller (``sim.serial_loop``): on the seen q and qd
+    only, with the kinematics of ``run.chain_hat`` (X, or X_hat with ``kinematics: estimated``) and the model of
+    ``run.chain_m``; v, r (as s) and its e^e (as e_hat, in work.e) into ``work``; no state (w = 0)."""
+    serial_law(run.chain_hat, work.data_hat, run.chain_m, work.data, work.q, work.qd, run.q_init, pt, run.ctl, run.d,
+               run.objective, run.chain.n, work.v, work.u, work.a, work.s, work.e)
+    work.w[0] = work.w[1] = 0.0

@@ -1,6 +1,6 @@
 """The robust baseline of Zergeroglu et al. / Ozbay et al., Eq. (4.5): its schema, record, needs, label, colour.
 
-The compiled law is ``control.zergeroglu.step``.
+The compiled law is ``control.zergeroglu.step`` (``serial_step`` on the generic serial core).
 """
 
 from __future__ import annotations
@@ -101,10 +101,17 @@ def _law():
     return step
 
 
+def _serial_law():
+    from ..control.zergeroglu import serial_step
+
+    return serial_step
+
+
 DECLARATION = Declaration(
     schema=ZergerogluController,
     record=record,
     law=_law,
+    serial_law=_serial_law,
     needs=needs,
     name=name,
     naming={"controller.velocities": "exact"},

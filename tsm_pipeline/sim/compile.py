@@ -144,25 +144,37 @@ def compile_config(cfg: RunConfig) -> Run:
     """
     ctl = cfg.controller
     decl = declaration(ctl.kind)
+    model = model_params(cfg)
+    s = cfg.simulation
+    sim = Sim(n_steps=int(s.n_steps), substeps=int(s.substeps), h=float(s.dt), record_every=int(s.record_every),
+              max_speed=float(s.max_joint_speed), noise=not isinstance(cfg.uncertainty.noise, NoNoise),
+              hardware=hardware_params(cfg))
+    return Run(decl.needs(ctl), model, bounds_params(cfg), diff_params(cfg), decl.record(bounds_as_values(cfg), model),
+               sim)
+
+
+def diff_params(cfg: RunConfig) -> Diff:
+    """The Diff record of the run's differentiators (3.27)-(3.28): on with ``velocities: differentiator``; the
+    controller sees their position estimates with ``positions: estimated``, or ``auto`` under measurement noise."""
+    ctl = cfg.controller
     noisy = not isinstance(cfg.uncertainty.noise, NoNoise)
     d = getattr(ctl, "differentiator", None) or Differentiator()
     estimated = d.positions == "estimated" or (d.positions == "auto" and noisy)
     enabled = getattr(ctl, "velocities", "exact") == "differentiator"
-    diff = Diff(
+    return Diff(
         enabled=enabled, use_estimates=bool(estimated and enabled),
         l0q=float(d.lambda0_q), l1q=float(d.lambda1_q), l0e=float(d.lambda0_e), l1e=float(d.lambda1_e),
         zero_init=d.init == "zero", scheme=DISCRETIZATIONS[d.discretization],
     )
-    model = model_params(cfg)
-    s = cfg.simulation
+
+
+def hardware_params(cfg: RunConfig) -> Hardware:
+    """The Hardware record of ``hardware:`` (its ``limit`` one entry per joint; zeros without a limit)."""
     hw = cfg.hardware
-    hardware = Hardware(
+    return Hardware(
         q_res=float(hw.encoder_resolution or 0.0), p_res=float(hw.task_sensor_resolution or 0.0),
-        limited=hw.torque_limit is not None, limit=vec(hw.torque_limit or (0.0, 0.0, 0.0)), delay=int(hw.delay),
+        limited=hw.torque_limit is not None, limit=vec(hw.torque_limit or (0.0,) * cfg.robot.n), delay=int(hw.delay),
     )
-    sim = Sim(n_steps=int(s.n_steps), substeps=int(s.substeps), h=float(s.dt), record_every=int(s.record_every),
-              max_speed=float(s.max_joint_speed), noise=noisy, hardware=hardware)
-    return Run(decl.needs(ctl), model, bounds_params(cfg), diff, decl.record(bounds_as_values(cfg), model), sim)
 
 
 def compiled_law(cfg: RunConfig):

@@ -6,6 +6,8 @@ The q and e channels are independent; one seed drives both. Paths are drawn with
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
@@ -30,3 +32,13 @@ def noise_paths(kind: str, level: float, n_steps: int, h: float, dims: tuple[int
         np.cumsum(incr[:-1], axis=0, out=eta[1:])
         out.append(eta)
     return out[0], out[1]
+
+
+def run_noise(cfg: Any, dims: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """(eta_q, eta_e) of a RunConfig's ``uncertainty.noise`` at its control rate from ``simulation.seed``, for dims =
+    (the joints, the task dimension the controller sees); without noise two (1, dim) zero arrays (never read)."""
+    noise, s = cfg.uncertainty.noise, cfg.simulation
+    if noise.kind == "none":
+        return np.zeros((1, dims[0])), np.zeros((1, dims[1]))
+    level = noise.std if noise.kind == "white" else noise.scale
+    return noise_paths(noise.kind, level, s.n_steps, s.control_period, dims, s.seed)

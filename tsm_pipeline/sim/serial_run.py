@@ -1,15 +1,17 @@
-"""One run of the TSM controller on a serial chain (``sim.serial_loop``): its records, from arrays or a RunConfig.
+"""One run of a controller on a serial chain (``sim.serial_loop``): its records, from arrays or a RunConfig.
 
 - ``serial_run(chain, X_hat, ...)`` builds the ``SerialRun`` of a planar chain of any n >= 3 from arrays;
-- ``serial_run_from_config(cfg)`` the one of a RunConfig of the paper's arm with ``dynamics: {kind:
-  physical}`` (the generic 3R beside the closed form, same parameters); what the generic loop does not
-  cover yet (differentiators, noise, hardware effects) is refused with the field to change;
+- ``serial_run_from_config(cfg)`` the one of a RunConfig of a planar arm or of the paper's arm with ``dynamics:
+  {kind: physical}`` (the generic 3R beside the closed form, same parameters), with its noise paths,
+  differentiators and hardware effects; what the generic loop does not cover yet is refused with the field to
+  change;
 - ``simulate_serial(run)`` allocates the workspace and the recording, runs the compiled loop and returns
   a ``SerialResult`` with the metrics of ``sim.metrics``.
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections import namedtuple
 from types import SimpleNamespace
@@ -24,10 +26,19 @@ from ..controllers.tsm import Tsm, record
 from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients
 from ..model.extended import extended_task, task_data, task_objective
-from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, vec
+from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, Diff, Hardware, vec
 from .arm_chain import hat_chain, true_chain
-from .compile import bounds_as_values, bounds_params, model_params, q_rest, trajectory_params
+from .compile import (
+    bounds_as_values,
+    bounds_params,
+    diff_params,
+    hardware_params,
+    model_params,
+    q_rest,
+    trajectory_params,
+)
 from .metrics import run_metrics
+from .noise import run_noise
 from .result import SimulationResult
 from .serial_loop import SerialRecording, SerialRun, SerialWork, serial_loop_for
 
@@ -50,13 +61,18 @@ def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objec
 def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q_rest=None, cK=0.05,
                normalized: bool = True, friction=(2.0, 2.0, 5.0, 2.0, 0.2), trajectory=(0, (0.4, 0.4, 0.15, 1.0, 0.0)),
                t_final: float = 9.0, dt: float = 1e-5, control_period: float = 1e-5, record_period: float = 1e-3,
-               max_joint_speed: float = 1e3, nt: int | None = None) -> SerialRun:
+               max_joint_speed: float = 1e3, nt: int | None = None, ns: int | None = None, chain_m: Chain | None = None,
+               task_sensor: bool = True, diff: Diff | None = None, hardware: Hardware | None = None,
+               noise: tuple[np.ndarray, np.ndarray] | None = None) -> SerialRun:
     """The SerialRun of a planar chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
 
-    q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n values; ``friction`` d0..d4 of (2.3),
-    (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories`` (default: the paper's circle (4.6));
-    the time grid in s as ``simulation:``; ``nt`` the task dimension the controller uses (default: a Tsm
-    record's, n with the objective, else 2).
+    X_hat the link lengths of the controller's kinematics [m]; q0, qd0 (default 0), q_rest (default q0) [rad];
+    cK = c_A K_A, one or n values; ``friction`` d0..d4 of (2.3), (5,) or (5, n); ``trajectory`` = (kind, params) of
+    ``model.trajectories`` (default: the paper's circle (4.6)); the time grid in s as ``simulation:``; ``nt`` the
+    task dimension of the e the controller sees (default: a Tsm record's, n with the objective, else 2), ``ns`` the
+    components of its s (default nt); ``chain_m`` its model chain (default: the true one); ``task_sensor``,
+    ``diff`` (default: exact velocities), ``hardware`` (default: none, ``limit`` (n,)) and ``noise`` = (eta_q
+    (n_steps + 1, n), eta_e (n_steps + 1, nt)) (default: none) as ``sim.serial_loop.SerialRun``.
     """
     n = chain.n
     q0 = np.ascontiguousarray(q0, dtype=float)
@@ -65,15 +81,29 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
     qd0 = np.zeros(n) if qd0 is None else np.ascontiguousarray(qd0, dtype=float)
     kind, params = trajectory
     substeps, n_steps = round(control_period / dt), round(t_final / control_period)
+    nt = int(nt if nt is not None else (n if ctl.with_objective else 2))
+    hardware = hardware or Hardware(q_res=0.0, p_res=0.0, limited=False, limit=np.zeros(n), delay=0)
+    eta_q, eta_e = noise if noise is not None else (np.zeros((1, n)), np.zeros((1, nt)))
+    if eta_q.shape[1] != n or eta_e.shape[1] != nt or (noise is not None and len(eta_q) < n_steps + 1):
+        raise ValueError(f"noise needs eta_q ({n_steps + 1}, {n}) and eta_e ({n_steps + 1}, {nt}), got "
+                         f"{eta_q.shape} and {eta_e.shape}")
     return SerialRun(
         chain=chain, chain_hat=hat_chain(chain, X_hat),
         objective=task_objective(q0 if q_rest is None else q_rest, cK, normalized),
         d=friction_coefficients(friction, n), q_init=q0, qd_init=qd0, traj_kind=int(kind),
         traj_params=vec(np.pad(np.asarray(params, float), (0, 5 - len(params)))), bounds=bounds, ctl=ctl,
-        nt=int(nt if nt is not None else (n if ctl.with_objective else 2)), n_steps=int(n_steps),
-        substeps=int(substeps), h=float(dt), record_every=round(record_period / control_period),
-        max_speed=float(max_joint_speed),
+        nt=nt, n_steps=int(n_steps), substeps=int(substeps), h=float(dt), record_every=round(record_period /
+                                                                                             control_period),
+        max_speed=float(max_joint_speed), chain_m=chain if chain_m is None else chain_m,
+        ns=int(nt if ns is None else ns), task_sensor=bool(task_sensor), diff=diff or EXACT_VELOCITIES,
+        hardware=hardware._replace(limit=np.ascontiguousarray(hardware.limit, dtype=float)),
+        noisy=noise is not None, eta_q=np.ascontiguousarray(eta_q), eta_e=np.ascontiguousarray(eta_e),
     )
+
+
+# The differentiators off: the controller sees the true velocities (velocities: exact).
+EXACT_VELOCITIES = Diff(enabled=False, use_estimates=False, l0q=1.1, l1q=1.4, l0e=1.1, l1e=1.4, zero_init=False,
+                        scheme=0)
 
 
 def generic_kinds() -> tuple[str, ...]:
@@ -82,41 +112,51 @@ def generic_kinds() -> tuple[str, ...]:
 
 
 def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRun, RunConfig]:
-    """The SerialRun of a TSM run on the generic core (a planar arm, or the paper's arm given by its physical
+    """The SerialRun of a run on the generic core (a planar arm, or the paper's arm given by its physical
     parameters), and the validated config. What the generic loop does not cover yet is refused, naming the field."""
     cfg = as_config(config)
     ctl = cfg.controller
+    decl = declaration(ctl.kind)
     refused = [
-        (declaration(ctl.kind).serial_law is None, f"controller.kind = {ctl.kind!r}: the generic loop runs "
+        (decl.serial_law is None, f"controller.kind = {ctl.kind!r}: the generic loop runs "
          f"{', '.join(generic_kinds())} (the other controllers run on the paper's arm)"),
-        (getattr(ctl, "velocities", "exact") != "exact", "controller.velocities: the generic loop has exact "
-         "velocities only (no differentiators yet); use 'exact'"),
         (ctl.kind != "tsm" and cfg.uncertainty.Y_hat is not None, "uncertainty.Y_hat: the baselines on the "
          "generic core take their model from the true link parameters (no inertial estimate yet); omit it"),
-        (not isinstance(cfg.uncertainty.noise, NoNoise), "uncertainty.noise: the generic loop has no measurement "
-         "noise yet; use {kind: none}"),
-        (cfg.hardware != type(cfg.hardware)(), "hardware: the generic loop has no hardware effects yet; leave it out"),
     ]
     problems = [why for bad, why in refused if bad]
     if problems:
         raise ValueError("this run is outside the generic loop: " + "; ".join(problems))
     s = cfg.simulation
     chain, d = true_chain(cfg)
-    decl = declaration(ctl.kind)
-    ctl_record = _tsm_record(cfg, chain) if ctl.kind == "tsm" else decl.record(cfg, _NO_MODEL)
+    n = chain.n
+    needs = decl.needs(ctl)
+    nt, ns = _over_n(needs.nt, n), _over_n(needs.ns, n)
+    ctl_record = _tsm_record(cfg, chain) if ctl.kind == "tsm" else decl.record(bounds_as_values(cfg), _NO_MODEL)
+    # the controller's kinematics: X_hat, or the true X for (4.5) with kinematics: exact
+    X_model = cfg.robot.X if getattr(ctl, "kinematics", "estimated") == "exact" else cfg.uncertainty.X_hat
+    noisy = not isinstance(cfg.uncertainty.noise, NoNoise)
+    hw = hardware_params(cfg)
     run = serial_run(
-        chain, cfg.uncertainty.X_hat, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
+        chain, X_model, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
         qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
         normalized=cfg.objective.null_space == "normalized", friction=d,
         trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
-        record_period=s.record_period, max_joint_speed=s.max_joint_speed,
-        nt=None if ctl.kind == "tsm" else decl.needs(ctl).nt)  # the TSM's: n with A (the paper arm's 3), else 2
+        record_period=s.record_period, max_joint_speed=s.max_joint_speed, nt=nt, ns=ns,
+        task_sensor=needs.task_sensor, diff=diff_params(cfg), hardware=hw._replace(limit=np.array(hw.limit, float)),
+        noise=run_noise(cfg, (n, nt)) if noisy else None)
     return run, cfg
 
 
-# The model a baseline's record reads on the paper's arm (its Y_hat); the generic core's baselines take their model
-# terms from the true chain instead (control.redundancy_serial.model_torque_into): the record's Y_hat stays empty.
-_NO_MODEL = SimpleNamespace(Y=())
+def _over_n(dim: int, n: int) -> int:
+    """A controller's declared dimension (``Needs.nt``, ``ns``) on an arm of n joints: the paper arm's 3 (the extended
+    task (e^e, e^a), or one per joint) is n; 2 (e^e) stays."""
+    return n if dim == 3 else dim
+
+
+# The model a baseline's record reads on the paper's arm (its Y_hat, d0, d1, X); the generic core's baselines take
+# their model terms from SerialRun.chain_m and d, their kinematics from chain_hat: the record's Y_hat holds NaN and
+# its X_model is empty, neither read.
+_NO_MODEL = SimpleNamespace(Y=(), d=(math.nan, math.nan), X=(), X_hat=())
 
 
 def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
@@ -130,7 +170,8 @@ def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
         return record(cfg, None)  # the model is read for b_nominal: model only
     obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
                          cfg.objective.null_space == "normalized")
-    b = nominal_input_gain(chain, hat_chain(chain, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective)
+    b = nominal_input_gain(chain, hat_chain(chain, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective,
+                           cfg.hardware.delay)
     at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
     return record(at_b, None)
 
@@ -141,16 +182,24 @@ def serial_work(run: SerialRun) -> SerialWork:
     z = np.zeros
     return SerialWork(data=chain_data(run.chain), task=task_data(n), data_hat=chain_data(run.chain_hat),
                       task_hat=task_data(n), q=z(n), qd=z(n), v=z(n), v_prev=z(n), e=z(n), ed=z(n), pdd=z(n),
-                      integral=z(n), w=z(n), s=z(n), u=z(n), a=z(n))
+                      integral=z(n), w=z(n), s=z(n), u=z(n), a=z(n), x=z(n), xd=z(n), e_true=z(n), ed_true=z(n),
+                      qm=z(n), em=z(n), q_prev=z(n), e_prev=z(n), y0=z(n), y1=z(n), z0=z(n), z1=z(n), v_app=z(n),
+                      pending=z((max(run.hardware.delay, 1), n)))
 
 
 def serial_recording(run: SerialRun) -> SerialRecording:
     """The recording buffers of a run (``sim.serial_loop.SerialRecording``)."""
     n, k = run.chain.n, run.n_steps // run.record_every + 1
-    nt = run.nt
     z = np.zeros
-    return SerialRecording(t=z(k), q=z((k, n)), qd=z((k, n)), v=z((k, n)), e=z((k, n)), s=z((k, nt)), A=z(k),
-                           v_peak=z(k), cum=z((k, 3)))
+    return SerialRecording(t=z(k), q=z((k, n)), qd=z((k, n)), v=z((k, n)), e=z((k, n)), e_hat=z((k, run.nt)),
+                           s=z((k, run.ns)), A=z(k), v_peak=z(k), cum=z((k, 3)), v_cmd=z((k, n)))
+
+
+def _run_loop(run: SerialRun, kind: str) -> tuple[int, float, SerialRecording]:
+    """The compiled loop of the controller ``kind`` on ``run``: (status, stop time, the recorded samples)."""
+    rec = serial_recording(run)
+    status, n_done, t_stop = serial_loop_for(declaration(kind).serial_law())(run, serial_work(run), rec)
+    return int(status), float(t_stop), SerialRecording(*(np.ascontiguousarray(a[:n_done]) for a in rec))
 
 
 def simulate_serial(run: SerialRun, evaluation=None, kind: str = "tsm") -> SerialResult:
@@ -158,35 +207,24 @@ def simulate_serial(run: SerialRun, evaluation=None, kind: str = "tsm") -> Seria
 
     For n > 3 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|.
     """
-    rec = serial_recording(run)
-    status, n_done, t_stop = serial_loop_for(declaration(kind).serial_law())(run, serial_work(run), rec)
-    rec = SerialRecording(*(a[:n_done] for a in rec))
+    status, t_stop, rec = _run_loop(run, kind)
     e = rec.e if run.chain.n == 3 else np.column_stack([rec.e[:, :2], np.linalg.norm(rec.e[:, 2:], axis=1)])
     windows = {} if evaluation is None else {"torque_window": evaluation.torque_window,
                                              "error_window": evaluation.error_window,
                                              "threshold": evaluation.settling_threshold}
     metrics = run_metrics(rec.t, e, rec.A, rec.v_peak, rec.cum, **windows)
     steps = int(round(t_stop / (run.h * run.substeps)))
-    return SerialResult(STATUS_NAMES[int(status)], float(t_stop), steps, rec, metrics)
+    return SerialResult(STATUS_NAMES[status], t_stop, steps, rec, metrics)
 
 
 def simulate_generic(cfg: RunConfig) -> SimulationResult:
-    """``simulate`` of a run on the generic core (a planar arm): its SimulationResult, series as ``config.series``.
-
-    The controller sees the true state (exact velocities, no noise, no hardware effects: the rest is refused), so
-    e_hat is the true e of its task and v_cmd the applied v.
-    """
+    """``simulate`` of a run on the generic core (a planar arm): its SimulationResult, series as ``config.series``."""
     run, cfg = serial_run_from_config(cfg)
     start = time.perf_counter()
-    rec = serial_recording(run)
-    status, n_done, t_stop = serial_loop_for(declaration(cfg.controller.kind).serial_law())(run, serial_work(run),
-                                                                                          rec)
+    status, t_stop, rec = _run_loop(run, cfg.controller.kind)
     wall = time.perf_counter() - start
-    rec = SerialRecording(*(np.ascontiguousarray(a[:n_done]) for a in rec))
-    nt = rec.s.shape[1]
-    series = {"t": rec.t, "q": rec.q, "qd": rec.qd, "v": rec.v, "e": rec.e, "e_hat": rec.e[:, :nt].copy(),
-              "s": rec.s, "A": rec.A, "v_peak": rec.v_peak, "cum": rec.cum, "v_cmd": rec.v.copy()}
+    series = rec._asdict()
     return SimulationResult(
-        config=cfg, series={s.name: series[s.name] for s in SERIES}, status=STATUS_NAMES[int(status)],
-        reason=STATUS_REASONS.get(int(status)), t_stop=float(t_stop), wall_time=wall,
+        config=cfg, series={s.name: series[s.name] for s in SERIES}, status=STATUS_NAMES[status],
+        reason=STATUS_REASONS.get(status), t_stop=t_stop, wall_time=wall,
         steps=int(round(t_stop / cfg.simulation.control_period)))

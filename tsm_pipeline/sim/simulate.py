@@ -7,12 +7,12 @@ from typing import Any
 
 import numpy as np
 
-from ..config.schemas import NoNoise, PlanarArm, RunConfig, WhiteNoise, as_config
+from ..config.schemas import PlanarArm, RunConfig, as_config
 from ..config.series import layout, row_width
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Noise
 from .compile import compile_config, compiled_law
 from .loop import simulate_loop
-from .noise import noise_paths
+from .noise import run_noise
 from .result import SimulationResult
 
 
@@ -37,13 +37,7 @@ def simulate(config: RunConfig | dict[str, Any]) -> SimulationResult:
     run = compile_config(cfg)
     sim = run.sim
     ne, ns = run.needs.nt, run.needs.ns  # the columns of e_hat and s
-    noise = cfg.uncertainty.noise
-    if isinstance(noise, NoNoise):
-        eta_q, eta_e = np.zeros((1, 3)), np.zeros((1, 3))
-    else:
-        level = noise.std if isinstance(noise, WhiteNoise) else noise.scale
-        eta_q, eta_e = noise_paths(noise.kind, level, sim.n_steps, cfg.simulation.control_period, (3, ne),
-                                   cfg.simulation.seed)
+    eta_q, eta_e = run_noise(cfg, (3, ne))
     n = cfg.robot.n
     rec = np.zeros((sim.n_steps // sim.record_every + 1, row_width(n)))
     law = compiled_law(cfg)
