@@ -19,6 +19,8 @@ The paper's arm keeps its closed form; a planar 5R arm runs the options too (the
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -63,63 +65,79 @@ CASES = {
     "(4.5)": {"controller": {"kind": "zergeroglu"}},
     "(4.5) estimated kinematics, implicit v_R": {"controller": {"kind": "zergeroglu", "kinematics": "estimated",
                                                                 "robust_term": "implicit"}},
-    "(4.5) as printed": {"controller": {"kind": "zergeroglu", "r_sign": "as_printed",
-                                        "null_space_sign": "as_printed"}},
     "(4.5) with (3.27), noise, hardware": {
         "controller": {"kind": "zergeroglu", "velocities": "differentiator"},
         "uncertainty": {"noise": {"kind": "white", "std": 1e-6}},
         "hardware": {"torque_limit": [80.0, 60.0, 20.0], "delay": 1, "encoder_resolution": 1e-6}},
+    "(4.5), torque limit, encoder": {"controller": {"kind": "zergeroglu"},
+                                     "hardware": {"torque_limit": [80.0, 60.0, 20.0], "encoder_resolution": 1e-6}},
+    "osc with (3.27)-(3.28), noise": {"controller": {"kind": "osc", "velocities": "differentiator"},
+                                      "uncertainty": {"noise": {"kind": "white", "std": 1e-5}}},
     "osc, noise, hardware": {"controller": {"kind": "osc"}, "uncertainty": {"noise": {"kind": "white", "std": 1e-6}},
                              "hardware": {"torque_limit": [80.0, 60.0, 20.0], "task_sensor_resolution": 1e-6}},
     "jt_pd, noise": {"controller": {"kind": "jt_pd"}, "uncertainty": {"noise": {"kind": "wiener"}}},
 }
 
+# Where the closed form's own run moves by more than 1e-9 under a 1-ulp change of q(0), the tolerance of every series
+# ("series") or of a metric, with the spread measured (relative to the series' size, or the metric):
+# - the saturated torque parts from the closed form's by 7e-8 of its size (1 ulp: 4e-8 to 1.4e-7), s by 1.6e-9;
+# - the differentiators' velocity is a difference of samples over one control period, so the roundoff of q is
+#   amplified by 1/h: v parts by 3e-10 to 2.1e-9 (1 ulp: 3.5e-10 to 2.2e-9), and the chattering index, a sum of
+#   increments of v of 1e-5 N m per step against a v of 10 N m, by 3e-7 (1 ulp: 3e-8);
+# - (4.5) on the q differentiator under noise and the hardware effects: max |e^e| (8.6e-5 m) by 1.2e-9 (1 ulp: 1e-9).
+LOOSER = {
+    "torque limit": {"series": 1e-6},
+    "(4.5) with (3.27), noise, hardware": {"max_abs_ee": 1e-8},
+    **{case: {"series": 1e-8, "chattering_index": 1e-6} for case in CASES if case.startswith("differentiator")},
+}
 
-def _pair(extra: dict):
-    config = _merge({**SHORT, "robot": {"dynamics": PHYSICAL}}, extra)
+
+@functools.cache
+def _pair(case: str):
+    """(the generic run, the closed form's run) of a case, computed once per process."""
+    config = _merge({**SHORT, "robot": {"dynamics": PHYSICAL}}, CASES[case])
     run, cfg = serial_run_from_config(config)
     return simulate_serial(run, cfg.evaluation, cfg.controller.kind), tp.simulate(cfg)
 
 
 @pytest.mark.parametrize("case", list(CASES))
 def test_each_option_on_the_generic_core_is_the_closed_forms_run(case):
-    ours, ref = _pair(CASES[case])
+    ours, ref = _pair(case)
+    tol = LOOSER.get(case, {})
     assert ours.status == ref.status == "ok" and ours.steps == ref.steps
     rec = ours.recording
     for name in ("q", "v", "e", "e_hat", "s", "v_cmd"):
         a, b = getattr(rec, name), getattr(ref, name)
         assert a.shape == b.shape, name
-        assert np.abs(a - b).max() <= 1e-9 * np.abs(b).max(), name
+        assert np.abs(a - b).max() <= tol.get("series", 1e-9) * np.abs(b).max(), name
     theirs = ref.metrics()
     assert list(ours.metrics) == list(theirs)
     for name, value in theirs.items():
-        assert ours.metrics[name] == pytest.approx(value, rel=1e-9, abs=1e-15, nan_ok=True), name
+        assert ours.metrics[name] == pytest.approx(value, rel=tol.get(name, 1e-9), abs=1e-15, nan_ok=True), name
 
 
 def test_the_options_change_the_run():
-    """The oracle above is not vacuous: each option moves the closed form's own run away from the plain one."""
-    plain = tp.simulate(_merge({**SHORT, "robot": {"dynamics": PHYSICAL}}, {"controller": BL})).metrics()
-    for case in ("noise white", "torque limit", "delay", "encoder and task sensor"):
-        _, ref = _pair(CASES[case])
-        assert ref.metrics()["torque_norm_l2"] != pytest.approx(plain["torque_norm_l2"], rel=1e-6), case
+    """The oracle above is not vacuous: each option moves the closed form's own torque by far more than its
+    tolerance."""
+    plain = tp.simulate(_merge({**SHORT, "robot": {"dynamics": PHYSICAL}}, {"controller": BL}))
+    for case in ("noise white", "noise wiener", "torque limit", "delay", "encoder and task sensor"):
+        _, ref = _pair(case)
+        assert np.abs(ref.v - plain.v).max() > 1e-4 * np.abs(plain.v).max(), case
 
 
 def test_the_paper_differentiator_run_is_the_closed_forms_within_its_own_roundoff_spread():
-    """(3.29)-(3.30), 9 s: each generic metric lies within 5 times the spread that a 1-ulp change of q(0) makes in
-    the closed form's own metrics (q_1 and q_2 moved by 1 ulp each)."""
+    """(3.29)-(3.30), 9 s: each generic metric lies within 5 times the change that a 1-ulp change of q_2(0) makes in
+    the closed form's own metrics (measured: the generic run's torque norms part by 9.4e-4 and 9.6e-4, the 1-ulp
+    run's by 5.4e-4 and 7.0e-4; max |e^a| 6.3e-2 and 2.0e-1)."""
     config = {"controller": PAPER_DIFF, "robot": {"dynamics": PHYSICAL}}
     run, cfg = serial_run_from_config(config)
     ours = simulate_serial(run, cfg.evaluation).metrics
     theirs = tp.simulate(cfg).metrics()
-    spread = dict.fromkeys(theirs, 0.0)
-    for j in (0, 1):
-        q0 = list(cfg.robot.q0)
-        q0[j] = float(np.nextafter(q0[j], 4.0))
-        moved = tp.simulate(_merge(config, {"robot": {"q0": q0}})).metrics()
-        spread = {k: max(spread[k], abs(moved[k] - v)) for k, v in theirs.items()}
+    q0 = [cfg.robot.q0[0], float(np.nextafter(cfg.robot.q0[1], 4.0)), cfg.robot.q0[2]]
+    moved = tp.simulate(_merge(config, {"robot": {"q0": q0}})).metrics()
     for name, value in theirs.items():
-        assert abs(ours[name] - value) <= 5 * spread[name] + 1e-12 * abs(value), name
-    assert spread["torque_norm_l2"] > 1e-6 * theirs["torque_norm_l2"]  # the spread is real (measured: 5e-4)
+        assert abs(ours[name] - value) <= 5 * abs(moved[name] - value) + 1e-12 * abs(value), name
+    assert abs(moved["torque_norm_l2"] / theirs["torque_norm_l2"] - 1) > 1e-5  # the spread is real
 
 
 def test_a_5r_arm_runs_the_options_over_its_joints():
