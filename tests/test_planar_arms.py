@@ -5,6 +5,8 @@
 - Friction per joint: a link's own friction equal to ``uncertainty.friction`` is the same run; another one is
   not. The result's series follow n; what the generic loop does not cover yet is refused, naming the field
   (the options of the closed loop: tests/test_serial_loop_options.py).
+- The inertial estimate of a planar arm (a relative error per link parameter) is the paper arm's Y_hat of the
+  estimated links, for every model-based controller; its lengths follow n and ``sample:`` draws it.
 """
 
 from __future__ import annotations
@@ -14,6 +16,8 @@ import pytest
 
 import tsm_pipeline as tp
 from tsm_pipeline.config.series import SERIES
+from tsm_pipeline.model.dynamics import regressor_from_physical
+from tsm_pipeline.pipeline.study import Study, StudyError
 
 LINKS = [{"length": 0.4, "mass": 3.0, "com": 0.2, "inertia": 0.04},
          {"length": 0.36, "mass": 2.5, "com": 0.18, "inertia": 0.027},
@@ -71,3 +75,51 @@ def test_what_the_generic_loop_does_not_cover_yet_is_refused_naming_the_field():
     """A baseline's inertial estimate is the paper arm's regressor Y_hat; a planar arm's schema refuses it."""
     with pytest.raises(ValueError, match=r"uncertainty.Y_hat is the paper arm's estimate"):
         tp.simulate(planar(controller={"kind": "osc"}, uncertainty={"Y_hat": [1.0] * 11}))
+
+
+INERTIAL_ERROR = {"mass": [0.2, -0.1, 0.3], "com": [-0.1, 0.15, 0.0], "inertia": [0.5, -0.3, 0.2]}
+
+
+@pytest.mark.parametrize("controller", [{"kind": "zergeroglu"}, {"kind": "osc"}, {"kind": "jt_pd"},
+                                        {"kind": "tsm", "switching": "implicit"}])
+def test_a_planar_arms_inertial_error_is_the_paper_arms_y_hat_of_the_estimated_links(controller):
+    """The model-based controllers ((4.5), osc, jt_pd; M_hat in the TSM's nominal b) on a planar 3R with a relative
+    error per link parameter = the paper's arm with Y_hat = the regressor (4.2)-(4.4) of the estimated links
+    (``regressor_from_physical``, an independent closed form) and the true d0, d1; and the estimate matters."""
+    rel = {k: np.array(v) for k, v in INERTIAL_ERROR.items()}
+    phys = {k: np.array(PHYSICAL[k]) for k in ("masses", "com", "inertias")}
+    Y = regressor_from_physical(phys["masses"] * (1 + rel["mass"]), phys["com"] * (1 + rel["com"]),
+                                phys["inertias"] * (1 + rel["inertia"]), [0.4, 0.36, 0.3])
+    ours = tp.simulate(planar(controller=controller, uncertainty={**PAPER_UNCERTAINTY,
+                                                                  "inertial_error": INERTIAL_ERROR}))
+    ref = tp.simulate({**SHORT, "controller": controller, "robot": {"dynamics": PHYSICAL},
+                       "uncertainty": {"Y_hat": [*Y, 2.0, 2.0]}})
+    exact = tp.simulate({**SHORT, "controller": controller, "robot": {"dynamics": PHYSICAL}})
+    assert ours.status == ref.status == "ok"
+    theirs = ref.metrics()
+    for name, value in ours.metrics().items():
+        assert value == pytest.approx(theirs[name], rel=1e-8, abs=0.0, nan_ok=True), name
+    np.testing.assert_allclose(ours.q, ref.q, rtol=0, atol=1e-7)
+    moved = exact.metrics()  # the exact model moves a metric by far more than the agreement above
+    assert any(abs(moved[k] - theirs[k]) > 1e-6 * abs(theirs[k]) for k in ("torque_norm_l2", "max_abs_ee"))
+
+
+def test_the_inertial_error_follows_n_and_belongs_to_a_planar_arm():
+    with pytest.raises(ValueError, match=r"uncertainty.inertial_error.com has 2 entries; this arm \(robot.links\) "
+                                         r"has n = 3 joints"):
+        tp.RunConfig.model_validate(planar(uncertainty={"inertial_error": {"com": [0.1, 0.1]}}))
+    with pytest.raises(ValueError, match=r"uncertainty.inertial_error is a planar arm's inertial estimate"):
+        tp.RunConfig.model_validate({"uncertainty": {"inertial_error": {"mass": [0.1, 0.1, 0.1]}}})
+    with pytest.raises(ValueError, match=r"greater than -1"):
+        tp.RunConfig.model_validate(planar(uncertainty={"inertial_error": {"mass": [-1.0, 0.0, 0.0]}}))
+
+
+def test_sample_draws_the_inertial_error_per_link():
+    base = planar(uncertainty={"inertial_error": {"mass": [0.0, 0.0, 0.0]}})
+    runs = Study(name="inertial", seed=5, base=base, sample={
+        "n": 4, "fields": {"uncertainty.inertial_error.mass": {"uniform": [-0.2, 0.2]}}}).expand()
+    draws = np.array([r.config.uncertainty.inertial_error.mass for r in runs])
+    assert draws.shape == (4, 3) and np.all(np.abs(draws) <= 0.2) and len({tuple(d) for d in draws}) == 4
+    with pytest.raises(StudyError, match=r"uncertainty.inertial_error.mass: uniform \[-1.5, 0.0\]: .*admissible"):
+        Study(name="inertial", seed=5, base=base, sample={
+            "n": 2, "fields": {"uncertainty.inertial_error.mass": {"uniform": [-1.5, 0.0]}}}).expand()

@@ -81,6 +81,11 @@ _ADDED_FIELDS: dict[str, Any] = {
     "recording.series": "all",
     "recording.diagnostics": True,
     "recording.dtype": "float64",
+    # issue 21: a planar arm's inertial estimate (exact by default)
+    "uncertainty.inertial_error": None,
+    "uncertainty.inertial_error.mass": None,
+    "uncertainty.inertial_error.com": None,
+    "uncertainty.inertial_error.inertia": None,
 }
 
 # Fields renamed after schema version 1: today's dotted path -> its path in _V1_FIELDS. The canonical

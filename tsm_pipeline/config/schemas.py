@@ -266,6 +266,25 @@ Noise = Annotated[
 ]
 
 
+RelativeError = Annotated[float, Field(gt=-1)]
+
+
+class InertialError(Spec):
+    """A planar arm's inertial estimate, the relative error of each link parameter: link i's estimated mass is
+    m_i (1 + mass[i]), its centre of mass com_i (1 + com[i]) from its joint, its inertia I_i (1 + inertia[i]).
+
+    The model-based controllers' M_hat, C_hat and G_hat are those of the estimated links (as the paper arm's come
+    from ``uncertainty.Y_hat``); a parameter left out (null) is estimated exactly.
+    """
+
+    mass: tuple[RelativeError, ...] | None = field(None, description="relative error of each link's mass estimate, "
+                                                   "one per link (> -1); null: exact", unit="1")
+    com: tuple[RelativeError, ...] | None = field(None, description="relative error of each link's centre-of-mass "
+                                                  "distance estimate, one per link (> -1); null: exact", unit="1")
+    inertia: tuple[RelativeError, ...] | None = field(None, description="relative error of each link's inertia "
+                                                      "estimate, one per link (> -1); null: exact", unit="1")
+
+
 class Uncertainty(Spec):
     """What the controllers do not know exactly: kinematics, dynamics, friction, measurements."""
 
@@ -282,6 +301,10 @@ class Uncertainty(Spec):
         "(Y_1..Y_9 only); null means exact (Y_hat = Y, as in experiment 2)",
         unit=(*Y_UNITS, "N m/rad", "N m s/rad"),
     )
+    inertial_error: InertialError | None = Field(
+        None, description="a planar arm's inertial estimate for the model-based controllers ((4.5), osc, jt_pd, and "
+        "M_hat in the TSM's nominal b): a relative error per link parameter; null: exact (the true links). The "
+        "paper's arm takes Y_hat instead")
     friction: Friction = Friction()
     bounds: BoundsSection = Field(
         ModelBounds(), description="Theorem 1's bounds: values (the paper's printed ones by default, on any arm) or "
@@ -576,13 +599,21 @@ class RunConfig(Spec):
         per_joint = {"objective.K_A": self.objective.K_A, "objective.q_rest": self.objective.q_rest,
                      "uncertainty.X_hat": unc.X_hat, "uncertainty.X_lower": unc.X_lower,
                      "uncertainty.X_upper": unc.X_upper, "hardware.torque_limit": self.hardware.torque_limit}
+        if unc.inertial_error is not None:
+            per_joint |= {f"uncertainty.inertial_error.{k}": getattr(unc.inertial_error, k)
+                          for k in InertialError.model_fields}
         for name, value in per_joint.items():
             if value is not None and len(value) != n:
                 raise ValueError(f"{name} has {len(value)} entries; {arm} has n = {n} joints, so it needs {n}, "
                                  "one per joint")
         if isinstance(self.robot, PlanarArm) and self.uncertainty.Y_hat is not None:
             raise ValueError("uncertainty.Y_hat is the paper arm's estimate (Y_1..Y_9, d0, d1 of (4.2)-(4.4)); a "
-                             "planar arm's model-based controllers use its true link parameters: omit Y_hat")
+                             "planar arm's inertial estimate is uncertainty.inertial_error (a relative error per "
+                             "link parameter, {mass: [...], com: [...], inertia: [...]}): omit Y_hat")
+        if isinstance(self.robot, PaperArm) and self.uncertainty.inertial_error is not None:
+            raise ValueError("uncertainty.inertial_error is a planar arm's inertial estimate (robot: {kind: planar, "
+                             "links: [...]}); the paper's arm takes its regressor estimate uncertainty.Y_hat "
+                             "(Y_1..Y_9, d0, d1): omit inertial_error")
         if (isinstance(unc.bounds, ComputedBounds) and isinstance(self.robot, PaperArm)
                 and not isinstance(self.robot.dynamics, PhysicalDynamics)):
             raise ValueError("uncertainty.bounds: computed estimates the bounds from the arm's links, which the "

@@ -1,4 +1,5 @@
-"""A run's arm as a serial chain of the generic core (``model.chain``): the true one and the one of X_hat.
+"""A run's arm as a serial chain of the generic core (``model.chain``): the true one, the one of X_hat and the one of
+the model-based controllers' inertial estimate.
 
 Apart from ``sim.serial_run`` so that ``sim.compile`` (computed bounds, ``sim.bounds_estimate``) reads the chain
 without importing the closed loop.
@@ -39,3 +40,22 @@ def true_chain(cfg: RunConfig) -> tuple[Chain, np.ndarray]:
                          "masses, com, inertias}), or a planar arm (robot: {kind: planar, links: [...]})")
     return planar_chain(robot.X, dyn.masses, dyn.com, dyn.inertias, dyn.gravity), friction_coefficients(
         [fr.d0, fr.d1, fr.d2, fr.d3, fr.d4], 3)
+
+
+def model_chain(cfg: RunConfig, chain: Chain) -> Chain:
+    """The chain of the model-based controllers' M_hat, C_hat, G_hat: the true ``chain``, or for a planar arm with
+    ``uncertainty.inertial_error`` the links with the estimated masses, centres of mass and inertias (the true
+    lengths and gravity)."""
+    err = cfg.uncertainty.inertial_error
+    if err is None:
+        return chain
+    robot = cfg.robot
+    assert isinstance(robot, PlanarArm)  # the schema gives the paper's arm Y_hat instead
+
+    def estimated(values, rel):
+        return np.asarray(values, float) * (1.0 + (np.zeros(chain.n) if rel is None else np.asarray(rel, float)))
+
+    links = robot.links
+    return planar_chain(robot.X, estimated([ln.mass for ln in links], err.mass),
+                        estimated([ln.com for ln in links], err.com), estimated([ln.inertia for ln in links],
+                                                                                 err.inertia), robot.gravity)

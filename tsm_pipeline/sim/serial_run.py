@@ -27,7 +27,7 @@ from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients
 from ..model.extended import extended_task, task_data, task_objective
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, Diff, Hardware, vec
-from .arm_chain import hat_chain, true_chain
+from .arm_chain import hat_chain, model_chain, true_chain
 from .compile import (
     bounds_as_values,
     bounds_params,
@@ -48,8 +48,8 @@ SerialResult = namedtuple("SerialResult", ["status", "t_stop", "steps", "recordi
 def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objective: bool, delay: int = 0) -> float:
     """b of the implicit switching, ``controllers.tsm.nominal_input_gain`` over n joints, Eqs (3.3), (3.23).
 
-    lambda_max of the symmetric part of J_hat M^-1 J_hat^T at q(0) times (d+1)^(d+1)/d^d (M of the true chain:
-    the TSM controller has no inertial estimate).
+    lambda_max of the symmetric part of J_hat M_hat^-1 J_hat^T at q(0) times (d+1)^(d+1)/d^d, with M_hat of
+    ``chain`` (the model chain: the true one, or the inertial estimate's) and J_hat of ``chain_hat``.
     """
     q0 = np.asarray(q0, float)
     J_hat = extended_task(chain_hat, q0, objective.q_rest, objective.cK, objective.normalized).J
@@ -121,17 +121,19 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
         (decl.serial_law is None, f"controller.kind = {ctl.kind!r}: the generic loop runs "
          f"{', '.join(generic_kinds())} (the other controllers run on the paper's arm)"),
         (ctl.kind != "tsm" and cfg.uncertainty.Y_hat is not None, "uncertainty.Y_hat: the baselines on the "
-         "generic core take their model from the true link parameters (no inertial estimate yet); omit it"),
+         "generic core take their model from link parameters, which the paper arm's regressor estimate does not "
+         "give; omit it (a planar arm's inertial estimate is uncertainty.inertial_error)"),
     ]
     problems = [why for bad, why in refused if bad]
     if problems:
         raise ValueError("this run is outside the generic loop: " + "; ".join(problems))
     s = cfg.simulation
     chain, d = true_chain(cfg)
+    chain_m = model_chain(cfg, chain)
     n = chain.n
     needs = decl.needs(ctl)
     nt, ns = _over_n(needs.nt, n), _over_n(needs.ns, n)
-    ctl_record = _tsm_record(cfg, chain) if ctl.kind == "tsm" else decl.record(bounds_as_values(cfg), _NO_MODEL)
+    ctl_record = _tsm_record(cfg, chain_m) if ctl.kind == "tsm" else decl.record(bounds_as_values(cfg), _NO_MODEL)
     # the controller's kinematics: X_hat, or the true X for (4.5) with kinematics: exact
     X_model = cfg.robot.X if getattr(ctl, "kinematics", "estimated") == "exact" else cfg.uncertainty.X_hat
     noisy = not isinstance(cfg.uncertainty.noise, NoNoise)
@@ -141,7 +143,7 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
         qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
         normalized=cfg.objective.null_space == "normalized", friction=d,
         trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
-        record_period=s.record_period, max_joint_speed=s.max_joint_speed, nt=nt, ns=ns,
+        record_period=s.record_period, max_joint_speed=s.max_joint_speed, nt=nt, ns=ns, chain_m=chain_m,
         task_sensor=needs.task_sensor, diff=diff_params(cfg), hardware=hw._replace(limit=np.array(hw.limit, float)),
         noise=run_noise(cfg, (n, nt)) if noisy else None)
     return run, cfg
@@ -159,9 +161,9 @@ def _over_n(dim: int, n: int) -> int:
 _NO_MODEL = SimpleNamespace(Y=(), d=(math.nan, math.nan), X=(), X_hat=())
 
 
-def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
+def _tsm_record(cfg: RunConfig, chain_m: Chain) -> Tsm:
     """The Tsm record of the run's controller; for the implicit switching on a planar arm with ``b_nominal: model``,
-    b from the generic core (``nominal_input_gain``: the true M, as a planar arm has no inertial estimate)."""
+    b from the generic core (``nominal_input_gain`` with M_hat of ``chain_m``, the inertial estimate's chain)."""
     cfg = bounds_as_values(cfg)  # b_nominal: a reads the bounds' a
     ctl = cfg.controller
     if not isinstance(cfg.robot, PlanarArm):
@@ -170,7 +172,7 @@ def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
         return record(cfg, None)  # the model is read for b_nominal: model only
     obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
                          cfg.objective.null_space == "normalized")
-    b = nominal_input_gain(chain, hat_chain(chain, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective,
+    b = nominal_input_gain(chain_m, hat_chain(chain_m, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective,
                            cfg.hardware.delay)
     at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
     return record(at_b, None)
