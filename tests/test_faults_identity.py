@@ -34,9 +34,11 @@ REQUIRED = {
     "trajectory[setpoint]": {"point": [0.5, 0.3]},
     "uncertainty.noise[white]": {"std": 1e-3},
 }
-# Branches that need a section elsewhere: computed bounds need the links (the paper arm's regressor has none).
+# Branches that need a section elsewhere: computed bounds need the links (the paper arm's regressor has none), an
+# inertial error a planar arm.
 CONTEXT = {"uncertainty.bounds[computed]": {"robot": {"dynamics": {"kind": "physical",
-                                                                   **REQUIRED["robot[paper].dynamics[physical]"]}}}}
+                                                                   **REQUIRED["robot[paper].dynamics[physical]"]}}},
+           "uncertainty.inertial_error": {"robot": {"kind": "planar", **REQUIRED["robot[planar]"]}}}
 SEGMENT = re.compile(r"^(\w+)(?:\[(\w+)\])?$")
 
 

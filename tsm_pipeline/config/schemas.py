@@ -302,9 +302,9 @@ class Uncertainty(Spec):
         unit=(*Y_UNITS, "N m/rad", "N m s/rad"),
     )
     inertial_error: InertialError | None = Field(
-        None, description="a planar arm's inertial estimate for the model-based controllers ((4.5), osc, jt_pd, and "
-        "M_hat in the TSM's nominal b): a relative error per link parameter; null: exact (the true links). The "
-        "paper's arm takes Y_hat instead")
+        None, description="a planar arm's inertial estimate for the model-based controllers (the baselines' M_hat, "
+        "C_hat, G_hat and the M_hat of the TSM's nominal b): a relative error per link parameter; null: exact (the "
+        "true links). The paper's arm takes Y_hat instead")
     friction: Friction = Friction()
     bounds: BoundsSection = Field(
         ModelBounds(), description="Theorem 1's bounds: values (the paper's printed ones by default, on any arm) or "
