@@ -145,3 +145,14 @@ def test_unregistering_removes_the_branch():
         RunConfig.model_validate({"controller": {"kind": "ct_pd"}})
     with pytest.raises(ValueError, match="already registered"):
         registry.register(registry.declaration("osc"))
+
+
+def test_without_a_serial_law_it_runs_on_the_paper_arm_only(ct_pd):
+    """The generic core runs the controllers that declare a ``serial_law``; another one is refused naming the field."""
+    from tsm_pipeline.sim.serial_run import serial_run_from_config
+
+    physical = {"kind": "physical", "masses": [3.0, 2.5, 1.5], "com": [0.2, 0.18, 0.15],
+                "inertias": [0.04, 0.027, 0.011]}
+    with pytest.raises(ValueError, match=r"controller.kind = 'ct_pd': the generic loop runs tsm, zergeroglu, osc, "
+                                         r"jt_pd \(the other controllers run on the paper's arm\)"):
+        serial_run_from_config({**_config(1e-4), "robot": {"dynamics": physical}})
