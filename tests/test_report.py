@@ -241,13 +241,13 @@ def test_claims_have_a_verdict_and_a_number(built):
 
 
 def test_the_claims_table_is_the_claims_declared_as_data_in_their_order(built):
-    """findings.CLAIMS (claim, source, test, evidence) is the one declaration the claims table reads."""
-    from tsm_pipeline.report.findings import CLAIMS
+    """report.claims.CLAIMS is the one declaration the claims table reads: its rows with an experiment form."""
+    from tsm_pipeline.report.claims import CLAIMS
 
     report, _, _ = built
     rows = report.table("claims").rows
-    assert [(r["claim"], r["where"]) for r in rows] == [(c.claim, c.source) for c in CLAIMS]
-    assert len({c.claim for c in CLAIMS}) == len(CLAIMS)
+    assert [(r["claim"], r["where"]) for r in rows] == [(c.text, c.source) for c in CLAIMS if c.experiment]
+    assert len({c.text for c in CLAIMS}) == len(CLAIMS)
 
 
 def test_missing_study_is_listed_with_its_command_not_a_crash(store_path, tmp_path):

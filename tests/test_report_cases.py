@@ -18,8 +18,8 @@ from tsm_pipeline.pipeline.study import Study, load_study
 from tsm_pipeline.report import montecarlo as mc
 from tsm_pipeline.report.build import build
 from tsm_pipeline.report.catalog import C45, C312, C323, C325, C329, CASE_DASHES, case_styles, controller_color
+from tsm_pipeline.report.claims import paired_claims
 from tsm_pipeline.report.doc import Para, Table
-from tsm_pipeline.report.montecarlo import CLAIMS
 from tsm_pipeline.report.runs import Context, case_labels
 from tsm_pipeline.report.stats import Interval, paired_difference
 from tsm_pipeline.report.studies import extra_figure, heatmap_figure
@@ -260,7 +260,7 @@ def test_the_claims_find_their_controllers_and_compare_only_cases_that_differ_in
     table = mc.claims_table(df, pd.Series("P1", index=df.index), "c",
                             comparable=lambda a, b: (a in servo) == (b in servo))
     pairs = [re.match(r"(.*) minus (.*?), [a-z]", r["paired difference"]).groups() for r in table.rows]
-    found = {c.claim for c in CLAIMS} == {r["claim"] for r in table.rows}
+    found = {f"{c.text} ({p.reading})" for c, p in paired_claims()} == {r["claim"] for r in table.rows}
     assert found  # every claim of the paper finds its two controllers
     assert (f"{C329} [tsm]", f"{C45} [zerg]") in pairs and (f"{C329} [tsm_servo]", f"{C45} [zerg_servo]") in pairs
     assert (f"{C329} [tsm]", f"{C45} [zerg_servo]") not in pairs  # not across conditions

@@ -28,8 +28,8 @@ def test_claims_per_rate_against_the_100_khz_boundary_layer_run():
     ref = reference_chattering(df)
     assert ref == 300.0
     rows = {(r["case"], r["hardware"]): r for r in claim_rows(df, ref)}
-    assert rows[("eq3.13-3.23", "ideal")]["1 kHz"] == "-T"  # 1e6 > 10 x 300: chatters, tracks
-    assert rows[("eq3.29-3.30+implicit", "ideal")]["1 kHz"] == "CT"
+    assert rows[("eq3.13-3.23", "ideal")]["1 kHz"] == "T-"  # tracks; 1e6 > 10 x 300: chatters
+    assert rows[("eq3.29-3.30+implicit", "ideal")]["1 kHz"] == "TC"
     assert rows[("eq3.29-3.30", "servo")]["1 kHz"] == "x"
-    assert rows[("eq3.29-3.30", "ideal")]["100 kHz"] == "CT"
+    assert rows[("eq3.29-3.30", "ideal")]["100 kHz"] == "TC"
     assert CHATTER_FACTOR == 10.0

@@ -23,12 +23,12 @@ inconclusive when it covers 0. Pairs are the runs of one point and two cases wit
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
-from .catalog import C45, C312, C323, C325, C329, TOL, TRACK_TOL, case_names
+from .catalog import C45, TOL, case_names
+from .claims import bound_claim, paired_claims
 from .doc import Block, Figure, Para, Table
 from .runs import Context
 from .stats import Interval, cvar, paired_difference, t_interval, wilson_interval
@@ -41,33 +41,10 @@ ERROR = "metrics.max_abs_ee"
 NAMED_BY = "trajectory.kind"
 
 
-@dataclass(frozen=True)
-class ClaimSpec:
-    """A claim of the paper as a paired comparison: ``better`` has a smaller ``metric`` than ``worse``."""
-
-    claim: str
-    source: str
-    better: str
-    worse: str
-    metric: str
-
-
-CLAIMS = (
-    ClaimSpec("(3.29)-(3.30) needs less torque than (4.5) (L2 reading)", "Sec. 4, exp. 2, Fig. 9", C329, C45,
-              "metrics.torque_norm_l2"),
-    ClaimSpec("(3.29)-(3.30) needs less torque than (4.5) (integral reading)", "Sec. 4, exp. 2, Fig. 9", C329, C45,
-              "metrics.torque_norm_integral"),
-    ClaimSpec("(3.29)-(3.30) is more accurate than (4.5)", "Sec. 5 (conclusions)", C329, C45, ERROR),
-    ClaimSpec("The objective A lowers the torque norm: (3.12)-(3.13) below (3.25)-(3.26)", "Sec. 4, exp. 1, Fig. 6",
-              C312, C325, "metrics.torque_norm_l2"),
-    ClaimSpec("The boundary layer (3.23) removes chattering: (3.13)-(3.23) below (3.12)-(3.13)", "Sec. 3, Remark 5",
-              C323, C312, "metrics.chattering_index"),
-)
-
-
 def failed(df: pd.DataFrame) -> pd.Series:
     """A run fails when it did not complete or its max |e^e| exceeds the tracking tolerance (1e-3 m)."""
-    return (df["status"] != "ok") | ~(df[ERROR].astype(float) <= TRACK_TOL)
+    track = bound_claim("rho_track").bound  # the claims table's tracking bound: max |e^e| <= 1e-3 m
+    return (df["status"] != "ok") | ~(df[track.metric].astype(float) <= track.limit)
 
 
 def scenarios(df: pd.DataFrame, st: Structure) -> tuple[pd.Series, Table | None]:
@@ -206,16 +183,16 @@ def claims_table(df: pd.DataFrame, scen: pd.Series, key: str,
     whose labels are the claim's two controllers and that are ``comparable`` (differ in nothing else)."""
     label = df.drop_duplicates("case").set_index("case")["label"]
     names = case_names(df)
-    pairs = [(c, b, w) for c in CLAIMS for b in label.index[label == c.better] for w in label.index[label == c.worse]
-             if comparable(b, w)]
-    metrics = list(dict.fromkeys(c.metric for c, _, _ in pairs))
+    pairs = [(f"{c.text} ({p.reading})", c.source, p, b, w) for c, p in paired_claims()
+             for b in label.index[label == p.better] for w in label.index[label == p.worse] if comparable(b, w)]
+    metrics = list(dict.fromkeys(p.metric for *_, p, _, _ in pairs))
     by = {scenario: samples(df[scen == scenario], metrics) for scenario in dict.fromkeys(scen)} if pairs else {}
     rows = []
-    for c, better, worse in pairs:
+    for claim, source, p, better, worse in pairs:
         for scenario in by:
-            iv = paired_difference(*_pairs(by[scenario], better, worse, c.metric))
-            rows.append({"claim": c.claim, "where": c.source, "scenario": scenario,
-                         "paired difference": f"{names[better]} minus {names[worse]}, {metric_header(c.metric, df)}: "
+            iv = paired_difference(*_pairs(by[scenario], better, worse, p.metric))
+            rows.append({"claim": claim, "where": source, "scenario": scenario,
+                         "paired difference": f"{names[better]} minus {names[worse]}, {metric_header(p.metric, df)}: "
                                               + _diff_text(iv), "verdict": verdict(iv), "_interval": iv})
     if not rows:
         return None

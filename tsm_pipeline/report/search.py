@@ -9,6 +9,7 @@ each run is (``pipeline.search``), the objective's value is recomputed from the 
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from collections.abc import Sequence
 from typing import Any
@@ -20,6 +21,7 @@ import pandas as pd
 from ..pipeline.robustness import NO_SCORE, WORST_SCORE, Objective
 from ..pipeline.search import Search
 from .catalog import TOL, TRACK_TOL, case_names, span
+from .claims import bound_claim
 from .doc import Block, Figure, Para, Table
 from .runs import Context
 
@@ -130,7 +132,7 @@ def _series(ctx: Context, row: pd.Series) -> dict[str, Any]:
     """t, ||e^e||, ||v|| of a stored run, and whether it diverged (its series stop where it did)."""
     ts = ctx.ts(row["run_id"], ("e", "v"))
     return {"t": ts.index.to_numpy(float), "ee": np.hypot(ts["e1"], ts["e2"]).to_numpy(float),
-            "v": np.sqrt((ts[["v1", "v2", "v3"]] ** 2).sum(axis=1)).to_numpy(float),
+            "v": np.sqrt((ts[[c for c in ts.columns if re.fullmatch(r"v\d+", c)]] ** 2).sum(axis=1)).to_numpy(float),
             "diverged": row["status"] == "diverged"}
 
 
@@ -146,17 +148,21 @@ def _params(row: pd.Series, search: Search) -> str:
     return "; ".join(parts)
 
 
-def _mc_evidence(ctx: Context, label: str) -> str:
-    """'held in k of n Monte Carlo runs of `benchmark` over its error window [5, 9] s', or ''."""
+def _mc_evidence(ctx: Context, label: str, obj: Objective) -> str:
+    """'held in k of n Monte Carlo runs of `benchmark` over its error window [5, 9] s' (rho >= 0 of the
+    search's robustness value in a run), or '' (no Monte Carlo of ``label``, or an objective that is no claim)."""
+    if not obj.falsifies:
+        return ""
     found = []
     for name, spec in ctx.specs.items():
         if not (spec or {}).get("sample") or name not in set(ctx.runs["study"]):
             continue
         df = ctx.study(name)
         g = df[df["label"] == label]
-        if not len(g):
+        if not len(g) or obj.column not in g:
             continue
-        held = int(((g["status"] == "ok") & (g["metrics.max_abs_ee"] <= TRACK_TOL)).sum())
+        metric = obj.column.removeprefix("metrics.")
+        held = sum(obj.value({metric: v}, st) >= 0 for v, st in zip(g[obj.column], g["status"], strict=True))
         window = span((g["evaluation.error_window[0]"].iloc[0], g["evaluation.error_window[1]"].iloc[0]))
         found.append(f"held in {held} of n = {len(g)} Monte Carlo runs of `{name}` (all its scenarios, over "
                      f"{window} s)")
@@ -278,17 +284,28 @@ def _worst_table(worst: dict[str, pd.Series], nominal: pd.DataFrame, search: Sea
                             "nominal run, where it was found, its metrics and its searched values.", key=key)
 
 
+def _claim_text(obj: Objective) -> str:
+    """The ledger's claim: the row of ``report.claims`` whose bound the objective's robustness value measures
+    ("Both (3.29)-(3.30) and (4.5) track ... (Sec. 4, ...): per run, rho_track >= 0 over the admissible set")."""
+    if not obj.falsifies:
+        return f"the {obj.sense} of {obj.column}"
+    per_run = f"{obj.text().split(' = ')[0]} >= 0 over the admissible set"
+    c = bound_claim(obj.robustness)
+    return per_run if c is None else f"{c.text} ({c.source}): per run, {per_run}"
+
+
 def _ledger(ctx: Context, worst: dict[str, pd.Series], nominal: pd.DataFrame, ev: pd.DataFrame, search: Search,
             names: dict[str, str], key: str) -> Table:
     """The claims ledger: the Monte Carlo's evidence, then what the search found."""
     obj = search.objective
     rows = []
     label = ev.drop_duplicates("case").set_index("case")["label"]
+    claim = _claim_text(obj)
     for c, w in worst.items():
         n = int((ev["case"] == c).sum())
         shape = (f"n = {n} evaluations ({' and '.join(search.optimizers)}, {search.budget} each on "
                  f"{len(search.seeds)} seeds)")
-        mc = _mc_evidence(ctx, label[c]) or "no Monte Carlo in the store"
+        mc = _mc_evidence(ctx, label[c], obj) or "no Monte Carlo in the store"
         if obj.falsifies and w["value"] < 0:
             nom = nominal.loc[c] if c in nominal.index else None
             first = ev[(ev["case"] == c) & (ev["value"] < 0)].sort_values("evaluation").iloc[0]
@@ -302,8 +319,7 @@ def _ledger(ctx: Context, worst: dict[str, pd.Series], nominal: pd.DataFrame, ev
             found = f"not falsified in {shape} (least rho = {_finite(float(w['value']))} {obj.unit})"
         else:
             found = f"worst {obj.column} = {_finite(float(w['value']))} {obj.unit} in {shape}"
-        rows.append({"controller": names[c], "claim": f"{obj.text().split(' = ')[0]} >= 0 over the admissible set"
-                     if obj.falsifies else f"the {obj.sense} of {obj.column}", "Monte Carlo": mc, "search": found})
+        rows.append({"controller": names[c], "claim": claim, "Monte Carlo": mc, "search": found})
     return Table(["controller", "claim", "Monte Carlo", "search"], rows,
                  "The claims ledger: what the Monte Carlo of the same controller held (its own horizon and window), "
                  "and whether the search falsified the claim.", key=key)

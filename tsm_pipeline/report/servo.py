@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from .catalog import EW, TRACK_TOL
+from .claims import bound_claims
 from .doc import Block, Figure, Para, Table
 from .runs import Context
 from .style import report_style, save
@@ -85,10 +86,20 @@ def rate_figure(ctx: Context, df: pd.DataFrame, hardware: str) -> str:
         return save(fig, ctx.fig_dir, stem)
 
 
+def _limits(ref_chatter: float) -> dict[str, float]:
+    """Each per-run claim's limit in this study (``report.claims``' bounds): chattering-free relative to the
+    reference run (``CHATTER_FACTOR`` x its chattering index), the others their declared limit."""
+    return {c.bound.mark: CHATTER_FACTOR * ref_chatter if c.bound.limit is None else c.bound.limit
+            for c in bound_claims()}
+
+
 def claim_rows(df: pd.DataFrame, ref_chatter: float) -> list[dict]:
-    """Per case and hardware: at each rate "C" (chattering-free), "T" (tracks to 1e-3), "x" (diverged)."""
+    """Per case and hardware: at each rate one letter per claim with a per-run bound (``report.claims``: "T"
+    tracks to 1e-3, "C" chattering-free), "-" where it is not held, "x" when the run diverged."""
     rows = []
     rates = sorted(df["rate_kHz"].unique())
+    limits = _limits(ref_chatter)
+    bounds = [c.bound for c in bound_claims()]
     for (case, hw), sub in df.groupby(["case", "hardware"], sort=False):
         row: dict = {"case": case, "hardware": hw}
         for rate in rates:
@@ -97,12 +108,8 @@ def claim_rows(df: pd.DataFrame, ref_chatter: float) -> list[dict]:
                 row[f"{rate:g} kHz"] = ""
                 continue
             r = r.iloc[0]
-            if r["status"] != "ok":
-                row[f"{rate:g} kHz"] = "x"
-                continue
-            calm = r[CHAT] <= CHATTER_FACTOR * ref_chatter
-            tracks = r[EE] <= TRACK_TOL
-            row[f"{rate:g} kHz"] = ("C" if calm else "-") + ("T" if tracks else "-")
+            row[f"{rate:g} kHz"] = ("x" if r["status"] != "ok" else
+                                    "".join(b.mark if r[b.metric] <= limits[b.mark] else "-" for b in bounds))
         rows.append(row)
     return rows
 
@@ -115,9 +122,13 @@ def servo_section(ctx: Context) -> list[Block]:
     ref = reference_chattering(df)
     figures = [rate_figure(ctx, df, hw) for hw in ("ideal", "servo") if (df["hardware"] == hw).any()]
     rows = claim_rows(df, ref)
-    table = Table(list(rows[0]), rows, "The claims per control rate: C = chattering-free (chattering index <= "
-                  f"{CHATTER_FACTOR:g} x {ref:.3g} N m/s, the paper's (3.13),(3.23) at 100 kHz), T = tracks to "
-                  f"{TRACK_TOL:g} m (max |e^e| over {EW} s), - = not held, x = diverged", key="servo_claims",
+    limits = _limits(ref)
+    marks = "; ".join(f"{c.bound.mark} = {c.text} ({c.bound.metric.removeprefix('metrics.')} <= "
+                      f"{limits[c.bound.mark]:.3g}" + (f", {CHATTER_FACTOR:g} x the paper's (3.13),(3.23) at 100 kHz"
+                                                       if c.bound.limit is None else "") + f"; {c.source})"
+                      for c in bound_claims())
+    table = Table(list(rows[0]), rows, f"The claims per control rate, over {EW} s: {marks}; - = not held, "
+                  "x = diverged", key="servo_claims",
                   formats={c: str for c in rows[0]})
     lead = Para("A real torque loop runs at 1-10 kHz. Each case is a paper controller with a discretisation of its "
                 "switching (boundary layer (3.23) or the implicit Euler step of Acary and Brogliato) and of its "
