@@ -34,6 +34,18 @@ def split_element(path: str) -> tuple[str, int | None]:
     return (m["base"], int(m["index"])) if m else (path, None)
 
 
+def path_parts(base: str) -> list[tuple[str, int | None]]:
+    """The sections of a dotted path with the entry each names in a list of sections:
+    ``"robot.links[1].mass"`` -> ``[("robot", None), ("links", 1), ("mass", None)]``."""
+    return [split_element(part) for part in base.split(".")]
+
+
+def schema_parts(path: str) -> list[str]:
+    """The schema's field names along ``path``, list entries and the element suffix dropped:
+    ``"robot.links[1].friction[2]"`` -> ``["robot", "links", "friction"]``."""
+    return [name for name, _ in path_parts(split_element(path)[0])]
+
+
 def models_of(annotation: Any) -> list[type[BaseModel]]:
     """The pydantic models a field annotation can hold (several for a discriminated union; the items' for a list)."""
     origin = typing.get_origin(annotation)
@@ -50,7 +62,7 @@ def fields_at(path: str) -> list[FieldInfo]:
     """Every schema field at the dotted ``path`` (element suffix ignored), one per union branch that has it."""
     models: list[type[BaseModel]] = [RunConfig]
     found: list[FieldInfo] = []
-    parts = split_element(path)[0].split(".")
+    parts = schema_parts(path)
     for depth, name in enumerate(parts):
         found = [m.model_fields[name] for m in models if name in m.model_fields]
         if depth < len(parts) - 1:
@@ -106,11 +118,11 @@ def _element_unit(unit: Any, index: int | None) -> str:
 def _variants(path: str) -> tuple[_Variant, ...]:
     """Every unit the field at ``path`` can have, with the index values that select it (union kinds, options)."""
     base, index = split_element(path)
-    parts = base.split(".")
+    raw, parts = base.split("."), schema_parts(path)  # raw keeps list entries: the index's column names
     branches: list[tuple[type[BaseModel], Condition]] = [(RunConfig, ())]
     out: list[_Variant] = []
     for depth, name in enumerate(parts):
-        prefix = ".".join(parts[:depth])
+        prefix = ".".join(raw[:depth])
         nxt = []
         for model, when in branches:
             info = model.model_fields.get(name)

@@ -49,7 +49,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 from scipy.special import ndtr, ndtri
 
-from ..config.fields import fields_at, models_of, split_element
+from ..config.fields import fields_at, models_of, path_parts, split_element
 
 Bound = float | list[float] | str  # a number, one number per element, or a dotted path of the configuration
 
@@ -141,8 +141,10 @@ def value_at(dump: dict[str, Any], path: str) -> Any:
     """The value at a dotted path (``name[i]`` for an element) of a dumped configuration, None if absent."""
     base, index = split_element(path)
     node: Any = dump
-    for part in base.split("."):
+    for part, entry in path_parts(base):  # robot.links[1].mass: into entry 1 of robot.links
         node = node.get(part) if isinstance(node, dict) else None
+        if entry is not None:
+            node = node[entry] if isinstance(node, list) and entry < len(node) else None
     if index is not None and node is not None:
         return node[index] if index < len(node) else None
     return node
@@ -294,10 +296,12 @@ def with_values(dump: dict[str, Any], values: dict[str, Any]) -> dict[str, Any]:
     out = copy.deepcopy(dump)
     for path, value in values.items():
         base, index = split_element(path)
-        *sections, name = base.split(".")
+        *sections, (name, entry) = path_parts(base)
         node = out
-        for part in sections:
-            node = node[part]
+        for part, at in sections:
+            node = node[part] if at is None else node[part][at]
+        if entry is not None:
+            node, name = node[name], entry
         if index is None:
             node[name] = value
         else:

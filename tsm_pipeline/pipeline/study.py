@@ -32,6 +32,7 @@ import difflib
 import hashlib
 import itertools
 import re
+import typing
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -40,7 +41,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationError, field_validator, model_validator
 
-from ..config.fields import is_vector, split_element, vector_length
+from ..config.fields import is_vector, path_parts, split_element, vector_length
 from ..config.fields import models_of as _models_of
 from ..config.identity import LATER_UNIONS, run_id
 from ..config.schemas import RunConfig
@@ -95,24 +96,26 @@ def check_path(path: str, data: dict | None = None) -> None:
     With ``data`` (a partial RunConfig dict), discriminated unions follow the branch its ``kind``
     selects (or the field's default branch), so ``controller.switching`` is an error for a
     Zergeroglu controller. Without it, the path must exist in at least one branch. A vector element
-    is written as the index names it, ``uncertainty.X_hat[0]``.
+    is written as the index names it, ``uncertainty.X_hat[0]``; an entry of a list of sections too,
+    ``robot.links[1].mass``.
     """
     base, index = split_element(path)
     if index is not None:
         return _check_element(path, base, index, data)
-    parts = path.split(".")
-    if not all(parts):
+    parts = path_parts(path)
+    if not all(name for name, _ in parts):
         raise StudyError(f"path {path!r} is not a dotted field path such as 'controller.epsilon'")
     models: list[type[BaseModel]] = [RunConfig]
     node: Any = data
     where = "RunConfig"
-    for depth, name in enumerate(parts):
+    for depth, (name, entry) in enumerate(parts):
         candidates = [m for m in models if name in m.model_fields]
         if not candidates:
             fields = sorted({f for m in models for f in m.model_fields})
             raise StudyError(_path_error(path, where, name, fields))
         if depth == len(parts) - 1:
             return
+        annotation = candidates[0].model_fields[name].annotation
         subs = [s for m in candidates for s in _models_of(m.model_fields[name].annotation)]
         if not subs:
             raise StudyError(
@@ -122,6 +125,15 @@ def check_path(path: str, data: dict | None = None) -> None:
             )
         node = node.get(name) if isinstance(node, dict) else None
         where = name if where == "RunConfig" else f"{where}.{name}"
+        if (entry is not None) != _is_list_of_sections(annotation):
+            raise StudyError(f"path {path!r}: {where} is a list of sections, so name one entry, e.g. "
+                             f"{where}[0].{parts[depth + 1][0]}" if entry is None else
+                             f"path {path!r}: {where} is a section, not a list of them; drop [{entry}]")
+        if entry is not None:
+            if isinstance(node, list) and entry >= len(node):
+                raise StudyError(f"path {path!r}: {where} has {len(node)} entries, [0] to [{len(node) - 1}]")
+            node = node[entry] if isinstance(node, list) else None
+            where = f"{where}[{entry}]"
         if len(subs) > 1 and data is not None:
             kind = node.get("kind") if isinstance(node, dict) else None
             if kind is None:
@@ -134,25 +146,35 @@ def check_path(path: str, data: dict | None = None) -> None:
         models = subs
 
 
+def _is_list_of_sections(annotation: Any) -> bool:
+    """True for a field that holds a list of sections (``robot.links``), whose entries a path names ``[i]``."""
+    for arg in (annotation, *typing.get_args(annotation)):
+        if typing.get_origin(arg) in (list, tuple) and _models_of(arg):
+            return True
+    return False
+
+
 def _field_info(path: str, data: dict | None):
     """The FieldInfo at an existing dotted ``path``, following the union branch ``data`` selects."""
     models: list[type[BaseModel]] = [RunConfig]
+    subs = models
     node: Any = data
-    parts = path.split(".")
-    for depth, name in enumerate(parts):
-        info = next(m.model_fields[name] for m in models if name in m.model_fields)
+    parts = path_parts(path)
+    for depth, (name, entry) in enumerate(parts):
+        # the selected branch, else any branch that has the field (no data: robot.links of a planar arm)
+        info = next(m.model_fields[name] for m in (*models, *subs) if name in m.model_fields)
         if depth == len(parts) - 1:
             return info
         subs = _models_of(info.annotation)
         node = node.get(name) if isinstance(node, dict) else None
+        if entry is not None:
+            node = node[entry] if isinstance(node, list) and entry < len(node) else None
         kind = node.get("kind") if isinstance(node, dict) else getattr(info.default, "kind", None)
         models = [s for s in subs if _kind_of(s) == kind] or subs
 
 
 def _check_element(path: str, base: str, index: int, data: dict | None) -> None:
     """Raise ``StudyError`` unless ``base`` is a vector field with an element ``index``."""
-    if "[" in base:
-        raise StudyError(f"path {path!r}: only the last part of a path may name an element, e.g. robot.X[0]")
     check_path(base, data)
     info = _field_info(base, data)
     if not is_vector(info):
@@ -163,14 +185,37 @@ def _check_element(path: str, base: str, index: int, data: dict | None) -> None:
         raise StudyError(f"path {path!r}: {base} has {n} elements, [0] to [{n - 1}]")
 
 
+def _node_at(data: dict | None, base: str) -> Any:
+    """The value at the dotted ``base`` of ``data`` (list entries followed), None if absent."""
+    node: Any = data
+    for name, entry in path_parts(base):
+        node = node.get(name) if isinstance(node, dict) else None
+        if entry is not None:
+            node = node[entry] if isinstance(node, list) and entry < len(node) else None
+    return node
+
+
 def _vector_at(base: str, data: dict | None) -> list | None:
     """The value of the vector ``base`` in ``data``, else its schema default (None if it has none)."""
-    node: Any = data
-    for part in base.split("."):
-        node = node.get(part) if isinstance(node, dict) else None
+    node = _node_at(data, base)
     if node is None:
         node = _field_info(base, data).get_default(call_default_factory=True)
     return None if node is None else list(node)
+
+
+def set_path(data: dict[str, Any], path: str, value: Any) -> None:
+    """Set the field at the dotted ``path`` of ``data`` in place, creating sections on the way; an entry of a list
+    of sections (``robot.links[1].mass``) must exist already."""
+    *sections, (name, entry) = path_parts(path)
+    node: Any = data
+    for part, index in sections:
+        node = node.setdefault(part, {})
+        if index is not None:
+            if not isinstance(node, list) or index >= len(node):
+                raise StudyError(f"path {path!r}: {part} has no entry [{index}] in this run; give the list in base "
+                                 "or in the case")
+            node = node[index]
+    node[name] = value
 
 
 def set_elements(data: dict[str, Any], elements: dict[str, Any]) -> dict[str, Any]:
@@ -184,11 +229,7 @@ def set_elements(data: dict[str, Any], elements: dict[str, Any]) -> dict[str, An
             raise StudyError(f"path {path!r}: {base} has no default value to change an element of; set the whole "
                              f"vector {base} in base or in the case")
         vector[index] = value
-        *sections, name = base.split(".")
-        node = out
-        for part in sections:
-            node = node.setdefault(part, {})
-        node[name] = vector
+        set_path(out, base, vector)
     return out
 
 
@@ -565,6 +606,8 @@ class Study(BaseModel):
                         if self.sample is not None:
                             if dump is None:
                                 dump = self._configure(case_data, params).model_dump(mode="json")
+                                for path in self.sample.fields:  # e.g. robot.links[7] of a 4-link arm
+                                    check_path(path, dump)
                             stream = () if self.sample.paired else stream_of(case, point)
                             drawn = draw_run(self.sample, self.seed, rep, dump, stream)
                             where += f", sample {rep}"
@@ -593,12 +636,17 @@ class Study(BaseModel):
 
     def _configure(self, case_data: dict[str, Any], params: dict[str, Any]) -> RunConfig:
         """The validated RunConfig of a case with these dotted parameters (vector elements among them)."""
+        # vector elements, and fields inside a list entry (robot.links[1].mass), are set into the merged sections
         elements = {k: v for k, v in params.items() if split_element(k)[1] is not None}
-        plain = {k: v for k, v in params.items() if k not in elements}
+        entries = {k: v for k, v in params.items() if k not in elements and "[" in k}
+        plain = {k: v for k, v in params.items() if k not in elements and k not in entries}
         data = merge(case_data, expand_dotted(plain), _DEFAULTS)
         for path in self.varied_paths:
             check_path(path, data)
-        return RunConfig.model_validate(set_elements(data, elements))
+        data = set_elements(data, elements)
+        for path, value in entries.items():
+            set_path(data, path, value)
+        return RunConfig.model_validate(data)
 
 
 def format_validation_error(exc: ValidationError) -> list[str]:
