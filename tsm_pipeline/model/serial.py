@@ -558,6 +558,12 @@ def forward_dynamics_into(chain, data, q, qd, tau, d, q_init, qdd):
 
 
 @entry
+def friction_into(q, qd, d, q_init, out):
+    """D of Eq. (2.3) with the constants d (5, n) and q(0) = q_init, into ``out``."""
+    friction(q, qd, (d, q_init), out)
+
+
+@entry
 def rk4_step_into(chain, data, q, qd, tau, d, q_init, h):
     """One RK4 step of (2.1) with the friction (2.3) of constants d (5, n); q, qd updated in place."""
     rk4_step(chain, data, q, qd, tau, h, friction, (d, q_init))
@@ -622,3 +628,11 @@ def accelerations(chain: Chain, q, qd, tau, d=None, q_init=None) -> np.ndarray:
     qdd = np.zeros(chain.n)
     forward_dynamics_into(chain, data, q, qd, tau, d, q_init, qdd)
     return qdd
+
+
+def friction_torque(q, qd, d, q_init) -> np.ndarray:
+    """D(q, qd) of Eq. (2.3): d (5,) or (5, n) the constants, q_init q(0). Returns (n,) in N m."""
+    q, qd, q_init = (np.ascontiguousarray(v, dtype=float) for v in (q, qd, q_init))
+    out = np.zeros(q.shape[0])
+    friction_into(q, qd, friction_coefficients(d, q.shape[0]), q_init, out)
+    return out

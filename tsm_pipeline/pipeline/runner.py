@@ -37,6 +37,7 @@ from ..config.series import SERIES
 from ..sim.compile import bounds_metrics
 from ..sim.contract import floor_key
 from ..sim.floor import floor_metrics
+from ..sim.serial_floor import serial_floor_metrics
 from ..sim.simulate import simulate
 from ..store import COMPLETE, ResultStore
 from ..store.writer import pack
@@ -89,7 +90,8 @@ def cached_floor_metrics(cfg: RunConfig) -> dict[str, float]:
     if key not in _FLOOR_CACHE:
         if len(_FLOOR_CACHE) > 256:
             _FLOOR_CACHE.clear()
-        _FLOOR_CACHE[key] = {k: float(v) for k, v in floor_metrics(cfg, window).items()}
+        of = floor_metrics if isinstance(cfg.robot, PaperArm) else serial_floor_metrics  # closed form, else generic
+        _FLOOR_CACHE[key] = {k: float(v) for k, v in of(cfg, window).items()}
     return dict(_FLOOR_CACHE[key])
 
 
@@ -136,7 +138,6 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
         metrics = {key: float(value) for key, value in result.metrics().items()}
         if isinstance(cfg.uncertainty.bounds, ComputedBounds):  # the bounds the law was given, stored with the run
             metrics.update(bounds_metrics(cfg))
-        closed_form = isinstance(cfg.robot, PaperArm)  # the floor exists for the paper's arm only, yet
         if cfg.recording.diagnostics:
             try:
                 with first_compile("diagnostics"):
@@ -144,7 +145,7 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
                 rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in diagnostics.items()}
             except Exception as exc:  # diagnostics are extras: keep the run
                 rec["diagnostics_error"] = f"{type(exc).__name__}: {exc}"
-        if floor and closed_form:
+        if floor:
             try:
                 with first_compile("floor"):
                     extra = cached_floor_metrics(cfg)

@@ -28,6 +28,7 @@ STUDY = "planar_arms"
 METRICS = ("metrics.max_abs_ee", "metrics.max_abs_ea", "metrics.torque_norm_l2", "metrics.chattering_index",
            "metrics.peak_torque")
 US = "cost per step [us]"
+FLOOR, OVER_FLOOR = "metrics.floor_torque_norm_l2", "L2 / A-optimal tracker's"
 SPARE_COLORS = ("#8c564b", "#000000", "#e377c2", "#7f7f7f")  # brown, black, pink, grey (matplotlib's tab10)
 
 
@@ -50,6 +51,8 @@ def _rows(df: pd.DataFrame) -> list[dict]:
                "status": ", ".join(sorted(set(g["status"])))}
         for m in METRICS:
             row[metric_header(m, df)] = float(g[m].iloc[0])
+        if FLOOR in g:  # the arm's own A-optimal perfect tracker (sim.floor, sim.serial_floor)
+            row[OVER_FLOOR] = float(g["metrics.torque_norm_l2"].iloc[0]) / float(g[FLOOR].iloc[0])
         row[US] = float(g[US].iloc[0])
         rows.append(row)
     return sorted(rows, key=lambda r: (r["core"] != "closed form", r["n"], r["controller"]))
@@ -115,14 +118,17 @@ def planar_section(ctx: Context) -> list[Block]:
     df = arm_columns(df)
     ok = df[df["status"] == "ok"]
     headers = {m: metric_header(m, df) for m in METRICS} | {US: US}
+    shown = [*list(headers.values())[:len(METRICS)], *([OVER_FLOOR] if FLOOR in df else []), US]
     blocks: list[Block] = [Para(
         f"**The controllers on arms of n = {', '.join(str(n) for n in sorted(set(df['n'])))} joints.** The planar "
         "arms run on the generic serial core (Featherstone's RNEA and CRBA, the extended task over n with N the "
         "generalised cross product for r = 1 and the reduced-gradient basis for r > 1, docs/interpretation.md); "
         "the closed-form 3R is the paper's arm with the same physical parameters. Each run's cost per step is its "
         "simulation wall time over its control steps, measured at the load the runs had.")]
-    table = Table(["n", "r", "core", "controller", "status", *headers.values()], _rows(df),
-                  "Every run of the study: the metrics against n, and the cost per control step", key="planar_arms")
+    table = Table(["n", "r", "core", "controller", "status", *shown], _rows(df),
+                  "Every run of the study: the metrics against n, the L2 torque norm over the A-optimal perfect "
+                  "tracker's of the same arm (e = 0, e^a = 0 along the circle: sim.serial_floor), and the cost per "
+                  "control step", key="planar_arms")
     blocks.append(table)
     cores = _cores(df)
     if cores:
