@@ -34,8 +34,13 @@ report: $(VENV)/.main
 	$(BIN)/tsm run $(MAIN_STUDIES:%=experiments/%.yaml) --jobs $(JOBS)
 	$(BIN)/tsm report
 
+# report-all's studies need the optional optimiser of the search (cma, for worst_case_seeds_cmaes)
+$(VENV)/.all: pyproject.toml | $(BIN)/python
+	$(call INSTALL,-e ".[search]")
+	touch $@
+
 ## report-all: every study of experiments/ (with step_size, tuning, servo_rate, the worst_case search) and the full benchmark (1120 runs), then the report
-report-all: $(VENV)/.main
+report-all: $(VENV)/.all
 	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml benchmarks/benchmark_limited_full.yaml --jobs $(JOBS)
 	$(BIN)/tsm report
 
