@@ -56,6 +56,7 @@ def test_a_sample_draws_a_links_mass_and_its_friction_inside_their_ranges_and_re
     ("robot.links.mass", "robot.links is a list of sections, so name one entry, e.g. robot.links[0].mass"),
     ("robot[0].X", "robot is a section, not a list of them; drop [0]"),
     ("robot.links[0].masss", "Did you mean 'mass'?"),
+    ("uncertainty.X_hat[0][1]", "a path names one element of a vector"),
 ])
 def test_a_bad_path_into_the_links_is_refused_naming_the_rule(path, message):
     with pytest.raises(StudyError, match=message.replace("[", r"\[").replace("]", r"\]").replace(".", r"\.")):

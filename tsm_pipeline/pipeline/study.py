@@ -175,6 +175,8 @@ def _field_info(path: str, data: dict | None):
 
 def _check_element(path: str, base: str, index: int, data: dict | None) -> None:
     """Raise ``StudyError`` unless ``base`` is a vector field with an element ``index``."""
+    if split_element(base)[1] is not None:  # x[0][1]: an element of an element
+        raise StudyError(f"path {path!r}: a path names one element of a vector, e.g. robot.X[0]")
     check_path(base, data)
     info = _field_info(base, data)
     if not is_vector(info):
