@@ -81,6 +81,14 @@ _ADDED_FIELDS: dict[str, Any] = {
     "recording.series": "all",
     "recording.diagnostics": True,
     "recording.dtype": "float64",
+    # issues 21-22: the task (position by default, the only task before) and a pose task's desired orientation on
+    # the planar trajectories (none by default)
+    "task": {"kind": "position"},
+    "task[position].kind": "position",
+    "trajectory[circle].phi": None,
+    "trajectory[circle].turning": False,
+    "trajectory[setpoint].phi": None,
+    "trajectory[lemniscate].phi": None,
 }
 
 # Fields renamed after schema version 1: today's dotted path -> its path in _V1_FIELDS. The canonical
@@ -97,8 +105,9 @@ _RENAMED_FIELDS: dict[str, str] = {
 LATER_UNIONS: dict[str, str] = {"robot": "paper"}
 
 # Branches added after schema version 1 beside a version-1 section that keeps its form and has no kind (issue 21:
-# ``uncertainty.bounds`` given as values, or computed): hashed whole, kind included, as no run stored before had them.
-_ADDED_BRANCHES = ("uncertainty.bounds[computed]",)
+# ``uncertainty.bounds`` given as values, or computed), or to a version-1 union (issue 22: the pose task, the 3-D
+# trajectories): hashed whole, kind included, as no run stored before had them.
+_ADDED_BRANCHES = ("uncertainty.bounds[computed]", "task[pose]", "trajectory[circle3d]", "trajectory[figure8]")
 
 
 def keyed_dump(config: RunConfig) -> dict[str, Any]:

@@ -330,36 +330,136 @@ Controller = controller_union()
 # --- trajectory, simulation, run -------------------------------------------------------------
 
 
+_PHI = ("desired end-effector angle in the plane of a pose task (task: {kind: pose}); null: the arm's angle at q(0) "
+        "(the position task has none: leave it null)")
+_ORIENTATION = ("desired orientation R_0 of a pose task (task: {kind: pose}) as a rotation vector theta k (base "
+                "frame); null: the end effector's at q(0) (the position task has none: leave it null)")
+
+
 class Circle(Spec):
-    """The paper's circle, Eq. (4.6): p_d = center + radius (cos(omega t + phase), sin(omega t + phase))."""
+    """The paper's circle, Eq. (4.6): p_d = center + radius (cos(omega t + phase), sin(omega t + phase)); for a pose
+    task the desired angle phi_d = phi (+ omega t if ``turning``)."""
 
     kind: Literal["circle"] = "circle"
     center: Vec2 = field((0.4, 0.4), description="centre", unit="m")
     radius: float = field(0.15, gt=0, description="radius", unit="m")
     omega: float = field(1.0, description="angular rate", unit="rad/s")
     phase: float = field(0.0, description="phase at t = 0", unit="rad")
+    phi: float | None = field(None, description=_PHI + " at t = 0", unit="rad")
+    turning: bool = Field(False, description="a pose task's desired angle turns with the circle: phi_d = phi + omega t")
 
 
 class SetPoint(Spec):
-    """A constant end-effector target."""
+    """A constant end-effector target (and a constant angle phi for a pose task)."""
 
     kind: Literal["setpoint"] = "setpoint"
     point: Vec2 = field(description="target", unit="m")
+    phi: float | None = field(None, description=_PHI, unit="rad")
 
 
 class Lemniscate(Spec):
-    """Lemniscate of Gerono: p_d = center + (a sin(omega t), a/2 sin(2 omega t))."""
+    """Lemniscate of Gerono: p_d = center + (a sin(omega t), a/2 sin(2 omega t)); a pose task's phi is constant."""
 
     kind: Literal["lemniscate"] = "lemniscate"
     center: Vec2 = field((0.4, 0.4), description="centre", unit="m")
     a: float = field(0.15, gt=0, description="half width", unit="m")
     omega: float = field(1.0, description="rate", unit="rad/s")
+    phi: float | None = field(None, description=_PHI, unit="rad")
+
+
+def _unit_normal(name: str, value: tuple[float, float, float]) -> tuple[float, float, float]:
+    norm = math.sqrt(sum(x * x for x in value))
+    if abs(norm - 1.0) > 1e-6:
+        raise ValueError(f"trajectory.{name} = {list(value)} has length {norm:g}: the plane's normal must be a unit "
+                         "vector (divide it by its length)")
+    return value
+
+
+class Circle3D(Spec):
+    """The paper's circle lifted into a plane of the workspace (spatial arms): p_d = center + radius (cos(omega t +
+    phase) u + sin(omega t + phase) v), u the base x axis projected into the plane (the y axis if the normal is along
+    x), v = normal x u; a normal along z gives the paper's circle in a horizontal plane. A pose task's desired
+    orientation is R_0, turning about the normal with the circle if ``turning``: R_d = Rot(normal, omega t) R_0."""
+
+    kind: Literal["circle3d"] = "circle3d"
+    center: Vec3 = field((0.4, 0.0, 0.4), description="centre", unit="m")
+    normal: Vec3 = field((0.0, 0.0, 1.0), description="unit normal of the circle's plane", unit="1")
+    radius: float = field(0.15, gt=0, description="radius (the paper's 0.15)", unit="m")
+    omega: float = field(1.0, description="angular rate (the paper's 1)", unit="rad/s")
+    phase: float = field(0.0, description="phase at t = 0", unit="rad")
+    orientation: Vec3 | None = field(None, description=_ORIENTATION, unit="rad")
+    turning: bool = Field(False, description="a pose task's desired orientation turns about the normal with the "
+                          "circle: R_d = Rot(normal, omega t) R_0")
+
+    @field_validator("normal")
+    @classmethod
+    def _unit(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
+        return _unit_normal("normal", value)
+
+
+class Figure8(Spec):
+    """The figure-8 of Nakanishi et al. (IJRR 2008), our reading: the 1:2 Lissajous curve p_d = center + a sin(omega t)
+    u + b sin(2 omega t) v in a plane (u, v as ``circle3d``'s; the default normal x gives u = y, v = z, a vertical
+    plane), 2a wide and 2b high, period 2 pi/omega (2 s by default); its state (p_d, p_d', p_d'') is 9 numbers. The
+    size and period are our defaults. A pose task's desired orientation R_0 is constant."""
+
+    kind: Literal["figure8"] = "figure8"
+    center: Vec3 = field((0.4, 0.0, 0.4), description="centre", unit="m")
+    normal: Vec3 = field((1.0, 0.0, 0.0), description="unit normal of the figure's plane", unit="1")
+    a: float = field(0.1, gt=0, description="half width, along u (the figure is 2a wide)", unit="m")
+    b: float = field(0.05, gt=0, description="half height, along v (the figure is 2b high)", unit="m")
+    omega: float = field(math.pi, description="rate: the period is 2 pi/omega (2 s by default)", unit="rad/s")
+    orientation: Vec3 | None = field(None, description=_ORIENTATION, unit="rad")
+
+    @field_validator("normal")
+    @classmethod
+    def _unit(cls, value: tuple[float, float, float]) -> tuple[float, float, float]:
+        return _unit_normal("normal", value)
 
 
 Trajectory = Annotated[
-    Annotated[Circle, Tag("circle")] | Annotated[SetPoint, Tag("setpoint")] | Annotated[Lemniscate, Tag("lemniscate")],
+    Annotated[Circle, Tag("circle")] | Annotated[SetPoint, Tag("setpoint")] | Annotated[Lemniscate, Tag("lemniscate")]
+    | Annotated[Circle3D, Tag("circle3d")] | Annotated[Figure8, Tag("figure8")],
     kind_of("circle"),
 ]
+PLANAR_TRAJECTORIES = (Circle, SetPoint, Lemniscate)
+
+
+def carries_orientation(trajectory: Any) -> bool:
+    """Whether a trajectory section sets a pose task's desired orientation (phi, orientation or turning)."""
+    return (getattr(trajectory, "phi", None) is not None or getattr(trajectory, "orientation", None) is not None
+            or getattr(trajectory, "turning", False))
+
+
+# --- task -------------------------------------------------------------------------------------
+
+
+class PositionTask(Spec):
+    """The end effector's position: (x, y) on a planar arm (m = 2, the paper's task), (x, y, z) on a spatial one
+    (m = 3)."""
+
+    kind: Literal["position"] = "position"
+
+    def dimensions(self, planar: bool) -> tuple[int, int]:
+        """(m, the position rows among them)."""
+        return (2, 2) if planar else (3, 3)
+
+
+class PoseTask(Spec):
+    """The end effector's position and orientation: (x, y, phi) on a planar arm (m = 3, phi its angle in the plane),
+    the position and orientation on a spatial one (m = 6; the orientation error is the vector part of the error
+    quaternion, docs/interpretation.md, "Pose tasks"). The trajectory gives the desired orientation (its phi or
+    orientation; by default the arm's at q(0))."""
+
+    kind: Literal["pose"] = "pose"
+
+    def dimensions(self, planar: bool) -> tuple[int, int]:
+        """(m, the position rows among them)."""
+        return (3, 2) if planar else (6, 3)
+
+
+# The task: the end effector's position (default: every run before it had this task, its id unchanged) or pose.
+Task = Annotated[Annotated[PositionTask, Tag("position")] | Annotated[PoseTask, Tag("pose")], kind_of("position")]
 
 
 class Simulation(Spec):
@@ -489,6 +589,8 @@ class RunConfig(Spec):
     uncertainty: Uncertainty = Uncertainty()
     objective: Objective = Objective()
     controller: Controller = TSMController()
+    task: Task = Field(PositionTask(), description="the task: the end effector's position (default) or its pose "
+                       "(position and orientation; on the generic core)")
     trajectory: Trajectory = Circle()
     simulation: Simulation = Simulation()
     hardware: Hardware = Hardware()
@@ -542,6 +644,32 @@ class RunConfig(Spec):
                 f"simulation.control_period = {sim.control_period:g} s: no computed torque would ever be applied "
                 f"(the torque is zero before t_delay); set hardware.delay below {sim.n_steps}, or lengthen "
                 "simulation.t_final")
+        return self
+
+    @property
+    def task_dimensions(self) -> tuple[int, int]:
+        """(m, p): the task's dimension m (the components of e^e) and how many of them are positions (the first p)."""
+        return self.task.dimensions(isinstance(self.robot, PaperArm | PlanarArm))
+
+    @model_validator(mode="after")
+    def _task_fits(self) -> RunConfig:
+        # the task needs redundancy (m <= n - 1), a trajectory of the arm's space, and an orientation only if a pose
+        planar = isinstance(self.robot, PaperArm | PlanarArm)
+        m, _ = self.task_dimensions
+        n, tr = self.robot.n, self.trajectory
+        arm = "the paper's arm" if isinstance(self.robot, PaperArm) else "this arm"
+        if planar != isinstance(tr, PLANAR_TRAJECTORIES):
+            kinds = "circle, setpoint or lemniscate" if planar else "circle3d or figure8"
+            raise ValueError(f"trajectory.kind = {tr.kind!r} is a {'3-D' if planar else 'planar'} motion and "
+                             f"{arm} is {'planar' if planar else 'spatial'}: use {kinds}")
+        if isinstance(self.task, PoseTask) and m > n - 1:
+            what = "(x, y, phi)" if planar else "position and orientation"
+            raise ValueError(f"task: {{kind: pose}} is the {what}, m = {m}: the law needs a redundant arm, n >= m + 1 "
+                             f"= {m + 1} joints, and {arm} has n = {n}: add joints or use task: {{kind: position}}")
+        if isinstance(self.task, PositionTask) and carries_orientation(tr):
+            raise ValueError(f"trajectory.{'phi' if planar else 'orientation'} (or turning) is a pose task's desired "
+                             "orientation, and task: {kind: position} (the default) has none: leave it out, or set "
+                             "task: {kind: pose}")
         return self
 
     @model_validator(mode="before")

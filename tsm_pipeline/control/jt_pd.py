@@ -25,6 +25,7 @@ where the law is the one above. e-dot = J qd - pd_d already contains the desired
 
 from __future__ import annotations
 
+from ..model.extended import desired_twist, error_transposed
 from ..model.jit import kernel
 from ..model.kinematics import tail_sums
 from ..model.serial import forward_kinematics, frame_bias_acceleration, frame_jacobian
@@ -38,7 +39,7 @@ from .redundancy import (
     pseudo_inverse,
     transpose_times,
 )
-from .redundancy_serial import model_torque_into, null_project_into, pinv2, shown_rate, transpose_into
+from .redundancy_serial import model_torque_into, null_project_into, pinv_solve, shown_rate, task_rows, transpose_into
 
 
 @kernel
@@ -90,31 +91,49 @@ def step(trig, seen, pt, state, m, bnd, gains, scratch):
 
 
 @kernel
-def serial_law(chain_hat, data_hat, chain_m, data_m, q, qd, e, ed, pt, gains, obj, n, v, u, a):
+def serial_law(chain_hat, data_hat, task_hat, chain_m, data_m, q, qd, e, ed, pt, gains, obj, n, v, u, a):
     """Torque v of the approximate-Jacobian transpose law with feed-forward over n joints on the generic core (module
-    docstring; ``control.redundancy_serial`` for J_hat, J_hat# and the model terms;
-    ``jt_pd_law``). ``pt`` = (p_d, p_d', p_d''), ``gains`` the JtPd record (Y_hat not read)."""
-    _, ped, pedd = pt
+    docstring; ``control.redundancy_serial`` for J_hat, J_hat# and the model terms; ``jt_pd_law``) for a task of m
+    rows (``obj.m``). ``pt`` = ``model.trajectories.desired_task``, ``gains`` the JtPd record (Y_hat not read).
+
+    The feed-forward is the minimum-norm joint motion of the desired twist of the task rows (p_d', and phi_d' or
+    omega_d) through the kinematic rows j_hat; the feedback J_e_hat^T (K_p e + K_v e-dot) transposes the Jacobian of
+    the error, de/dq = j_hat for a position or the planar pose, with E_hat^T on the spatial pose's orientation rows
+    (``model.orientation``: de_o/dq = E J_omega); P = I - j_hat# j_hat projects the objective's gradient.
+    """
     forward_kinematics(chain_hat, data_hat, q)
     frame_jacobian(chain_hat, data_hat)
-    J = data_hat.J
-    y0, y1 = pinv2(J, gains.mu2, ped[0], ped[1], n)
-    transpose_into(J, y0, y1, u, n)  # qd_d = J_hat# pd_d
+    m = obj.m
+    task_rows(data_hat, task_hat, obj, n)
+    J, y = task_hat.J, task_hat.y
+    for i in range(m):
+        y[i] = desired_twist(obj, pt, i)[0]
+    pinv_solve(J, gains.mu2, task_hat, m, n)
+    transpose_into(J, y, u, m, n)  # qd_d = J_hat# pd_d
     frame_bias_acceleration(chain_hat, data_hat, u)  # J_hat-dot(q, qd_d) qd_d
-    y0, y1 = pinv2(J, gains.mu2, pedd[0] - data_hat.a_ee[0], pedd[1] - data_hat.a_ee[1], n)
-    transpose_into(J, y0, y1, a, n)  # qdd_d
+    for i in range(m):
+        y[i] = desired_twist(obj, pt, i)[1] - data_hat.a_ee[obj.rows[i]]
+    pinv_solve(J, gains.mu2, task_hat, m, n)
+    transpose_into(J, y, a, m, n)  # qdd_d
     model_torque_into(chain_m, data_m, q, u, a, v, n)  # v holds the feed-forward for now
-    f0, f1 = gains.Kp * e[0] + gains.Kv * ed[0], gains.Kp * e[1] + gains.Kv * ed[1]
+    b = task_hat.b
+    for i in range(m):
+        b[i] = gains.Kp * e[i] + gains.Kv * ed[i]
+    error_transposed(data_hat, obj, pt[3], b)  # J_e^T b = j^T (E^T b) on the spatial pose's orientation rows
     for k in range(n):
-        v[k] -= J[0, k] * f0 + J[1, k] * f1 + gains.Kq * (qd[k] - u[k])
+        acc = J[0, k] * b[0]
+        for i in range(1, m):
+            acc += J[i, k] * b[i]
+        v[k] -= acc + gains.Kq * (qd[k] - u[k])
         a[k] = gains.k_null * obj.cK[k] * (q[k] - obj.q_rest[k])  # k_N grad A
-    null_project_into(J, gains.mu2, a, u, n)
+    null_project_into(J, gains.mu2, a, u, task_hat, m, n)
     for k in range(n):
         v[k] -= u[k]
+
 
 @kernel
 def serial_step(run, work, pt):
     """The jt_pd law as the generic loop calls every controller (``sim.serial_loop``): v into ``work``."""
-    serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt, run.ctl,
-               run.objective, run.chain.n, work.v, work.u, work.a)
-    shown_rate(work)
+    serial_law(run.chain_hat, work.data_hat, work.task_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt,
+               run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
+    shown_rate(work, run.objective.m)

@@ -30,10 +30,11 @@ from ..model.kinematics import tail_sums
 from ..model.vec3 import ZERO3
 from .redundancy import jacobian_rate_times, model_torque, null_project, objective_gradient, pinv_times, pseudo_inverse
 from .redundancy_serial import (
+    error_rows,
     estimated_jacobian,
     model_torque_into,
     null_project_into,
-    pinv2,
+    pinv_solve,
     shown_rate,
     transpose_into,
 )
@@ -84,23 +85,26 @@ def step(trig, seen, pt, state, m, bnd, gains, scratch):
 
 
 @kernel
-def serial_law(chain_hat, data_hat, chain_m, data_m, q, qd, e, ed, pdd, gains, obj, n, v, u, a):
-    """Torque v of the operational-space law over n joints on the generic core (module docstring; ``osc_law``):
-    J_hat and J_hat-dot qd of the chain with X_hat, M_hat qdd_r + C_hat qd + G_hat by the RNEA of ``chain_m``
-    (``control.redundancy_serial``).
+def serial_law(chain_hat, data_hat, task_hat, chain_m, data_m, q, qd, e, ed, pdd, R_d, gains, obj, n, v, u, a):
+    """Torque v of the operational-space law over n joints on the generic core (module docstring; ``osc_law``) for a
+    task of m rows (``obj.m``): J_hat = de/dq of the chain with X_hat and its J_hat-dot qd
+    (``control.redundancy_serial.error_rows``), M_hat qdd_r + C_hat qd + G_hat by the RNEA of ``chain_m``.
 
-    ``e``, ``ed`` the seen task error and its rate (e^e: the first two components), ``pdd`` = p_d'' (2-tuple),
+    ``e``, ``ed`` the seen task error and its rate (e^e: the first m components), ``pdd`` the task's desired
+    acceleration (p_d''; for an orientation the a_d of ``model.orientation``), ``R_d`` the desired rotation,
     ``gains`` the Osc record (its Y_hat is not read: ``chain_m`` is the model), ``obj`` the TaskObjective of A.
     """
     estimated_jacobian(chain_hat, data_hat, q, qd)
-    J = data_hat.J
-    b0 = pdd[0] - gains.Kd * ed[0] - gains.Kp * e[0] - data_hat.a_ee[0]
-    b1 = pdd[1] - gains.Kd * ed[1] - gains.Kp * e[1] - data_hat.a_ee[1]
-    y0, y1 = pinv2(J, gains.mu2, b0, b1, n)
-    transpose_into(J, y0, y1, a, n)  # the task part J_hat# (xdd_r - J_hat-dot qd)
+    m = obj.m
+    error_rows(data_hat, task_hat, obj, R_d, n)
+    J, y = task_hat.J, task_hat.y
+    for i in range(m):  # xdd_r - J_hat-dot qd
+        y[i] = pdd[i] - gains.Kd * ed[i] - gains.Kp * e[i] - task_hat.b[i]
+    pinv_solve(J, gains.mu2, task_hat, m, n)
+    transpose_into(J, y, a, m, n)  # the task part J_hat# (xdd_r - J_hat-dot qd)
     for k in range(n):  # xi = -K_dn qd - k_A grad A, grad A = c_A K_A (q - q_rest) of (2.9)
         u[k] = -gains.Kdn * qd[k] - gains.kA * obj.cK[k] * (q[k] - obj.q_rest[k])
-    null_project_into(J, gains.mu2, u, v, n)  # v holds P xi for now
+    null_project_into(J, gains.mu2, u, v, task_hat, m, n)  # v holds P xi for now
     if gains.torque_null:
         for k in range(n):
             u[k] = v[k]
@@ -112,9 +116,10 @@ def serial_law(chain_hat, data_hat, chain_m, data_m, q, qd, e, ed, pdd, gains, o
         a[k] += v[k]
     model_torque_into(chain_m, data_m, q, qd, a, v, n)
 
+
 @kernel
 def serial_step(run, work, pt):
     """The osc law as the generic loop calls every controller (``sim.serial_loop``): v into ``work``."""
-    serial_law(run.chain_hat, work.data_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed, pt[2], run.ctl,
-               run.objective, run.chain.n, work.v, work.u, work.a)
-    shown_rate(work)
+    serial_law(run.chain_hat, work.data_hat, work.task_hat, run.chain, work.data, work.q, work.qd, work.e, work.ed,
+               work.pdd, pt[3], run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
+    shown_rate(work, run.objective.m)

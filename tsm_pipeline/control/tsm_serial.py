@@ -2,10 +2,10 @@
 
 The same mechanism and options as ``control.tsm.tsm_law`` (the ``Tsm`` record of ``controllers.tsm``):
 objective on (task e = (e^e, e^a), nt = n components with the square extended Jacobian of
-``model.extended``) or off (e^e, nt = 2, (3.25)-(3.26)); unit-vector (3.12), boundary-layer (3.23) or
-implicit switching. The bounds E (2.14), alpha_0 (2.4), the Jacobian-norm bounds (2.15) and W (3.9) take
-the norms of the n-vectors q - q(0), q - q_rest and qd; the sums run in the order of ``control.tsm``'s,
-so for n = 3 the law is the closed form's on the same inputs.
+``model.extended``) or off (e^e, nt = m, the task's dimension, (3.25)-(3.26)); unit-vector (3.12),
+boundary-layer (3.23) or implicit switching. The bounds E (2.14), alpha_0 (2.4), the Jacobian-norm bounds
+(2.15) and W (3.9) take the norms of the n-vectors q - q(0), q - q_rest and qd; the sums run in the order of
+``control.tsm``'s, so for n = 3 the law is the closed form's on the same inputs.
 
 Vectors are arrays; the law writes v (n,), the integrand w (nt,) and s (nt,) into arrays the caller owns.
 """
@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 
+from ..model.extended import error_jacobian
 from ..model.jit import kernel, leaf
 from .redundancy_serial import extended, extended_dq
 from .tsm import implicit_unit_scale, sig
@@ -54,16 +55,17 @@ def bound_E(q, qd, q_init, bnd, n):
 
 
 @kernel
-def tsm_serial_law(q, qd, e, ed, pdd, integral, J_hat, norms, q_init, q_rest, ctl, bnd, n, v, w, s):
+def tsm_serial_law(q, qd, e, ed, pdd, integral, J_hat, norms, q_init, q_rest, ctl, bnd, n, m, v, w, s):
     """Torque v = J_hat^T u of an n-joint chain, Eqs (3.10), (3.12)/(3.23), (3.13); objective off (3.25)-(3.26).
 
-    ``e``, ``ed`` the task error and its rate, ``pdd`` the task's desired acceleration (p_d^e'' then zeros for
-    e^a), ``integral`` the integral term of s (3.10), ``J_hat`` the estimated task Jacobian (its first nt rows),
+    ``e``, ``ed`` the task error and its rate, ``pdd`` the task's desired acceleration (p_d^e'' of the m task rows,
+    ``model.extended.task_error``, then zeros for e^a), ``integral`` the integral term of s (3.10), ``J_hat`` the
+    estimated task Jacobian (its first nt rows),
     ``norms`` = (||J_hat||_F, ||dJ_hat/dq||_F) (read with ``ctl.true_norms``), otherwise the bounds (2.15)
     c3 + c4 ||q - q_rest||, c5 + c6 ||q - q_rest|| (without objective c3, c5, Remark 8). nt = n with the objective,
-    2 without. Writes v (n,), w (nt,) = lambda0 sig(e)^alpha1 + lambda1 sig(e-dot)^alpha2 and s (nt,).
+    m without. Writes v (n,), w (nt,) = lambda0 sig(e)^alpha1 + lambda1 sig(e-dot)^alpha2 and s (nt,).
     """
-    nt = n if ctl.with_objective else 2
+    nt = n if ctl.with_objective else m
     # s = e-dot + int (lambda0 sig(e)^alpha1 + lambda1 sig(e-dot)^alpha2), Eq. (3.10)
     V2 = 0.0
     ns2 = 0.0
@@ -106,14 +108,17 @@ def tsm_serial_law(q, qd, e, ed, pdd, integral, J_hat, norms, q_init, q_rest, ct
 
 
 @kernel
-def estimated_jacobian(run, work):
-    """J_hat at the seen q with X_hat (``work.task_hat``), and (||J_hat||_F, ||dJ_hat/dq||_F) with ``true_norms``."""
+def estimated_jacobian(run, work, R_d):
+    """J_hat at the seen q with X_hat (``work.task_hat``; the spatial pose's orientation rows E_hat J_omega_hat
+    against R_d, ``model.extended.error_jacobian``), and (||J_hat||_F, ||dJ_hat/dq||_F) with ``true_norms`` (dJ_hat/dq
+    of the kinematic rows: E's own q-derivative is left out, ||E||_2 = 1)."""
     ctl, hat = run.ctl, work.task_hat
+    n = run.chain.n
     extended(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective)
+    error_jacobian(work.data_hat, hat, run.objective, R_d, n)
     if not ctl.true_norms:
         return 0.0, 0.0
-    n = run.chain.n
-    nt = n if ctl.with_objective else 2
+    nt = n if ctl.with_objective else run.objective.m
     extended_dq(run.chain_hat, work.data_hat, hat, run.objective, work.qd, ctl.with_objective)
     nJ = ndJ = 0.0
     for i in range(nt):
@@ -127,8 +132,7 @@ def estimated_jacobian(run, work):
 @kernel
 def serial_step(run, work, pt):
     """The TSM law as the generic loop calls every controller (``sim.serial_loop``): J_hat, then v, w and s into
-    ``work``, Eqs (3.10)-(3.13)."""
-    norms = estimated_jacobian(run, work)
-    work.pdd[0], work.pdd[1] = pt[2]
+    ``work``, Eqs (3.10)-(3.13); the sensor wrote e, e-dot and the task's desired acceleration pdd."""
+    norms = estimated_jacobian(run, work, pt[3])
     tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
-                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, work.v, work.w, work.s)
+                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, run.objective.m, work.v, work.w, work.s)

@@ -1,28 +1,26 @@
-"""The extended task of a serial chain on the generic core: planar position task (m = 2), any n >= 3, Eqs (2.8)-(2.10).
+"""The extended task of a serial chain on the generic core, any task space and degree of redundancy, Eqs (2.8)-(2.10).
 
-The primary task is the end-effector position p_e = f_e(q) in the base x-y plane (the first two linear rows
-of ``model.serial``'s frame Jacobian, j (2, n)); its degree of redundancy is r = n - m = n - 2. The extended
-task appends r components e^a of the objective's gradient in the null space of j:
+The primary task is m rows of the end effector's frame (``model.serial``'s frame Jacobian, linear rows then
+angular rows, base-aligned), its task space one of
 
-- r = 1 (n = 3, the paper's Eq. (2.8)): N(q) is the generalised cross product of the rows of j,
-  N_k = det[j; e_k^T], so j N = 0 and, for n = 3, N = j_row0 x j_row1, the closed form of
-  ``model.kinematics.null_space``; ``normalized`` divides by ||N|| = sqrt(det(j j^T)). e^a = N . grad A.
-- r > 1: the reduced-gradient basis of the null space (docs/interpretation.md, "Redundancy of any degree"):
-  j = [j_B | j_R] with j_B the first two columns, Z(q) = [-j_B^-1 j_R; I_r] (n, r), so j Z = 0 and Z has
-  rank r wherever det j_B != 0; e^a = Z^T grad A (r components). Its derivative is
-  dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] and d2Z/dq_l dq_p = [-j_B^-1 (dj_B/dq_p dZ_B/dq_l + dj_B/dq_l dZ_B/dq_p
-  + d2j/dq_l dq_p Z); 0], with Z_B the top two rows.
+- ``PLANAR_POSITION`` (x, y), m = 2: the paper's task;
+- ``PLANAR_POSE`` (x, y, phi), m = 3, phi the end effector's angle in the plane: phi = q_1 + ... + q_n + the angle
+  of the end-effector placement (unwrapped), its Jacobian row the angular z row (all ones), a planar chain only;
+- ``SPATIAL_POSITION`` (x, y, z), m = 3;
+- ``SPATIAL_POSE``, m = 6: the position and the orientation, whose error is the vector part of the error quaternion
+  (``model.orientation``; the orientation has no coordinates, so its entries of f are 0 and ``task_error`` gives e).
 
-Both give the square extended Jacobian J = [j; d(e^a)/dq] (n, n) with
+j (m, n) are those rows and r = n - m >= 1 the degree of redundancy. The extended task appends r components e^a of
+the objective's gradient in the null space of j: e^a = Z^T grad A with Z = N (r = 1, the generalised cross product
+of the rows of j; ``normalized``: the unit N) or the reduced-gradient basis [-j_B^-1 j_R; I] (r > 1),
+``model.null_space``. Both give the square extended Jacobian J = [j; d(e^a)/dq] (n, n) with
 d e^a_a / dq_k = sum_i dZ_ia/dq_k g_i + Z_ka (c_A K_A)_k, grad A = g = c_A K_A (q - q_rest) (K_A diagonal,
-Eq. (2.9)), Eq. (2.10). Its q-derivative (for ||dJ/dq||_F and J-dot qd) needs the second derivative of j,
-which for revolute joints is, with lo = min(k, l), hi = max(k, l) and ``model.serial.kinematic_hessian``'s
-dJ[:, k, l] = z_lo x J_lin[:, hi]:
+Eq. (2.9)), Eq. (2.10), and its q-derivative from the second derivatives of j and Z.
 
-    d2 J_lin[:, k] / dq_l dq_p = [p < lo] (z_p x z_lo) x J_lin[:, hi] + z_lo x dJ_lin[:, hi, p].
-
-The kernels read the frames of ``model.serial`` (``forward_kinematics``, ``frame_jacobian``,
-``kinematic_hessian``) from a ``ChainData`` and write into a ``TaskData``; none allocates.
+The error of the task against a desired motion (``task_error``): e = (f - (p_d, phi_d), e_o, e^a), e-dot = J qd -
+(p_d', phi_d', E R_e omega_d, 0) and the task's desired acceleration (p_d'', phi_d'', a_d, 0), where for the spatial
+pose J's orientation rows become E J_omega = de_o/dq (``error_jacobian``). The kernels read the frames of
+``model.serial`` from a ``ChainData`` and write into a ``TaskData``; none allocates.
 """
 
 from __future__ import annotations
@@ -31,18 +29,41 @@ import math
 from collections import namedtuple
 
 import numpy as np
+from numba.extending import overload
 
 from .chain import Chain, chain_data
 from .jit import entry, kernel
+from .null_space import (
+    cross_null_row,
+    cross_null_row_d2,
+    gcp_basis,
+    gcp_basis_d2,
+    gcp_null_row,
+    reduced_gradient_basis,
+    reduced_gradient_basis_2,
+    reduced_gradient_basis_2_d2,
+    reduced_gradient_basis_d2,
+)
+from .orientation import error_map, error_map_transposed, error_quaternion, error_rates
 from .serial import forward_kinematics, frame_jacobian, kinematic_hessian, planar_kinematics
-from .spatial import add, cross, row3
+from .spatial import ZERO, mat33
 
-M_TASK = 2  # the planar position task (x, y)
+PLANAR_POSITION, PLANAR_POSE, SPATIAL_POSITION, SPATIAL_POSE = 0, 1, 2, 3
+SPACES = {"planar_position": PLANAR_POSITION, "planar_pose": PLANAR_POSE, "spatial_position": SPATIAL_POSITION,
+          "spatial_pose": SPATIAL_POSE}
+# The task rows of the frame Jacobian (linear 0-2, angular 3-5) of each task space: the planar angle is row 5.
+TASK_ROWS = {PLANAR_POSITION: (0, 1), PLANAR_POSE: (0, 1, 5), SPATIAL_POSITION: (0, 1, 2),
+             SPATIAL_POSE: (0, 1, 2, 3, 4, 5)}
+TASK_DIMENSION = {space: len(rows) for space, rows in TASK_ROWS.items()}
+TASK_POSITIONS = {PLANAR_POSITION: 2, PLANAR_POSE: 2, SPATIAL_POSITION: 3, SPATIAL_POSE: 3}  # the position rows
 
-# The objective A of Eq. (2.9) on arrays, and the choice of N for r = 1.
+# The extended task's definition: its task space (the rows of j), the objective A of Eq. (2.9), the choice of N.
 TaskObjective = namedtuple(
     "TaskObjective",
     [
+        "space",  # int: PLANAR_POSITION, PLANAR_POSE, SPATIAL_POSITION or SPATIAL_POSE
+        "m",  # int: the task dimension, TASK_DIMENSION[space]
+        "rows",  # (m,) tuple of int: TASK_ROWS[space]; its length, known at compile time, picks the kernels
         "q_rest",  # (n,) rest posture of A [rad]
         "cK",  # (n,) c_A K_A, the diagonal of the Hessian of A
         "normalized",  # bool: unit N (r = 1 only; the reduced-gradient basis of r > 1 is not normalised)
@@ -52,35 +73,42 @@ TaskObjective = namedtuple(
 TaskData = namedtuple(
     "TaskData",
     [
-        "f",  # (n,) extended task (p_x, p_y, e^a_1..e^a_r) [m, m, 1/rad...]
-        "J",  # (n, n) extended Jacobian df/dq, rows (j; d e^a/dq)
+        "f",  # (n,) extended task (p_e [, phi], e^a_1..e^a_r) [m, (rad), 1/rad...]
+        "J",  # (n, n) extended Jacobian df/dq, rows (j; d e^a/dq) (the spatial pose's error: E J_omega rows)
         "Z",  # (n, r) null-space basis: N as one column (r = 1), or [-j_B^-1 j_R; I] (r > 1)
         "dZ",  # (n, r, n) dZ[i, a, l] = d Z_ia / d q_l
         "d2Z",  # (n, r, n, n) d2Z[i, a, l, p] = d2 Z_ia / d q_l d q_p
         "g",  # (n,) grad A
-        "dJ",  # (n, n, n) dJ[i, k, l] = d J_ik / d q_l of the extended Jacobian
+        "dJ",  # (n, n, n) dJ[i, k, l] = d J_ik / d q_l of the extended Jacobian (kinematic rows)
         "ad",  # (n,) J-dot qd of the extended task (at qdd = 0)
-        "nu",  # (4,) scratch: ||N|| and its q-derivatives for the normalised N (r = 1, n = 3)
+        "nu",  # (n + 1,) ||N|| and its q-derivatives for the normalised N (r = 1)
+        # workspace of the bases of any m (model.null_space) and of the baselines' solves
+        "N", "dN",  # (n,), (n, n): the generalised cross product and dN[k, l] = dN_k/dq_l (r = 1, m > 2)
+        "P", "T", "V", "B",  # (n, m), (n,), (n, m), (n, m, m): j^+, tr(P dj_l), dj_l N, dj_l P
+        "D2",  # (m, n) d2 j / dq_l dq_p of one pair (l, p)
+        "lu", "piv", "G",  # (m, m) LU factors, (m,) pivots, (m, m) j j^T or J J^T + mu^2 I
+        "y", "b",  # (m,) vectors: a solve's right-hand side, a task-space vector
     ],
 )
 
 
-def task_data(n: int) -> TaskData:
-    """Preallocated workspace of the extended task of an n-joint chain (n >= 3)."""
-    if n < M_TASK + 1:
-        raise ValueError(f"the planar position task needs n >= {M_TASK + 1} joints (redundancy r = n - 2 >= 1), "
+def task_data(n: int, m: int = 2) -> TaskData:
+    """Preallocated workspace of the extended task of an n-joint chain with an m-dimensional task (n >= m + 1)."""
+    if n < m + 1:
+        raise ValueError(f"a task of dimension m = {m} needs n >= {m + 1} joints (redundancy r = n - m >= 1), "
                          f"got n = {n}")
-    r = n - M_TASK
-    return TaskData(f=np.zeros(n), J=np.zeros((n, n)), Z=np.zeros((n, r)), dZ=np.zeros((n, r, n)),
-                    d2Z=np.zeros((n, r, n, n)), g=np.zeros(n), dJ=np.zeros((n, n, n)), ad=np.zeros(n),
-                    nu=np.zeros(4))
+    r, z = n - m, np.zeros
+    return TaskData(f=z(n), J=z((n, n)), Z=z((n, r)), dZ=z((n, r, n)), d2Z=z((n, r, n, n)), g=z(n), dJ=z((n, n, n)),
+                    ad=z(n), nu=z(n + 1), N=z(n), dN=z((n, n)), P=z((n, m)), T=z(n), V=z((n, m)), B=z((n, m, m)),
+                    D2=z((m, n)), lu=z((m, m)), piv=np.zeros(m, dtype=np.int64), G=z((m, m)), y=z(m), b=z(m))
 
 
-def task_objective(q_rest, cK, normalized: bool = True) -> TaskObjective:
-    """The TaskObjective of A, Eq. (2.9): rest posture, c_A K_A (diagonal) and the choice of N (r = 1)."""
+def task_objective(q_rest, cK, normalized: bool = True, space: int = PLANAR_POSITION) -> TaskObjective:
+    """The TaskObjective: the task space, A's rest posture and c_A K_A (diagonal) of Eq. (2.9), the choice of N."""
     q_rest = np.ascontiguousarray(q_rest, dtype=float)
     cK = np.ascontiguousarray(np.broadcast_to(np.asarray(cK, float), q_rest.shape))
-    return TaskObjective(q_rest=q_rest, cK=cK, normalized=bool(normalized))
+    return TaskObjective(space=int(space), m=TASK_DIMENSION[int(space)], rows=TASK_ROWS[int(space)], q_rest=q_rest,
+                         cK=cK, normalized=bool(normalized))
 
 
 # ---------------------------------------------------------------------------------------------
@@ -88,201 +116,75 @@ def task_objective(q_rest, cK, normalized: bool = True) -> TaskObjective:
 
 
 @kernel
-def _cross_rows(a0, a1, a2, b0, b1, b2):
-    """(a0, a1, a2) x (b0, b1, b2)."""
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+def planar_angle(chain, q):
+    """phi = q_1 + ... + q_n + the end-effector placement's angle about z: a planar chain's end-effector angle."""
+    phi = math.atan2(chain.ee_R[1, 0], chain.ee_R[0, 0])
+    for i in range(chain.n):
+        phi += q[i]
+    return phi
 
 
 @kernel
-def jacobian_second(data, k, l, p):
-    """d2 J_lin[:, k] / dq_l dq_p of a revolute chain (module docstring), after ``kinematic_hessian``."""
-    lo, hi = min(k, l), max(k, l)
-    zlo = row3(data.z, lo)
-    term = cross(zlo, (data.dJ[0, hi, p], data.dJ[1, hi, p], data.dJ[2, hi, p]))
-    if p < lo:
-        term = add(term, cross(cross(row3(data.z, p), zlo), (data.J[0, hi], data.J[1, hi], data.J[2, hi])))
-    return term
-
-
-@kernel
-def _cross_null_row(data, task, normalized):
-    """N = j_row0 x j_row1 and dN[:, 0, l] = dN/dq_l (n = 3, r = 1), Eq. (2.8); unit N if ``normalized``."""
-    J, dJ, Z, dZ = data.J, data.dJ, task.Z, task.dZ
-    N = _cross_rows(J[0, 0], J[0, 1], J[0, 2], J[1, 0], J[1, 1], J[1, 2])
-    for l in range(3):
-        d = add(_cross_rows(dJ[0, 0, l], dJ[0, 1, l], dJ[0, 2, l], J[1, 0], J[1, 1], J[1, 2]),
-                _cross_rows(J[0, 0], J[0, 1], J[0, 2], dJ[1, 0, l], dJ[1, 1, l], dJ[1, 2, l]))
-        for i in range(3):
-            dZ[i, 0, l] = d[i]
-    if not normalized:
-        for i in range(3):
-            Z[i, 0] = N[i]
-        return
-    nu = math.sqrt(N[0] * N[0] + N[1] * N[1] + N[2] * N[2])
-    inv = 1.0 / nu
-    task.nu[0] = nu
-    for i in range(3):
-        Z[i, 0] = N[i] * inv
-    for l in range(3):  # d(N/nu) = (I - Nu Nu^T) dN / nu
-        proj = Z[0, 0] * dZ[0, 0, l] + Z[1, 0] * dZ[1, 0, l] + Z[2, 0] * dZ[2, 0, l]
-        task.nu[1 + l] = proj  # d nu / dq_l
-        for i in range(3):
-            dZ[i, 0, l] = (dZ[i, 0, l] - Z[i, 0] * proj) * inv
-
-
-@kernel
-def _reduced_gradient_basis(data, task, n):
-    """Z = [-j_B^-1 j_R; I] and dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (r = n - 2 > 1, module docstring).
-
-    Returns (b00, b01, b10, b11), the entries of j_B^-1.
-    """
-    J, dJ, Z, dZ = data.J, data.dJ, task.Z, task.dZ
-    r = n - 2
-    det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
-    b00, b01, b10, b11 = J[1, 1] / det, -J[0, 1] / det, -J[1, 0] / det, J[0, 0] / det
-    for a in range(r):
-        c0, c1 = J[0, 2 + a], J[1, 2 + a]
-        Z[0, a] = -(b00 * c0 + b01 * c1)
-        Z[1, a] = -(b10 * c0 + b11 * c1)
-        for i in range(2, n):
-            Z[i, a] = 1.0 if i == 2 + a else 0.0
-    for l in range(n):
-        for a in range(r):
-            # (dj/dq_l) Z[:, a] = dj_B Z_B + dj_R[:, a]
-            x0 = dJ[0, 0, l] * Z[0, a] + dJ[0, 1, l] * Z[1, a] + dJ[0, 2 + a, l]
-            x1 = dJ[1, 0, l] * Z[0, a] + dJ[1, 1, l] * Z[1, a] + dJ[1, 2 + a, l]
-            dZ[0, a, l] = -(b00 * x0 + b01 * x1)
-            dZ[1, a, l] = -(b10 * x0 + b11 * x1)  # rows 2.. of dZ stay 0 (``task_data`` allocates zeros)
-    return b00, b01, b10, b11
-
-
-@kernel
-def position_task(chain, data, task, obj, q, with_objective):
-    """The extended task f = (p_e, e^a) and its Jacobian J = [j; d e^a/dq] into ``task``, Eqs (2.8)-(2.10).
+def task_jacobian(chain, data, task, obj, q, with_objective):
+    """The extended task f = (f_e, e^a) and its Jacobian J = [j; d e^a/dq] into ``task``, Eqs (2.8)-(2.10).
 
     After ``forward_kinematics``, ``frame_jacobian`` and ``kinematic_hessian`` (or ``planar_kinematics``) at q on
-    ``data``. r = 1: e^a =
-    N . grad A with N the generalised cross product of the rows of j (``obj.normalized``: unit N); r > 1:
-    e^a = Z^T grad A with the reduced-gradient basis Z (module docstring). Without the objective only the
-    first two entries of f and rows of J (p_e and j) are written.
+    ``data``. r = 1: e^a = N . grad A with N the generalised cross product of the rows of j (``obj.normalized``:
+    unit N); r > 1: e^a = Z^T grad A with the reduced-gradient basis Z (``model.null_space``). Without the
+    objective only the first m entries of f and rows of J (f_e and j) are written.
     """
-    n = chain.n
+    n, m, space = chain.n, obj.m, obj.space
     f, J = task.f, task.J
-    f[0], f[1] = data.ee_p[0], data.ee_p[1]
-    for k in range(n):
-        J[0, k] = data.J[0, k]
-        J[1, k] = data.J[1, k]
+    for i in range(m):
+        row = obj.rows[i]
+        if row < 3:
+            f[i] = data.ee_p[row]
+        elif space == PLANAR_POSE:
+            f[i] = planar_angle(chain, q)
+        else:
+            f[i] = 0.0  # the spatial orientation: its error is task_error's e_o
+        for k in range(n):
+            J[i, k] = data.J[row, k]
     if not with_objective:
         return
     g, cK = task.g, obj.cK
     for i in range(n):
         g[i] = cK[i] * (q[i] - obj.q_rest[i])
-    r = n - 2
-    if r == 1:
-        _cross_null_row(data, task, obj.normalized)
-    else:
-        _reduced_gradient_basis(data, task, n)
+    r = n - m
+    null_basis(data, task, obj, n)
     Z, dZ = task.Z, task.dZ
-    rows = 3 if r == 1 else 2  # the reduced-gradient basis: rows 2.. of Z are the identity, of dZ zero
+    rows = n if r == 1 else m  # the reduced-gradient basis: rows m.. of Z are the identity, of dZ zero
     for a in range(r):
-        ea = 0.0 if r == 1 else g[2 + a]
+        ea = 0.0 if r == 1 else g[m + a]
         for i in range(rows):
             ea += Z[i, a] * g[i]
-        f[2 + a] = ea
+        f[m + a] = ea
         for k in range(n):
             acc = Z[k, a] * cK[k]
             for i in range(rows):
                 acc += dZ[i, a, k] * g[i]
-            J[2 + a, k] = acc
+            J[m + a, k] = acc
 
 
 @kernel
-def _cross_null_row_d2(data, task, normalized):
-    """d2N[:, 0, l, p] of N = j_row0 x j_row1 (n = 3), after ``_cross_null_row``; quotient rule if ``normalized``.
+def task_jacobian_dq(chain, data, task, obj, qd, with_objective):
+    """task.dJ[i, k, l] = d J_ik / d q_l of the extended Jacobian (2.10) and task.ad = J-dot qd, after task_jacobian.
 
-    d2(a x b) = d2a x b + da_l x db_p + da_p x db_l + a x d2b, a and b the rows of j.
+    Rows 0..m-1 are those of j (``kinematic_hessian``; for the spatial pose the kinematic rows, not E J_omega's);
+    row m + a is the Hessian of e^a_a, d2 e^a/dq_k dq_l = sum_i d2Z_ia/dq_k dq_l g_i + dZ_la/dq_k cK_l +
+    dZ_ka/dq_l cK_k. J-dot qd = sum_kl dJ[:, k, l] qd_k qd_l. Without the objective only rows 0..m-1.
     """
-    J, dJ, Z, dZ, d2Z = data.J, data.dJ, task.Z, task.dZ, task.d2Z
-    for l in range(3):
-        for p in range(l, 3):
-            s0, s1, s2 = jacobian_second(data, 0, l, p), jacobian_second(data, 1, l, p), jacobian_second(data, 2, l, p)
-            d = add(add(_cross_rows(s0[0], s1[0], s2[0], J[1, 0], J[1, 1], J[1, 2]),
-                        _cross_rows(dJ[0, 0, l], dJ[0, 1, l], dJ[0, 2, l], dJ[1, 0, p], dJ[1, 1, p], dJ[1, 2, p])),
-                    add(_cross_rows(dJ[0, 0, p], dJ[0, 1, p], dJ[0, 2, p], dJ[1, 0, l], dJ[1, 1, l], dJ[1, 2, l]),
-                        _cross_rows(J[0, 0], J[0, 1], J[0, 2], s0[1], s1[1], s2[1])))
-            for i in range(3):
-                d2Z[i, 0, l, p] = d[i]
-                d2Z[i, 0, p, l] = d[i]
-    if not normalized:
-        return
-    # Z, dZ hold Nu = N/nu and dNu; rebuild N = nu Nu, dN = nu dNu + Nu dnu and differentiate N/nu twice.
-    nu = task.nu[0]
-    for l in range(3):
-        for p in range(l, 3):
-            dnu_l, dnu_p = task.nu[1 + l], task.nu[1 + p]
-            N_dN = 0.0  # dN_l . dN_p + N . d2N
-            for i in range(3):
-                dNl = nu * dZ[i, 0, l] + Z[i, 0] * dnu_l
-                dNp = nu * dZ[i, 0, p] + Z[i, 0] * dnu_p
-                N_dN += dNl * dNp + nu * Z[i, 0] * d2Z[i, 0, l, p]
-            d2nu = N_dN / nu - dnu_l * dnu_p / nu
-            for i in range(3):
-                dNl = nu * dZ[i, 0, l] + Z[i, 0] * dnu_l
-                dNp = nu * dZ[i, 0, p] + Z[i, 0] * dnu_p
-                x = (d2Z[i, 0, l, p] / nu - (dNl * dnu_p + dNp * dnu_l + nu * Z[i, 0] * d2nu) / nu**2
-                     + 2.0 * Z[i, 0] * dnu_l * dnu_p / nu**2)
-                d2Z[i, 0, l, p] = x
-                d2Z[i, 0, p, l] = x
-
-
-@kernel
-def _reduced_gradient_basis_d2(data, task, n, Binv):
-    """d2Z[:, a, l, p] of the reduced-gradient basis (module docstring), after ``_reduced_gradient_basis``."""
-    dJ, Z, dZ, d2Z = data.dJ, task.Z, task.dZ, task.d2Z
-    b00, b01, b10, b11 = Binv
-    r = n - 2
-    for l in range(n):
-        for p in range(l, n):
-            for a in range(r):
-                x0 = (dJ[0, 0, p] * dZ[0, a, l] + dJ[0, 1, p] * dZ[1, a, l]
-                      + dJ[0, 0, l] * dZ[0, a, p] + dJ[0, 1, l] * dZ[1, a, p])
-                x1 = (dJ[1, 0, p] * dZ[0, a, l] + dJ[1, 1, p] * dZ[1, a, l]
-                      + dJ[1, 0, l] * dZ[0, a, p] + dJ[1, 1, l] * dZ[1, a, p])
-                for k in range(n):  # (d2j/dq_l dq_p) Z[:, a]
-                    if Z[k, a] != 0.0:
-                        s = jacobian_second(data, k, l, p)
-                        x0 += s[0] * Z[k, a]
-                        x1 += s[1] * Z[k, a]
-                v0, v1 = -(b00 * x0 + b01 * x1), -(b10 * x0 + b11 * x1)
-                d2Z[0, a, l, p] = d2Z[0, a, p, l] = v0
-                d2Z[1, a, l, p] = d2Z[1, a, p, l] = v1
-                for i in range(2, n):
-                    d2Z[i, a, l, p] = d2Z[i, a, p, l] = 0.0
-
-
-@kernel
-def position_task_dq(chain, data, task, obj, qd, with_objective):
-    """task.dJ[i, k, l] = d J_ik / d q_l of the extended Jacobian (2.10) and task.ad = J-dot qd, after position_task.
-
-    Rows 0..1 are those of j (``kinematic_hessian``); row 2 + a is the Hessian of e^a_a,
-    d2 e^a/dq_k dq_l = sum_i d2Z_ia/dq_k dq_l g_i + dZ_la/dq_k cK_l + dZ_ka/dq_l cK_k. J-dot qd = sum_kl dJ[:, k, l]
-    qd_k qd_l. Without the objective only rows 0..1.
-    """
-    n = chain.n
+    n, m = chain.n, obj.m
     dJ, ad = task.dJ, task.ad
-    nt = n if with_objective else 2
-    for i in range(2):
+    nt = n if with_objective else m
+    for i in range(m):
+        row = obj.rows[i]
         for k in range(n):
             for l in range(n):
-                dJ[i, k, l] = data.dJ[i, k, l]
+                dJ[i, k, l] = data.dJ[row, k, l]
     if with_objective:
-        r = n - 2
-        if r == 1:
-            _cross_null_row_d2(data, task, obj.normalized)
-        else:
-            det = data.J[0, 0] * data.J[1, 1] - data.J[0, 1] * data.J[1, 0]
-            Binv = (data.J[1, 1] / det, -data.J[0, 1] / det, -data.J[1, 0] / det, data.J[0, 0] / det)
-            _reduced_gradient_basis_d2(data, task, n, Binv)
+        r = n - m
+        null_basis_d2(data, task, obj, n)
         g, cK, dZ, d2Z = task.g, obj.cK, task.dZ, task.d2Z
         for a in range(r):
             for k in range(n):
@@ -290,7 +192,7 @@ def position_task_dq(chain, data, task, obj, qd, with_objective):
                     acc = dZ[l, a, k] * cK[l] + dZ[k, a, l] * cK[k]
                     for i in range(n):
                         acc += d2Z[i, a, k, l] * g[i]
-                    dJ[2 + a, k, l] = acc
+                    dJ[m + a, k, l] = acc
     for i in range(nt):
         acc = 0.0
         for k in range(n):
@@ -302,14 +204,224 @@ def position_task_dq(chain, data, task, obj, qd, with_objective):
 @kernel
 def extended_kinematics(chain, data, task, obj, q, with_objective):
     """Frames, j and dj/dq at q (a planar chain: ``planar_kinematics``), then the extended task and its Jacobian
-    (``position_task``), Eqs (2.8)-(2.10)."""
+    (``task_jacobian``), Eqs (2.8)-(2.10)."""
     if chain.planar:
         planar_kinematics(chain, data, q)
     else:
         forward_kinematics(chain, data, q)
         frame_jacobian(chain, data)
         kinematic_hessian(chain, data)
-    position_task(chain, data, task, obj, q, with_objective)
+    task_jacobian(chain, data, task, obj, q, with_objective)
+
+
+@kernel
+def map_orientation_rows(data, task, eta, eps, n):
+    """task.J rows 3..5 <- E J_omega, E = eta I - S(eps): the spatial pose's de_o/dq (``model.orientation``)."""
+    for k in range(n):
+        col = error_map(eta, eps, (data.J[3, k], data.J[4, k], data.J[5, k]))
+        task.J[3, k], task.J[4, k], task.J[5, k] = col[0], col[1], col[2]
+
+
+@kernel
+def orientation_error(data, task, qd, R_d, w_d, dw_d, n):
+    """(e_o / 2 = eps, E R_e omega_d, a_d) of the spatial pose at qd (``model.orientation.error_rates``), and its rows
+    of de/dq, E J_omega, into task.J."""
+    R_e, eta, eps = error_quaternion(mat33(data.ee_R), R_d)
+    map_orientation_rows(data, task, eta, eps, n)
+    omega = (0.0, 0.0, 0.0)
+    for k in range(n):
+        omega = (omega[0] + data.J[3, k] * qd[k], omega[1] + data.J[4, k] * qd[k], omega[2] + data.J[5, k] * qd[k])
+    _, w_err, a_d = error_rates(R_e, eta, eps, omega, w_d, dw_d)
+    return eps, w_err, a_d
+
+
+@kernel
+def task_error(chain, data, task, obj, qd, pt, e, ed, pdd):
+    """e, e-dot (n) and the task's desired acceleration pdd (n) at qd against pt = ``desired_task``, after
+    ``task_jacobian`` (module docstring), Eq. (2.10).
+
+    e = (f_e - f_d, e^a) with f_d = (p_d [, phi_d]) (the spatial pose: e_o = 2 eps of R R_d^T); e-dot = J qd - the
+    desired rate, J = de/dq (``error_jacobian``, applied here); pdd = (p_d'' [, phi_d''] [, a_d], 0, ..., 0): the part
+    of e-ddot that neither qdd nor J-dot qd makes, p_d'' for the positions (``model.orientation.error_rates``).
+    """
+    n, m, space = chain.n, obj.m, obj.space
+    p, v, a, R_d, w_d, dw_d, phi = pt
+    eps, w_err, a_d = orientation_terms(data, task, obj, qd, R_d, w_d, dw_d, n)
+    for i in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += task.J[i, k] * qd[k]
+        ed[i] = acc
+        e[i] = task.f[i]
+        pdd[i] = 0.0
+    for i in range(m):
+        row = obj.rows[i]
+        if row < 3:
+            e[i] -= p[row]
+            ed[i] -= v[row]
+            pdd[i] = a[row]
+        elif space == PLANAR_POSE:
+            e[i] -= phi[0]
+            ed[i] -= phi[1]
+            pdd[i] = phi[2]
+        else:
+            o = row - 3
+            e[i] = 2.0 * eps[o]
+            ed[i] -= w_err[o]
+            pdd[i] = a_d[o]
+
+
+@kernel
+def desired_twist(obj, pt, i):
+    """(velocity, acceleration) of task row i in the frame's kinematic twist: p_d', p_d'' of a position row, phi_d',
+    phi_d'' of the planar angle, omega_d, omega_d' of an orientation row."""
+    row = obj.rows[i]
+    if row < 3:
+        return pt[1][row], pt[2][row]
+    if obj.space == PLANAR_POSE:
+        return pt[6][1], pt[6][2]
+    return pt[4][row - 3], pt[5][row - 3]
+
+
+# ---------------------------------------------------------------------------------------------
+# What depends on the task's dimension, chosen when a loop is compiled: m = len(obj.rows) is part of the record's
+# type, so a loop carries the kernels of its own task only (the planar position task's loop: the closed forms of
+# m = 2, as before the other task spaces; the spatial pose's: the orientation error). In Python (NUMBA_DISABLE_JIT
+# too) each function below takes the same branch at run time.
+
+
+def _dimension(obj) -> int:
+    """m of a TaskObjective's numba type: the length of its rows tuple."""
+    return obj.types[obj.fields.index("rows")].count
+
+
+@kernel
+def _null_basis_2(data, task, obj, n):
+    if n == 3:
+        cross_null_row(data, task, obj.normalized)
+    else:
+        reduced_gradient_basis_2(data, task, n)
+
+
+@kernel
+def _null_basis_any(data, task, obj, n):
+    m = obj.m
+    if n - m == 1:
+        gcp_null_row(data, task, obj.rows, m, n)
+        gcp_basis(task, obj.normalized, n)
+    else:
+        reduced_gradient_basis(data, task, obj.rows, m, n)
+
+
+def null_basis(data, task, obj, n):
+    """Z and dZ of the task rows j in ``task`` (``model.null_space``): for m = 2 the closed forms (N = j_row0 x
+    j_row1, or the reduced-gradient basis with the 2 x 2 inverse), else the generalised cross product (r = 1) or the
+    reduced-gradient basis by LU (r > 1)."""
+    (_null_basis_2 if obj.m == 2 else _null_basis_any)(data, task, obj, n)
+
+
+@overload(null_basis, inline="always")
+def _null_basis_typed(data, task, obj, n):
+    return _null_basis_2.py_func if _dimension(obj) == 2 else _null_basis_any.py_func
+
+
+@kernel
+def _null_basis_d2_2(data, task, obj, n):
+    if n == 3:
+        cross_null_row_d2(data, task, obj.normalized)
+    else:
+        det = data.J[0, 0] * data.J[1, 1] - data.J[0, 1] * data.J[1, 0]
+        Binv = (data.J[1, 1] / det, -data.J[0, 1] / det, -data.J[1, 0] / det, data.J[0, 0] / det)
+        reduced_gradient_basis_2_d2(data, task, n, Binv)
+
+
+@kernel
+def _null_basis_d2_any(data, task, obj, n):
+    m = obj.m
+    if n - m == 1:
+        gcp_basis_d2(data, task, obj.rows, obj.normalized, m, n)
+    else:
+        reduced_gradient_basis_d2(data, task, obj.rows, m, n)
+
+
+def null_basis_d2(data, task, obj, n):
+    """d2Z of the task's basis after ``null_basis`` (``model.null_space``), m = 2 or any m as ``null_basis``."""
+    (_null_basis_d2_2 if obj.m == 2 else _null_basis_d2_any)(data, task, obj, n)
+
+
+@overload(null_basis_d2, inline="always")
+def _null_basis_d2_typed(data, task, obj, n):
+    return _null_basis_d2_2.py_func if _dimension(obj) == 2 else _null_basis_d2_any.py_func
+
+
+@kernel
+def _no_orientation_terms(data, task, obj, qd, R_d, w_d, dw_d, n):
+    return ZERO, ZERO, ZERO
+
+
+@kernel
+def _orientation_terms(data, task, obj, qd, R_d, w_d, dw_d, n):
+    return orientation_error(data, task, qd, R_d, w_d, dw_d, n)
+
+
+def orientation_terms(data, task, obj, qd, R_d, w_d, dw_d, n):
+    """(eps, E R_e omega_d, a_d) and de_o/dq into task.J of the spatial pose (``orientation_error``); zeros for the
+    task spaces without an orientation error (m < 6)."""
+    return (_orientation_terms if obj.m == 6 else _no_orientation_terms)(data, task, obj, qd, R_d, w_d, dw_d, n)
+
+
+@overload(orientation_terms, inline="always")
+def _orientation_terms_typed(data, task, obj, qd, R_d, w_d, dw_d, n):
+    return _orientation_terms.py_func if _dimension(obj) == 6 else _no_orientation_terms.py_func
+
+
+@kernel
+def _error_jacobian_none(data, task, obj, R_d, n):
+    return
+
+
+@kernel
+def _error_jacobian_pose(data, task, obj, R_d, n):
+    _, eta, eps = error_quaternion(mat33(data.ee_R), R_d)
+    map_orientation_rows(data, task, eta, eps, n)
+    b = task.b  # the task rows of J-dot qd (``control.redundancy_serial.error_rows``): E on the orientation
+    mapped = error_map(eta, eps, (b[3], b[4], b[5]))
+    b[3], b[4], b[5] = mapped[0], mapped[1], mapped[2]
+
+
+def error_jacobian(data, task, obj, R_d, n):
+    """The Jacobian of the task error de/dq in task.J, after ``task_jacobian``: for the spatial pose its orientation
+    rows E J_omega at the end effector's rotation against R_d (a 9-tuple), and E on task.b[3:6] (the rows of J-dot
+    qd); the other task spaces' J already is de/dq."""
+    (_error_jacobian_pose if obj.m == 6 else _error_jacobian_none)(data, task, obj, R_d, n)
+
+
+@overload(error_jacobian, inline="always")
+def _error_jacobian_typed(data, task, obj, R_d, n):
+    return _error_jacobian_pose.py_func if _dimension(obj) == 6 else _error_jacobian_none.py_func
+
+
+@kernel
+def _transposed_none(data, obj, R_d, b):
+    return
+
+
+@kernel
+def _transposed_pose(data, obj, R_d, b):
+    _, eta, eps = error_quaternion(mat33(data.ee_R), R_d)
+    mapped = error_map_transposed(eta, eps, (b[3], b[4], b[5]))
+    b[3], b[4], b[5] = mapped[0], mapped[1], mapped[2]
+
+
+def error_transposed(data, obj, R_d, b):
+    """b <- D^T b with de/dq = D j: E^T on the spatial pose's orientation rows b[3:6], the identity otherwise (the
+    feedback J_e^T b = j^T (D^T b) of a transpose law)."""
+    (_transposed_pose if obj.m == 6 else _transposed_none)(data, obj, R_d, b)
+
+
+@overload(error_transposed, inline="always")
+def _error_transposed_typed(data, obj, R_d, b):
+    return _transposed_pose.py_func if _dimension(obj) == 6 else _transposed_none.py_func
 
 
 # ---------------------------------------------------------------------------------------------
@@ -318,20 +430,30 @@ def extended_kinematics(chain, data, task, obj, q, with_objective):
 
 @entry
 def extended_into(chain, data, task, obj, q, qd, with_objective, second):
-    """``extended_kinematics`` at q, and with ``second`` dJ/dq and J-dot qd at (q, qd) (``position_task_dq``)."""
+    """``extended_kinematics`` at q, and with ``second`` dJ/dq and J-dot qd at (q, qd) (``task_jacobian_dq``)."""
     extended_kinematics(chain, data, task, obj, q, with_objective)
     if second:
-        position_task_dq(chain, data, task, obj, qd, with_objective)
+        task_jacobian_dq(chain, data, task, obj, qd, with_objective)
 
 
-def extended_task(chain: Chain, q, q_rest, cK, normalized: bool = True, qd=None) -> TaskData:
-    """The extended task of a planar chain at q (and its q-derivatives at qd if given), Eqs (2.8)-(2.10).
+@entry
+def task_error_into(chain, data, task, obj, q, qd, pt, e, ed, pdd):
+    """``extended_kinematics`` at q with the objective, then ``task_error`` at qd against pt (Python's)."""
+    extended_kinematics(chain, data, task, obj, q, True)
+    task_error(chain, data, task, obj, qd, pt, e, ed, pdd)
 
-    Returns the filled ``TaskData``: f (n,), J (n, n), the basis Z (n, r), dJ/dq and J-dot qd (with qd).
+
+def extended_task(chain: Chain, q, q_rest, cK, normalized: bool = True, qd=None,
+                  space: int = PLANAR_POSITION) -> TaskData:
+    """The extended task of a chain at q (and its q-derivatives at qd if given), Eqs (2.8)-(2.10).
+
+    Returns the filled ``TaskData``: f (n,), J (n, n) (kinematic rows j), the basis Z (n, r), dJ/dq and J-dot qd
+    (with qd).
     """
-    data, task = chain_data(chain), task_data(chain.n)
+    obj = task_objective(q_rest, cK, normalized, space)
+    data, task = chain_data(chain), task_data(chain.n, obj.m)
     q = np.ascontiguousarray(q, dtype=float)
     second = qd is not None
     qd = np.ascontiguousarray(np.zeros(chain.n) if qd is None else qd, dtype=float)
-    extended_into(chain, data, task, task_objective(q_rest, cK, normalized), q, qd, True, second)
+    extended_into(chain, data, task, obj, q, qd, True, second)
     return task

@@ -9,12 +9,17 @@ import numpy as np
 from ..config.identity import keyed_dump
 from ..config.schemas import (
     Circle,
+    Circle3D,
     ComputedBounds,
+    Figure8,
     FrictionBounds,
     Lemniscate,
     ModelBounds,
     NoNoise,
+    PaperArm,
     PhysicalDynamics,
+    PlanarArm,
+    PoseTask,
     RunConfig,
     SetPoint,
 )
@@ -22,8 +27,10 @@ from ..control.differentiator import DISCRETIZATIONS
 from ..controllers.base import Differentiator
 from ..controllers.registry import declaration
 from ..controllers.tsm import TSMController
-from ..model import trajectories
+from ..model import serial, trajectories
+from ..model.chain import Chain
 from ..model.dynamics import regressor_from_physical
+from ..model.extended import SPACES
 from ..model.records import Bounds, Diff, Hardware, Model, Objective, Run, Sim, vec
 from .arm_chain import true_chain
 from .bounds_estimate import BoundsEstimate, estimate_bounds
@@ -58,6 +65,50 @@ def trajectory_params(cfg: RunConfig) -> tuple[int, np.ndarray]:
     assert isinstance(tr, Lemniscate)
     params[:4] = (*tr.center, tr.a, tr.omega)
     return trajectories.LEMNISCATE, params
+
+
+def task_space(cfg: RunConfig) -> int:
+    """The task space of ``model.extended`` of a run on the generic core: its task on a planar or a spatial arm."""
+    planar = isinstance(cfg.robot, PaperArm | PlanarArm)
+    kind = "pose" if isinstance(cfg.task, PoseTask) else "position"
+    return SPACES[f"{'planar' if planar else 'spatial'}_{kind}"]
+
+
+def rotation_matrix(rotation_vector) -> np.ndarray:
+    """Rot(k, theta) of the rotation vector theta k [rad] (Rodrigues)."""
+    w = np.asarray(rotation_vector, float)
+    theta = float(np.linalg.norm(w))
+    if theta == 0.0:
+        return np.eye(3)
+    k = w / theta
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(theta) * K + (1.0 - np.cos(theta)) * K @ K
+
+
+def task_trajectory(cfg: RunConfig, chain: Chain) -> tuple[int, np.ndarray]:
+    """(kind, params) of ``model.trajectories`` for the generic core (``N_PARAMS`` entries): the planar kinds' five
+    and a pose task's desired angle (phi: null = the chain's end-effector angle at q(0)) and ``turning``; a 3-D kind's
+    plane (centre, its axes u, v from the normal, ``trajectories.plane_basis``), its numbers and R_0 (orientation:
+    null = the end effector's at q(0))."""
+    tr, q0 = cfg.trajectory, np.asarray(cfg.robot.q_init, float)
+    params = np.zeros(trajectories.N_PARAMS)
+    if isinstance(tr, Circle | SetPoint | Lemniscate):
+        kind, params[:5] = trajectory_params(cfg)
+        ee_angle = float(np.arctan2(chain.ee_R[1, 0], chain.ee_R[0, 0]))
+        params[5] = float(q0.sum()) + ee_angle if tr.phi is None else tr.phi
+        params[6] = float(getattr(tr, "turning", False))
+        return kind, params
+    u, v = trajectories.plane_basis(tr.normal)
+    params[0:3], params[3:6], params[6:9] = tr.center, u, v
+    R0 = serial.frames(chain, q0)[2] if tr.orientation is None else rotation_matrix(tr.orientation)
+    params[12:21] = np.asarray(R0, float).reshape(9)
+    if isinstance(tr, Circle3D):
+        params[9:12] = tr.radius, tr.omega, tr.phase
+        params[21] = float(tr.turning)
+        return trajectories.CIRCLE_3D, params
+    assert isinstance(tr, Figure8)
+    params[9:12] = tr.a, tr.b, tr.omega
+    return trajectories.FIGURE8, params
 
 
 def model_params(cfg: RunConfig) -> Model:

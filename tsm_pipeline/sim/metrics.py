@@ -22,7 +22,7 @@ METRICS = (
              "(1/2) int ||v|| dt over evaluation.torque_window: the formula printed in Section 4"),
     Quantity("torque_norm_l2", "N m s^1/2",
              "(1/2) sqrt(int ||v||^2 dt) over evaluation.torque_window: the L2 reading of its name"),
-    Quantity("max_abs_ee", "m", "max_i |e^e_i| over evaluation.error_window"),
+    Quantity("max_abs_ee", "m", "max_i |e^e_i| over evaluation.error_window (its position rows on a pose task)"),
     Quantity("max_abs_ea", "1/rad", "max |e^a| over evaluation.error_window (||e^a|| of its r components on an "
              "arm with r > 1)"),
     Quantity("settling_time", "s",
@@ -39,16 +39,18 @@ WINDOW_OF = {"torque_norm_integral": "torque_window", "torque_norm_l2": "torque_
 
 def run_metrics(t: np.ndarray, e: np.ndarray, A: np.ndarray, v_peak: np.ndarray, cum: np.ndarray,
                 torque_window=TORQUE_WINDOW, error_window=ERROR_WINDOW,
-                threshold: float = TRACKING_TOLERANCE) -> dict[str, float]:
-    """Every metric of ``METRICS``, in its order, from a run's recorded arrays (shapes of ``SimulationResult``)."""
+                threshold: float = TRACKING_TOLERANCE, task: tuple[int, int] = (2, 2)) -> dict[str, float]:
+    """Every metric of ``METRICS``, in its order, from a run's recorded arrays (shapes of ``SimulationResult``);
+    ``task`` = (m, p): e's first m components are e^e, of which the first p are positions
+    (``RunConfig.task_dimensions``; the position task of a planar arm by default)."""
     l1, l2 = torque_norms(t, cum, torque_window)
-    ee, ea = max_abs_errors(t, e, error_window)
+    ee, ea = max_abs_errors(t, e, error_window, task)
     return {
         "torque_norm_integral": l1,
         "torque_norm_l2": l2,
         "max_abs_ee": ee,
         "max_abs_ea": ea,
-        "settling_time": settling_time(t, e, threshold),
+        "settling_time": settling_time(t, e, threshold, task[1]),
         "chattering_index": chattering_index(t, cum, error_window),
         "peak_torque": peak_torque(v_peak),
         "mean_A": mean_objective(t, A, error_window),
@@ -75,19 +77,22 @@ def torque_norms(t: np.ndarray, cum: np.ndarray, window=TORQUE_WINDOW) -> tuple[
     return 0.5 * float(a[1] - a[0]), 0.5 * math.sqrt(max(float(b[1] - b[0]), 0.0))
 
 
-def max_abs_errors(t: np.ndarray, e: np.ndarray, window=ERROR_WINDOW) -> tuple[float, float]:
-    """(max |e^e_i|, max |e^a|) over ``window``; e is (N, 2 + r) = (e^e, e^a), and for r > 1 the second is the max
-    of the Euclidean norm ||e^a|| of its r components."""
+def max_abs_errors(t: np.ndarray, e: np.ndarray, window=ERROR_WINDOW, task: tuple[int, int] = (2, 2)
+                   ) -> tuple[float, float]:
+    """(max |e^e_i| of the position rows, max |e^a|) over ``window``; e is (N, m + r) = (e^e, e^a), ``task`` = (m, p)
+    (``run_metrics``), and for r > 1 the second is the max of the Euclidean norm ||e^a|| of its r components."""
     if not _covered(t, window):
         return math.nan, math.nan
+    m, p = task
     sel = _mask(t, window)
-    ea = np.abs(e[sel, 2]) if e.shape[1] == 3 else np.linalg.norm(e[sel, 2:], axis=1)  # r > 1: ||e^a||
-    return float(np.abs(e[sel, :2]).max()), float(ea.max())
+    ea = np.abs(e[sel, m]) if e.shape[1] == m + 1 else np.linalg.norm(e[sel, m:], axis=1)  # r > 1: ||e^a||
+    return float(np.abs(e[sel, :p]).max()), float(ea.max())
 
 
-def settling_time(t: np.ndarray, e: np.ndarray, threshold: float = TRACKING_TOLERANCE) -> float:
-    """First recorded time after which ||e^e|| stays below ``threshold`` [s]; nan if it never does."""
-    above = np.flatnonzero(np.linalg.norm(e[:, :2], axis=1) >= threshold)
+def settling_time(t: np.ndarray, e: np.ndarray, threshold: float = TRACKING_TOLERANCE, positions: int = 2) -> float:
+    """First recorded time after which ||e^e|| of the first ``positions`` (position) rows stays below ``threshold``
+    [s]; nan if it never does."""
+    above = np.flatnonzero(np.linalg.norm(e[:, :positions], axis=1) >= threshold)
     if above.size == 0:
         return float(t[0]) if t.size else math.nan
     if above[-1] == t.size - 1:

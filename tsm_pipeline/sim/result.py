@@ -88,7 +88,8 @@ class SimulationResult:
         """
         m = self.config.evaluation
         return mx.run_metrics(self.t, self.e, self.A, self.v_peak, self.cum, torque_window or m.torque_window,
-                              error_window or m.error_window, m.settling_threshold if threshold is None else threshold)
+                              error_window or m.error_window, m.settling_threshold if threshold is None else threshold,
+                              self.config.task_dimensions)
 
     def diagnostics(self) -> dict[str, np.ndarray]:
         """Theorem 1's assumptions along the motion (see ``diagnostics.assumption_diagnostics``)."""

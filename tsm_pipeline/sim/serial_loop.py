@@ -6,9 +6,10 @@ baselines (each controller's declared ``serial_law``), one compiled entry per co
 no differentiators and no ``hardware`` effects. Per control step k (t_k = k * control period), for the TSM law
 (a baseline reads e^e and e^e-dot of step 1 and computes its torque in step 3):
 
-1. the task-space sensor: e = f(q, X) - (p_d, 0) and e-dot = J(q, X) qd - (p_d', 0) of the extended task
-   (``model.extended``, with the objective, so that e^a is recorded also when the controller tracks e^e
-   only), with the true chain;
+1. the task-space sensor: e = f(q, X) - (p_d, 0) and e-dot = J(q, X) qd - (p_d', 0) of the extended task of the
+   run's task space (``model.extended.task_error``: m task rows, the spatial pose's orientation error e_o; with the
+   objective, so that e^a is recorded also when the controller tracks e^e only), with the true chain, and the
+   task's desired acceleration;
 2. J_hat, the extended Jacobian of the chain with the estimated link lengths X_hat at the same q (and, with
    ``norms: true_norms``, ||J_hat||_F and ||dJ_hat/dq||_F);
 3. the TSM law (``tsm_serial_law``), Eqs (3.10)-(3.13), (3.23), (3.25)-(3.26); the integral of (3.10) by
@@ -28,10 +29,11 @@ import math
 from collections import namedtuple
 
 from ..control.redundancy_serial import extended
+from ..model.extended import task_error
 from ..model.jit import borrowing_entry, entry, kernel
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.serial import friction, rk4_step
-from ..model.trajectories import desired_motion
+from ..model.trajectories import desired_task
 
 # The constants of one run.
 SerialRun = namedtuple(
@@ -39,15 +41,15 @@ SerialRun = namedtuple(
     [
         "chain",  # model.chain.Chain: the true arm (kinematics X and dynamics)
         "chain_hat",  # Chain with the estimated link lengths X_hat (its kinematics only are read)
-        "objective",  # model.extended.TaskObjective: q_rest, c_A K_A, normalized
+        "objective",  # model.extended.TaskObjective: the task space and its m, q_rest, c_A K_A, normalized
         "d",  # (5, n) friction constants of (2.3) per joint
         "q_init",  # (n,) q(0) [rad]
         "qd_init",  # (n,) qd(0) [rad/s]
         "traj_kind",  # int, model.trajectories
-        "traj_params",  # (5,) tuple
+        "traj_params",  # (trajectories.N_PARAMS,) tuple
         "bounds",  # model.records.Bounds
         "ctl",  # the controller's parameter record (its declaration's ``record``)
-        "nt",  # int: the task dimension the controller uses (its s and state): n (TSM with A) or 2
+        "nt",  # int: the task dimension the controller uses (its s and state): n (TSM with A) or m
         "n_steps", "substeps", "h", "record_every", "max_speed",  # the time grid and the runaway guard
     ],
 )
@@ -64,31 +66,21 @@ SerialRecording = namedtuple("SerialRecording", ["t", "q", "qd", "v", "e", "s", 
 
 
 @kernel
-def sense(chain, data, task, obj, q, qd, e, ed, p, pd):
-    """Step 1: e = f(q, X) - (p_d, 0) and e-dot = J qd - (p_d', 0) into e, ed, Eq. (2.10)."""
-    n = chain.n
+def sense(chain, data, task, obj, q, qd, pt, e, ed, pdd):
+    """Step 1: e = f(q, X) - (p_d, 0), e-dot = J qd - (p_d', 0) and the task's desired acceleration into e, ed, pdd
+    (``model.extended.task_error``), Eq. (2.10)."""
     extended(chain, data, task, obj, q, True)
-    for i in range(n):
-        acc = 0.0
-        for k in range(n):
-            acc += task.J[i, k] * qd[k]
-        ed[i] = acc
-        e[i] = task.f[i]
-    e[0] -= p[0]
-    e[1] -= p[1]
-    ed[0] -= pd[0]
-    ed[1] -= pd[1]
+    task_error(chain, data, task, obj, qd, pt, e, ed, pdd)
 
 
 @kernel
 def control_step(law, run, work, t):
     """Steps 1-3 at time t and the state in work (q, qd, the controller's state): v, w and s into work.
 
-    Returns ``desired_motion`` at t.
+    Returns ``desired_task`` at t.
     """
-    pt = desired_motion(run.traj_kind, run.traj_params, t)
-    p, pd, _ = pt
-    sense(run.chain, work.data, work.task, run.objective, work.q, work.qd, work.e, work.ed, p, pd)
+    pt = desired_task(run.traj_kind, run.traj_params, t)
+    sense(run.chain, work.data, work.task, run.objective, work.q, work.qd, pt, work.e, work.ed, work.pdd)
     law(run, work, pt)
     return pt
 

@@ -1,6 +1,7 @@
 """One run of the TSM controller on a serial chain (``sim.serial_loop``): its records, from arrays or a RunConfig.
 
-- ``serial_run(chain, X_hat, ...)`` builds the ``SerialRun`` of a planar chain of any n >= 3 from arrays;
+- ``serial_run(chain, X_hat, ...)`` builds the ``SerialRun`` of a chain of any n > m from arrays (a planar chain's
+  X_hat, or the estimated chain itself), for any task space of ``model.extended``;
 - ``serial_run_from_config(cfg)`` the one of a RunConfig of the paper's arm with ``dynamics: {kind:
   physical}`` (the generic 3R beside the closed form, same parameters); what the generic loop does not
   cover yet (differentiators, noise, hardware effects) is refused with the field to change;
@@ -23,10 +24,11 @@ from ..controllers.registry import declaration, declarations
 from ..controllers.tsm import Tsm, record
 from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients
-from ..model.extended import extended_task, task_data, task_objective
+from ..model.extended import PLANAR_POSITION, TASK_POSITIONS, extended_task, task_data, task_objective
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, vec
+from ..model.trajectories import N_PARAMS
 from .arm_chain import hat_chain, true_chain
-from .compile import bounds_as_values, bounds_params, model_params, q_rest, trajectory_params
+from .compile import bounds_as_values, bounds_params, model_params, q_rest, task_space, task_trajectory
 from .metrics import run_metrics
 from .result import SimulationResult
 from .serial_loop import SerialRecording, SerialRun, SerialWork, serial_loop_for
@@ -41,8 +43,9 @@ def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objec
     the TSM controller has no inertial estimate).
     """
     q0 = np.asarray(q0, float)
-    J_hat = extended_task(chain_hat, q0, objective.q_rest, objective.cK, objective.normalized).J
-    J_hat = J_hat[: chain.n if with_objective else 2]
+    J_hat = extended_task(chain_hat, q0, objective.q_rest, objective.cK, objective.normalized,
+                          space=objective.space).J
+    J_hat = J_hat[: chain.n if with_objective else objective.m]
     G = J_hat @ np.linalg.solve(se.mass_matrix(chain, q0), J_hat.T)
     return float(np.linalg.eigvalsh(0.5 * (G + G.T)).max()) * (delay + 1) ** (delay + 1) / delay**delay
 
@@ -50,27 +53,32 @@ def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objec
 def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q_rest=None, cK=0.05,
                normalized: bool = True, friction=(2.0, 2.0, 5.0, 2.0, 0.2), trajectory=(0, (0.4, 0.4, 0.15, 1.0, 0.0)),
                t_final: float = 9.0, dt: float = 1e-5, control_period: float = 1e-5, record_period: float = 1e-3,
-               max_joint_speed: float = 1e3, nt: int | None = None) -> SerialRun:
-    """The SerialRun of a planar chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
+               max_joint_speed: float = 1e3, nt: int | None = None, space: int = PLANAR_POSITION,
+               chain_hat: Chain | None = None) -> SerialRun:
+    """The SerialRun of a chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
 
-    q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n values; ``friction`` d0..d4 of (2.3),
-    (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories`` (default: the paper's circle (4.6));
-    the time grid in s as ``simulation:``; ``nt`` the task dimension the controller uses (default: a Tsm
-    record's, n with the objective, else 2).
+    X_hat the estimated link lengths of a planar chain (``hat_chain``), or ``chain_hat`` the estimated chain itself
+    (X_hat None); q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n values; ``friction`` d0..d4
+    of (2.3), (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories`` (default: the paper's circle
+    (4.6)); the time grid in s as ``simulation:``; ``space`` the task space of ``model.extended`` (m = its
+    dimension); ``nt`` the task dimension the controller uses (default: a Tsm record's, n with the objective, else
+    m).
     """
     n = chain.n
+    objective = task_objective(q0 if q_rest is None else q_rest, cK, normalized, space)
     q0 = np.ascontiguousarray(q0, dtype=float)
     if q0.shape != (n,):
         raise ValueError(f"q0 needs {n} entries, one per joint (n = {n}), got {q0.shape[0]}")
     qd0 = np.zeros(n) if qd0 is None else np.ascontiguousarray(qd0, dtype=float)
     kind, params = trajectory
     substeps, n_steps = round(control_period / dt), round(t_final / control_period)
+    if n < objective.m + 1:
+        raise ValueError(f"a task of dimension m = {objective.m} needs n >= {objective.m + 1} joints, got n = {n}")
     return SerialRun(
-        chain=chain, chain_hat=hat_chain(chain, X_hat),
-        objective=task_objective(q0 if q_rest is None else q_rest, cK, normalized),
+        chain=chain, chain_hat=hat_chain(chain, X_hat) if chain_hat is None else chain_hat, objective=objective,
         d=friction_coefficients(friction, n), q_init=q0, qd_init=qd0, traj_kind=int(kind),
-        traj_params=vec(np.pad(np.asarray(params, float), (0, 5 - len(params)))), bounds=bounds, ctl=ctl,
-        nt=int(nt if nt is not None else (n if ctl.with_objective else 2)), n_steps=int(n_steps),
+        traj_params=vec(np.pad(np.asarray(params, float), (0, N_PARAMS - len(params)))), bounds=bounds, ctl=ctl,
+        nt=int(nt if nt is not None else (n if ctl.with_objective else objective.m)), n_steps=int(n_steps),
         substeps=int(substeps), h=float(dt), record_every=round(record_period / control_period),
         max_speed=float(max_joint_speed),
     )
@@ -104,19 +112,21 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     chain, d = true_chain(cfg)
     decl = declaration(ctl.kind)
     ctl_record = _tsm_record(cfg, chain) if ctl.kind == "tsm" else decl.record(cfg, _NO_MODEL)
+    m, _ = cfg.task_dimensions
     run = serial_run(
         chain, cfg.uncertainty.X_hat, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
         qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
         normalized=cfg.objective.null_space == "normalized", friction=d,
-        trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
-        record_period=s.record_period, max_joint_speed=s.max_joint_speed,
-        nt=None if ctl.kind == "tsm" else decl.needs(ctl).nt)  # the TSM's: n with A (the paper arm's 3), else 2
+        trajectory=task_trajectory(cfg, chain), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
+        record_period=s.record_period, max_joint_speed=s.max_joint_speed, space=task_space(cfg),
+        nt=None if ctl.kind == "tsm" else m)  # the TSM's: n with A (the paper arm's 3), else m
     return run, cfg
 
 
 # The model a baseline's record reads on the paper's arm (its Y_hat); the generic core's baselines take their model
 # terms from the true chain instead (control.redundancy_serial.model_torque_into): the record's Y_hat stays empty.
 _NO_MODEL = SimpleNamespace(Y=())
+
 
 
 def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
@@ -129,7 +139,7 @@ def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
     if ctl.switching != "implicit" or ctl.b_nominal != "model":
         return record(cfg, None)  # the model is read for b_nominal: model only
     obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
-                         cfg.objective.null_space == "normalized")
+                         cfg.objective.null_space == "normalized", task_space(cfg))
     b = nominal_input_gain(chain, hat_chain(chain, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective)
     at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
     return record(at_b, None)
@@ -139,8 +149,9 @@ def serial_work(run: SerialRun) -> SerialWork:
     """The loop's preallocated workspace."""
     n = run.chain.n
     z = np.zeros
-    return SerialWork(data=chain_data(run.chain), task=task_data(n), data_hat=chain_data(run.chain_hat),
-                      task_hat=task_data(n), q=z(n), qd=z(n), v=z(n), v_prev=z(n), e=z(n), ed=z(n), pdd=z(n),
+    m = run.objective.m
+    return SerialWork(data=chain_data(run.chain), task=task_data(n, m), data_hat=chain_data(run.chain_hat),
+                      task_hat=task_data(n, m), q=z(n), qd=z(n), v=z(n), v_prev=z(n), e=z(n), ed=z(n), pdd=z(n),
                       integral=z(n), w=z(n), s=z(n), u=z(n), a=z(n))
 
 
@@ -156,16 +167,17 @@ def serial_recording(run: SerialRun) -> SerialRecording:
 def simulate_serial(run: SerialRun, evaluation=None, kind: str = "tsm") -> SerialResult:
     """Run the generic closed loop; metrics of ``sim.metrics.run_metrics`` over the config's ``evaluation`` windows.
 
-    For n > 3 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|.
+    For r > 1 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|; max_abs_ee and the
+    settling time read the position rows of e^e.
     """
     rec = serial_recording(run)
     status, n_done, t_stop = serial_loop_for(declaration(kind).serial_law())(run, serial_work(run), rec)
     rec = SerialRecording(*(a[:n_done] for a in rec))
-    e = rec.e if run.chain.n == 3 else np.column_stack([rec.e[:, :2], np.linalg.norm(rec.e[:, 2:], axis=1)])
     windows = {} if evaluation is None else {"torque_window": evaluation.torque_window,
                                              "error_window": evaluation.error_window,
                                              "threshold": evaluation.settling_threshold}
-    metrics = run_metrics(rec.t, e, rec.A, rec.v_peak, rec.cum, **windows)
+    task = (run.objective.m, TASK_POSITIONS[run.objective.space])
+    metrics = run_metrics(rec.t, rec.e, rec.A, rec.v_peak, rec.cum, **windows, task=task)
     steps = int(round(t_stop / (run.h * run.substeps)))
     return SerialResult(STATUS_NAMES[int(status)], float(t_stop), steps, rec, metrics)
 

@@ -1,0 +1,151 @@
+"""The extended task of every task space (model.extended, model.null_space) against oracles, Eqs (2.8)-(2.10).
+
+Task spaces: the planar pose (x, y, phi), m = 3, on planar 4R (r = 1) and 6R (r = 3) arms; the spatial position
+(x, y, z), m = 3, on random spatial 4R (r = 1) and 7R (r = 4) chains; the spatial pose, m = 6, on random 7R chains
+(r = 1), with unaligned and mixed RX/RY/RZ axes (``pin_chains.pin_spatial``).
+
+- j is the frame Jacobian's task rows (linear rows, then angular; the planar angle's row is the angular z row).
+- r = 1: N, the generalised cross product of the m rows of j, is orthogonal to every row of j to 1e-12, parallel to
+  the SVD's null-space vector of j, and unnormalised it is det[j; e_k^T] (numpy's determinant) with ||N||^2 =
+  det(j j^T) (Cauchy-Binet).
+- r > 1: the reduced-gradient basis Z has j Z = 0, rank r and lies in the SVD's null space of j.
+- Central finite differences: of f and of the frame's rotation give J (its orientation rows are J_omega: dR/dq_k R^T
+  = S(J_omega[:, k])), of J give dJ/dq (so the second derivatives of j, linear and angular, through the Hessian of
+  e^a), and d(J qd)/dt along qd gives J-dot qd.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pinocchio")
+
+from pin_chains import chain_from_pinocchio, pin_spatial  # noqa: E402
+
+from tsm_pipeline.model import serial as se  # noqa: E402
+from tsm_pipeline.model.chain import RX, RY, RZ, UNALIGNED, planar_chain  # noqa: E402
+from tsm_pipeline.model.extended import (  # noqa: E402
+    PLANAR_POSE,
+    SPATIAL_POSE,
+    SPATIAL_POSITION,
+    TASK_DIMENSION,
+    extended_task,
+)
+
+ROWS = {PLANAR_POSE: [0, 1, 5], SPATIAL_POSITION: [0, 1, 2], SPATIAL_POSE: [0, 1, 2, 3, 4, 5]}
+
+
+def _planar(n: int):
+    lengths = np.linspace(0.4, 0.2, n)
+    return planar_chain(lengths, 1.0, lengths / 2, lengths**2 / 12)
+
+
+def _spatial(seed: int, kinds):
+    return chain_from_pinocchio(*pin_spatial(np.random.default_rng(seed), kinds))
+
+
+CASES = {
+    "planar4_pose": (_planar(4), PLANAR_POSE),
+    "planar6_pose": (_planar(6), PLANAR_POSE),
+    "spatial4_position": (_spatial(1, [RZ, UNALIGNED, RY, RX]), SPATIAL_POSITION),
+    "spatial7_position": (_spatial(2, [RZ, RY, RX, UNALIGNED, RZ, RX, RY]), SPATIAL_POSITION),
+    "spatial7_pose_mixed": (_spatial(3, [RZ, RY, RX, UNALIGNED, RZ, RX, RY]), SPATIAL_POSE),
+    "spatial7_pose_unaligned": (_spatial(4, [UNALIGNED] * 7), SPATIAL_POSE),
+}
+
+
+def states(rng, n, count):
+    """(q, qd, q_rest, c_A K_A): postures over full turns (the bases are singular on a null set only)."""
+    return [(rng.uniform(-np.pi, np.pi, n), rng.uniform(-3, 3, n), rng.uniform(-1, 1, n), rng.uniform(0.01, 0.2, n))
+            for _ in range(count)]
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_j_is_the_frame_jacobians_task_rows(case, rng):
+    chain, space = CASES[case]
+    for q, qd, q_rest, cK in states(rng, chain.n, 5):
+        t = extended_task(chain, q, q_rest, cK, space=space)
+        J6 = se.jacobians(chain, q, qd)[0]
+        np.testing.assert_array_equal(t.J[:TASK_DIMENSION[space]], J6[ROWS[space]])
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if CASES[c][0].n - TASK_DIMENSION[CASES[c][1]] == 1])
+def test_n_is_the_generalised_cross_product_orthogonal_to_j_and_its_svd_null_vector(case, rng):
+    """r = 1: j N = 0 row by row to 1e-12, N along the SVD's null-space vector, N_k = det[j; e_k^T], ||N||^2 =
+    det(j j^T)."""
+    chain, space = CASES[case]
+    n, m = chain.n, TASK_DIMENSION[space]
+    worst = dict.fromkeys(["orthogonal", "parallel", "cofactors", "cauchy_binet", "unit"], 0.0)
+    for q, _, q_rest, cK in states(rng, n, 100):
+        N = extended_task(chain, q, q_rest, cK, normalized=False, space=space).Z[:, 0].copy()
+        unit = extended_task(chain, q, q_rest, cK, space=space).Z[:, 0]
+        j = extended_task(chain, q, q_rest, cK, space=space).J[:m]
+        for row in j:
+            worst["orthogonal"] = max(worst["orthogonal"], abs(row @ N) / (np.linalg.norm(row) * np.linalg.norm(N)))
+        null = np.linalg.svd(j)[2][-1]
+        worst["parallel"] = max(worst["parallel"], 1.0 - abs(null @ N) / np.linalg.norm(N))
+        cof = np.array([np.linalg.det(np.vstack([j, np.eye(n)[k]])) for k in range(n)])
+        worst["cofactors"] = max(worst["cofactors"], np.abs(N - cof).max() / np.abs(cof).max())
+        gram = np.linalg.det(j @ j.T)
+        worst["cauchy_binet"] = max(worst["cauchy_binet"], abs(N @ N - gram) / gram)
+        worst["unit"] = max(worst["unit"], abs(np.linalg.norm(unit) - 1.0) + np.abs(unit - N / np.linalg.norm(N)).max())
+    assert max(worst.values()) < 1e-12, worst
+
+
+@pytest.mark.parametrize("case", [c for c in CASES if CASES[c][0].n - TASK_DIMENSION[CASES[c][1]] > 1])
+def test_the_reduced_gradient_basis_spans_the_null_space_of_j(case, rng):
+    """r > 1: j Z = 0, Z = [-j_B^-1 j_R; I] has rank r and lies in the SVD's null space of j."""
+    chain, space = CASES[case]
+    n, m = chain.n, TASK_DIMENSION[space]
+    for q, _, q_rest, cK in states(rng, n, 50):
+        t = extended_task(chain, q, q_rest, cK, space=space)
+        j, Z = t.J[:m], t.Z
+        assert Z.shape == (n, n - m)
+        np.testing.assert_array_equal(Z[m:], np.eye(n - m))
+        np.testing.assert_allclose(j @ Z, 0.0, atol=1e-12 * np.abs(j).max() * np.abs(Z).max())
+        null = np.linalg.svd(j)[2][m:].T
+        np.testing.assert_allclose(null @ (null.T @ Z), Z, atol=1e-11 * np.abs(Z).max())
+        np.testing.assert_allclose(t.f[m:], Z.T @ (cK * (q - q_rest)), rtol=1e-13, atol=1e-16)
+
+
+def _vee(S):
+    return np.array([S[2, 1], S[0, 2], S[1, 0]])
+
+
+def _task(chain, space, q, q_rest, cK, normalized):
+    t = extended_task(chain, q, q_rest, cK, normalized, space=space)
+    return t.f.copy(), t.J.copy(), se.frames(chain, q)[2].copy()
+
+
+@pytest.mark.parametrize("normalized", [True, False])
+@pytest.mark.parametrize("case", list(CASES))
+def test_the_extended_jacobian_and_its_derivatives_match_finite_differences(case, normalized):
+    """J = df/dq (orientation rows: dR/dq_k R^T = S(J_omega[:, k])), dJ/dq and J-dot qd = d(J qd)/dt along qd, by
+    central differences: the second derivatives of j (linear and angular rows) enter through the Hessian of e^a."""
+    chain, space = CASES[case]
+    n, m, h = chain.n, TASK_DIMENSION[space], 1e-6
+    orientation = ROWS[space][3:] if space == SPATIAL_POSE else []
+    rng = np.random.default_rng(sum(map(ord, case)))
+    checked = 0
+    for q, qd, q_rest, cK in states(rng, n, 12):
+        t = extended_task(chain, q, q_rest, cK, normalized, qd=qd, space=space)
+        if np.abs(t.Z).max() > 10.0 or np.abs(t.Z).max() < 1e-2:  # near the basis' singular set differences lose digits
+            continue
+        R = se.frames(chain, q)[2].copy()
+        fd_J, fd_dJ = np.zeros((n, n)), np.zeros((n, n, n))
+        for k, e in enumerate(np.eye(n) * h):
+            (fp, Jp, Rp), (fm, Jm, Rm) = _task(chain, space, q + e, q_rest, cK, normalized), _task(
+                chain, space, q - e, q_rest, cK, normalized)
+            fd_J[:, k] = (fp - fm) / (2 * h)
+            if orientation:
+                fd_J[3:6, k] = _vee((Rp - Rm) / (2 * h) @ R.T)
+            fd_dJ[:, :, k] = (Jp - Jm) / (2 * h)
+        np.testing.assert_allclose(t.J, fd_J, atol=1e-7 * np.abs(t.J).max())
+        np.testing.assert_allclose(t.dJ, fd_dJ, atol=1e-7 * np.abs(t.dJ).max())
+        Jp, Jm = _task(chain, space, q + h * qd, q_rest, cK, normalized)[1], _task(chain, space, q - h * qd, q_rest, cK,
+                                                                                   normalized)[1]
+        np.testing.assert_allclose(t.ad, (Jp - Jm) / (2 * h) @ qd, atol=1e-7 * np.abs(t.ad).max())
+        assert np.abs(t.dJ[m:]).max() > 0.0
+        checked += 1
+    assert checked >= 6
