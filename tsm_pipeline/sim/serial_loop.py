@@ -5,10 +5,11 @@ task-space baselines (each controller's declared ``serial_law``), one compiled e
 inlined (``serial_loop_for``), with the options of ``sim.loop``: measurement noise, the Levant differentiators and
 the ``hardware`` effects, all run-time data of one compiled entry. Per control step k (t_k = k * control period):
 
-1. the task-space sensor: e = f(q, X) - (p_d, 0) and e-dot = J(q, X) qd - (p_d', 0) of the extended task
-   (``model.extended``, with the objective, so that e^a is recorded also when the controller tracks e^e
-   only), with the true chain (for a controller without the sensor, (4.5), on recording steps only); the
-   readings q + eta_q(t_k) and e + eta_e(t_k) (its first nt components), quantised by the encoder and the task
+1. the task-space sensor: e = f(q, X) - (p_d, 0), e-dot = J(q, X) qd - (p_d', 0) and the task's desired
+   acceleration, of the extended task of the run's task space (``model.extended.task_error``: m task rows, the
+   spatial pose's orientation error e_o; with the objective, so that e^a is recorded also when the controller
+   tracks e^e only), with the true chain (for a controller without the sensor, (4.5), on recording steps only);
+   the readings q + eta_q(t_k) and e + eta_e(t_k) (its first nt components), quantised by the encoder and the task
    sensor (``hardware``), as ``sim.loop.measure`` and ``sim.loop.quantize``;
 2. the differentiators (3.27)-(3.28) from t_(k-1) to t_k with L = Lambda_max (||v|| + E) of step k-1 and their
    discretisation (``control.differentiator.differentiator1`` per channel), as ``sim.loop``; what the controller
@@ -33,10 +34,11 @@ from collections import namedtuple
 from ..control.differentiator import differentiator1
 from ..control.redundancy_serial import extended
 from ..control.tsm_serial import bound_E
+from ..model.extended import task_error
 from ..model.jit import borrowing_entry, entry, kernel
 from ..model.records import NONFINITE, OK, RUNAWAY
 from ..model.serial import friction, rk4_step
-from ..model.trajectories import desired_motion
+from ..model.trajectories import desired_task
 from .loop import _quantum
 
 # The constants of one run.
@@ -46,15 +48,15 @@ SerialRun = namedtuple(
         "chain",  # model.chain.Chain: the true arm (kinematics X and dynamics)
         "chain_hat",  # Chain of the controller's kinematics: X_hat (the X of (4.5) with kinematics: exact); read
         #               for its kinematics only
-        "objective",  # model.extended.TaskObjective: q_rest, c_A K_A, normalized
+        "objective",  # model.extended.TaskObjective: the task space and its m, q_rest, c_A K_A, normalized
         "d",  # (5, n) friction constants of (2.3) per joint
         "q_init",  # (n,) q(0) [rad]
         "qd_init",  # (n,) qd(0) [rad/s]
         "traj_kind",  # int, model.trajectories
-        "traj_params",  # (5,) tuple
+        "traj_params",  # (trajectories.N_PARAMS,) tuple
         "bounds",  # model.records.Bounds
         "ctl",  # the controller's parameter record (its declaration's ``record``)
-        "nt",  # int: the task dimension of the e the controller sees (and of e_hat, its state): n (TSM with A) or 2
+        "nt",  # int: the task dimension of the e the controller sees (and of e_hat, its state): n (TSM with A) or m
         "n_steps", "substeps", "h", "record_every", "max_speed",  # the time grid and the runaway guard
         # the options of sim.loop (all off: the exact sensor, velocities and actuator)
         "chain_m",  # Chain of the model-based controllers' M_hat, C_hat, G_hat (the true arm: Y_hat null)
@@ -85,20 +87,11 @@ SerialRecording = namedtuple("SerialRecording", ["t", "q", "qd", "v", "e", "e_ha
 
 
 @kernel
-def sense(chain, data, task, obj, q, qd, e, ed, p, pd):
-    """Step 1: e = f(q, X) - (p_d, 0) and e-dot = J qd - (p_d', 0) into e, ed, Eq. (2.10)."""
-    n = chain.n
+def sense(chain, data, task, obj, q, qd, pt, e, ed, pdd):
+    """Step 1: e = f(q, X) - (p_d, 0), e-dot = J qd - (p_d', 0) and the task's desired acceleration into e, ed, pdd
+    (``model.extended.task_error``), Eq. (2.10)."""
     extended(chain, data, task, obj, q, True)
-    for i in range(n):
-        acc = 0.0
-        for k in range(n):
-            acc += task.J[i, k] * qd[k]
-        ed[i] = acc
-        e[i] = task.f[i]
-    e[0] -= p[0]
-    e[1] -= p[1]
-    ed[0] -= pd[0]
-    ed[1] -= pd[1]
+    task_error(chain, data, task, obj, qd, pt, e, ed, pdd)
 
 
 @kernel
@@ -106,11 +99,10 @@ def control_step(law, run, work, t):
     """Steps 1-3 at time t with the exact sensor, the controller seeing the state in work (q, qd, its state): e, ed,
     v, w and s into work (the oracle tests of the laws; the loop adds the options of steps 1-2).
 
-    Returns ``desired_motion`` at t.
+    Returns ``desired_task`` at t.
     """
-    pt = desired_motion(run.traj_kind, run.traj_params, t)
-    p, pd, _ = pt
-    sense(run.chain, work.data, work.task, run.objective, work.q, work.qd, work.e, work.ed, p, pd)
+    pt = desired_task(run.traj_kind, run.traj_params, t)
+    sense(run.chain, work.data, work.task, run.objective, work.q, work.qd, pt, work.e, work.ed, work.pdd)
     law(run, work, pt)
     return pt
 
@@ -275,11 +267,10 @@ def closed_loop(law, run, work, rec):
         t = k * Tc
         recording = until_record == 0
         until_record = run.record_every - 1 if recording else until_record - 1
-        pt = desired_motion(run.traj_kind, run.traj_params, t)
-        p, pd, _ = pt
+        pt = desired_task(run.traj_kind, run.traj_params, t)
         if run.task_sensor or recording:  # 1. (the baseline (4.5) computes its own e^e: the sensor only records)
-            sense(chain, work.data, work.task, run.objective, x, xd, work.e_true, work.ed_true, p, pd)
-        measure(run, work, k, p)
+            sense(chain, work.data, work.task, run.objective, x, xd, pt, work.e_true, work.ed_true, work.pdd)
+        measure(run, work, k, pt[0])
         if dif.enabled:  # 2.
             differentiate(run, work, k, L, Tc)
             for i in range(n):
