@@ -278,6 +278,7 @@ def serial_step(run, work, pt):
     """The baseline (4.5) as the generic loop calls every controller (``sim.serial_loop``): on the seen q and qd
     only, with the kinematics of ``run.chain_hat`` (X, or X_hat with ``kinematics: estimated``) and the model of
     ``run.chain_m``; v, r (as s) and its e^e (as e_hat, in work.e) into ``work``; no state (w = 0)."""
-    serial_law(run.chain_hat, work.data_hat, run.chain_m, work.data, work.q, work.qd, run.q_init, pt, run.ctl, run.d,
-               run.objective, run.chain.n, work.v, work.u, work.a, work.s, work.e)
+    motion = (pt[0], pt[1], pt[2])  # p_d, p_d', p_d'' of desired_task (z = 0: the planar position task only)
+    serial_law(run.chain_hat, work.data_hat, run.chain_m, work.data, work.q, work.qd, run.q_init, motion, run.ctl,
+               run.d, run.objective, run.chain.n, work.v, work.u, work.a, work.s, work.e)
     work.w[0] = work.w[1] = 0.0

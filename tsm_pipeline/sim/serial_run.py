@@ -1,6 +1,7 @@
 """One run of a controller on a serial chain (``sim.serial_loop``): its records, from arrays or a RunConfig.
 
-- ``serial_run(chain, X_hat, ...)`` builds the ``SerialRun`` of a planar chain of any n >= 3 from arrays;
+- ``serial_run(chain, X_hat, ...)`` builds the ``SerialRun`` of a chain of any n > m from arrays (a planar chain's
+  X_hat, or the estimated chain itself), for any task space of ``model.extended``;
 - ``serial_run_from_config(cfg)`` the one of a RunConfig of a planar arm or of the paper's arm with ``dynamics:
   {kind: physical}`` (the generic 3R beside the closed form, same parameters), with its noise paths,
   differentiators and hardware effects; what the generic loop does not cover yet is refused with the field to
@@ -25,8 +26,9 @@ from ..controllers.registry import declaration, declarations
 from ..controllers.tsm import Tsm, record
 from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients
-from ..model.extended import extended_task, task_data, task_objective
+from ..model.extended import PLANAR_POSITION, TASK_POSITIONS, extended_task, task_data, task_objective
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, Diff, Hardware, vec
+from ..model.trajectories import N_PARAMS
 from .arm_chain import hat_chain, model_chain, true_chain
 from .compile import (
     bounds_as_values,
@@ -35,7 +37,8 @@ from .compile import (
     hardware_params,
     model_params,
     q_rest,
-    trajectory_params,
+    task_space,
+    task_trajectory,
 )
 from .metrics import run_metrics
 from .noise import run_noise
@@ -52,8 +55,9 @@ def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objec
     ``chain`` (the model chain: the true one, or the inertial estimate's) and J_hat of ``chain_hat``.
     """
     q0 = np.asarray(q0, float)
-    J_hat = extended_task(chain_hat, q0, objective.q_rest, objective.cK, objective.normalized).J
-    J_hat = J_hat[: chain.n if with_objective else 2]
+    J_hat = extended_task(chain_hat, q0, objective.q_rest, objective.cK, objective.normalized,
+                          space=objective.space).J
+    J_hat = J_hat[: chain.n if with_objective else objective.m]
     G = J_hat @ np.linalg.solve(se.mass_matrix(chain, q0), J_hat.T)
     return float(np.linalg.eigvalsh(0.5 * (G + G.T)).max()) * (delay + 1) ** (delay + 1) / delay**delay
 
@@ -63,35 +67,40 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
                t_final: float = 9.0, dt: float = 1e-5, control_period: float = 1e-5, record_period: float = 1e-3,
                max_joint_speed: float = 1e3, nt: int | None = None, ns: int | None = None, chain_m: Chain | None = None,
                task_sensor: bool = True, diff: Diff | None = None, hardware: Hardware | None = None,
-               noise: tuple[np.ndarray, np.ndarray] | None = None) -> SerialRun:
-    """The SerialRun of a planar chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
+               noise: tuple[np.ndarray, np.ndarray] | None = None, space: int = PLANAR_POSITION,
+               chain_hat: Chain | None = None) -> SerialRun:
+    """The SerialRun of a chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
 
-    X_hat the link lengths of the controller's kinematics [m]; q0, qd0 (default 0), q_rest (default q0) [rad];
-    cK = c_A K_A, one or n values; ``friction`` d0..d4 of (2.3), (5,) or (5, n); ``trajectory`` = (kind, params) of
-    ``model.trajectories`` (default: the paper's circle (4.6)); the time grid in s as ``simulation:``; ``nt`` the
-    task dimension of the e the controller sees (default: a Tsm record's, n with the objective, else 2), ``ns`` the
-    components of its s (default nt); ``chain_m`` its model chain (default: the true one); ``task_sensor``,
-    ``diff`` (default: exact velocities), ``hardware`` (default: none, ``limit`` (n,)) and ``noise`` = (eta_q
-    (n_steps + 1, n), eta_e (n_steps + 1, nt)) (default: none) as ``sim.serial_loop.SerialRun``.
+    X_hat the link lengths of the controller's kinematics of a planar chain [m] (``hat_chain``), or ``chain_hat``
+    the estimated chain itself (X_hat None); q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n
+    values; ``friction`` d0..d4 of (2.3), (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories``
+    (default: the paper's circle (4.6)); the time grid in s as ``simulation:``; ``space`` the task space of
+    ``model.extended`` (m = its dimension); ``nt`` the task dimension of the e the controller sees (default: a Tsm
+    record's, n with the objective, else m), ``ns`` the components of its s (default nt); ``chain_m`` its model
+    chain (default: the true one); ``task_sensor``, ``diff`` (default: exact velocities), ``hardware`` (default:
+    none, ``limit`` (n,)) and ``noise`` = (eta_q (n_steps + 1, n), eta_e (n_steps + 1, nt)) (default: none) as
+    ``sim.serial_loop.SerialRun``.
     """
     n = chain.n
+    objective = task_objective(q0 if q_rest is None else q_rest, cK, normalized, space)
     q0 = np.ascontiguousarray(q0, dtype=float)
     if q0.shape != (n,):
         raise ValueError(f"q0 needs {n} entries, one per joint (n = {n}), got {q0.shape[0]}")
     qd0 = np.zeros(n) if qd0 is None else np.ascontiguousarray(qd0, dtype=float)
     kind, params = trajectory
     substeps, n_steps = round(control_period / dt), round(t_final / control_period)
-    nt = int(nt if nt is not None else (n if ctl.with_objective else 2))
+    if n < objective.m + 1:
+        raise ValueError(f"a task of dimension m = {objective.m} needs n >= {objective.m + 1} joints, got n = {n}")
+    nt = int(nt if nt is not None else (n if ctl.with_objective else objective.m))
     hardware = hardware or Hardware(q_res=0.0, p_res=0.0, limited=False, limit=np.zeros(n), delay=0)
     eta_q, eta_e = noise if noise is not None else (np.zeros((1, n)), np.zeros((1, nt)))
     if eta_q.shape[1] != n or eta_e.shape[1] != nt or (noise is not None and len(eta_q) < n_steps + 1):
         raise ValueError(f"noise needs eta_q ({n_steps + 1}, {n}) and eta_e ({n_steps + 1}, {nt}), got "
                          f"{eta_q.shape} and {eta_e.shape}")
     return SerialRun(
-        chain=chain, chain_hat=hat_chain(chain, X_hat),
-        objective=task_objective(q0 if q_rest is None else q_rest, cK, normalized),
+        chain=chain, chain_hat=hat_chain(chain, X_hat) if chain_hat is None else chain_hat, objective=objective,
         d=friction_coefficients(friction, n), q_init=q0, qd_init=qd0, traj_kind=int(kind),
-        traj_params=vec(np.pad(np.asarray(params, float), (0, 5 - len(params)))), bounds=bounds, ctl=ctl,
+        traj_params=vec(np.pad(np.asarray(params, float), (0, N_PARAMS - len(params)))), bounds=bounds, ctl=ctl,
         nt=nt, n_steps=int(n_steps), substeps=int(substeps), h=float(dt), record_every=round(record_period /
                                                                                              control_period),
         max_speed=float(max_joint_speed), chain_m=chain if chain_m is None else chain_m,
@@ -120,6 +129,8 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     refused = [
         (decl.serial_law is None, f"controller.kind = {ctl.kind!r}: the generic loop runs "
          f"{', '.join(generic_kinds())} (the other controllers run on the paper's arm)"),
+        (ctl.kind == "zergeroglu" and task_space(cfg) != PLANAR_POSITION, "task: (4.5) on the generic core tracks "
+         "the planar position task (x, y) only; use task: {kind: position} on a planar arm"),
         (ctl.kind != "tsm" and cfg.uncertainty.Y_hat is not None, "uncertainty.Y_hat: the baselines on the "
          "generic core take their model from link parameters, which the paper arm's regressor estimate does not "
          "give; omit it (a planar arm's inertial estimate is uncertainty.inertial_error)"),
@@ -131,8 +142,9 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     chain, d = true_chain(cfg)
     chain_m = model_chain(cfg, chain)
     n = chain.n
+    m, _ = cfg.task_dimensions
     needs = decl.needs(ctl)
-    nt, ns = _over_n(needs.nt, n), _over_n(needs.ns, n)
+    nt, ns = _over_n(needs.nt, n, m), _over_n(needs.ns, n, m)
     ctl_record = _tsm_record(cfg, chain_m) if ctl.kind == "tsm" else decl.record(bounds_as_values(cfg), _NO_MODEL)
     # the controller's kinematics: X_hat, or the true X for (4.5) with kinematics: exact
     X_model = cfg.robot.X if getattr(ctl, "kinematics", "estimated") == "exact" else cfg.uncertainty.X_hat
@@ -142,17 +154,17 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
         chain, X_model, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
         qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
         normalized=cfg.objective.null_space == "normalized", friction=d,
-        trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
+        trajectory=task_trajectory(cfg, chain), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
         record_period=s.record_period, max_joint_speed=s.max_joint_speed, nt=nt, ns=ns, chain_m=chain_m,
         task_sensor=needs.task_sensor, diff=diff_params(cfg), hardware=hw._replace(limit=np.array(hw.limit, float)),
-        noise=run_noise(cfg, (n, nt)) if noisy else None)
+        noise=run_noise(cfg, (n, nt)) if noisy else None, space=task_space(cfg))
     return run, cfg
 
 
-def _over_n(dim: int, n: int) -> int:
-    """A controller's declared dimension (``Needs.nt``, ``ns``) on an arm of n joints: the paper arm's 3 (the extended
-    task (e^e, e^a), or one per joint) is n; 2 (e^e) stays."""
-    return n if dim == 3 else dim
+def _over_n(dim: int, n: int, m: int) -> int:
+    """A controller's declared dimension (``Needs.nt``, ``ns``) on an arm of n joints with a task of m rows: the paper
+    arm's 3 (the extended task (e^e, e^a), or one per joint) is n; its 2 (e^e) is m."""
+    return n if dim == 3 else m if dim == 2 else dim
 
 
 # The model a baseline's record reads on the paper's arm (its Y_hat, d0, d1, X); the generic core's baselines take
@@ -171,7 +183,7 @@ def _tsm_record(cfg: RunConfig, chain_m: Chain) -> Tsm:
     if ctl.switching != "implicit" or ctl.b_nominal != "model":
         return record(cfg, None)  # the model is read for b_nominal: model only
     obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
-                         cfg.objective.null_space == "normalized")
+                         cfg.objective.null_space == "normalized", task_space(cfg))
     b = nominal_input_gain(chain_m, hat_chain(chain_m, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective,
                            cfg.hardware.delay)
     at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
@@ -182,8 +194,9 @@ def serial_work(run: SerialRun) -> SerialWork:
     """The loop's preallocated workspace."""
     n = run.chain.n
     z = np.zeros
-    return SerialWork(data=chain_data(run.chain), task=task_data(n), data_hat=chain_data(run.chain_hat),
-                      task_hat=task_data(n), q=z(n), qd=z(n), v=z(n), v_prev=z(n), e=z(n), ed=z(n), pdd=z(n),
+    m = run.objective.m
+    return SerialWork(data=chain_data(run.chain), task=task_data(n, m), data_hat=chain_data(run.chain_hat),
+                      task_hat=task_data(n, m), q=z(n), qd=z(n), v=z(n), v_prev=z(n), e=z(n), ed=z(n), pdd=z(n),
                       integral=z(n), w=z(n), s=z(n), u=z(n), a=z(n), x=z(n), xd=z(n), e_true=z(n), ed_true=z(n),
                       qm=z(n), em=z(n), q_prev=z(n), e_prev=z(n), y0=z(n), y1=z(n), z0=z(n), z1=z(n), v_app=z(n),
                       pending=z((max(run.hardware.delay, 1), n)))
@@ -207,14 +220,15 @@ def _run_loop(run: SerialRun, kind: str) -> tuple[int, float, SerialRecording]:
 def simulate_serial(run: SerialRun, evaluation=None, kind: str = "tsm") -> SerialResult:
     """Run the generic closed loop; metrics of ``sim.metrics.run_metrics`` over the config's ``evaluation`` windows.
 
-    For n > 3 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|.
+    For r > 1 the metric max_abs_ea is the max of ||e^a|| (the r components) instead of |e^a|; max_abs_ee and the
+    settling time read the position rows of e^e.
     """
     status, t_stop, rec = _run_loop(run, kind)
-    e = rec.e if run.chain.n == 3 else np.column_stack([rec.e[:, :2], np.linalg.norm(rec.e[:, 2:], axis=1)])
     windows = {} if evaluation is None else {"torque_window": evaluation.torque_window,
                                              "error_window": evaluation.error_window,
                                              "threshold": evaluation.settling_threshold}
-    metrics = run_metrics(rec.t, e, rec.A, rec.v_peak, rec.cum, **windows)
+    task = (run.objective.m, TASK_POSITIONS[run.objective.space])
+    metrics = run_metrics(rec.t, rec.e, rec.A, rec.v_peak, rec.cum, **windows, task=task)
     steps = int(round(t_stop / (run.h * run.substeps)))
     return SerialResult(STATUS_NAMES[status], t_stop, steps, rec, metrics)
 
