@@ -67,13 +67,14 @@ def test_j_is_the_frame_jacobians_task_rows(case, rng):
     for q, qd, q_rest, cK in states(rng, chain.n, 5):
         t = extended_task(chain, q, q_rest, cK, space=space)
         J6 = se.jacobians(chain, q, qd)[0]
-        np.testing.assert_array_equal(t.J[:TASK_DIMENSION[space]], J6[ROWS[space]])
+        # (a planar chain's task takes the planar kinematics, se.jacobians the 3-D sweep: roundoff apart)
+        np.testing.assert_allclose(t.J[:TASK_DIMENSION[space]], J6[ROWS[space]], rtol=0, atol=1e-14)
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if CASES[c][0].n - TASK_DIMENSION[CASES[c][1]] == 1])
 def test_n_is_the_generalised_cross_product_orthogonal_to_j_and_its_svd_null_vector(case, rng):
-    """r = 1: j N = 0 row by row to 1e-12, N along the SVD's null-space vector, N_k = det[j; e_k^T], ||N||^2 =
-    det(j j^T)."""
+    """r = 1: j N = 0 row by row to 1e-12, N along the SVD's null-space vector and N_k = det[j; e_k^T] to 1e-12,
+    ||N||^2 = det(j j^T) to 1e-10 (numpy's determinant of the Gram matrix squares j's condition)."""
     chain, space = CASES[case]
     n, m = chain.n, TASK_DIMENSION[space]
     worst = dict.fromkeys(["orthogonal", "parallel", "cofactors", "cauchy_binet", "unit"], 0.0)
@@ -90,7 +91,7 @@ def test_n_is_the_generalised_cross_product_orthogonal_to_j_and_its_svd_null_vec
         gram = np.linalg.det(j @ j.T)
         worst["cauchy_binet"] = max(worst["cauchy_binet"], abs(N @ N - gram) / gram)
         worst["unit"] = max(worst["unit"], abs(np.linalg.norm(unit) - 1.0) + np.abs(unit - N / np.linalg.norm(N)).max())
-    assert max(worst.values()) < 1e-12, worst
+    assert worst.pop("cauchy_binet") < 1e-10 and max(worst.values()) < 1e-12, worst
 
 
 @pytest.mark.parametrize("case", [c for c in CASES if CASES[c][0].n - TASK_DIMENSION[CASES[c][1]] > 1])
@@ -130,7 +131,8 @@ def test_the_extended_jacobian_and_its_derivatives_match_finite_differences(case
     checked = 0
     for q, qd, q_rest, cK in states(rng, n, 12):
         t = extended_task(chain, q, q_rest, cK, normalized, qd=qd, space=space)
-        if np.abs(t.Z).max() > 10.0 or np.abs(t.Z).max() < 1e-2:  # near the basis' singular set differences lose digits
+        near = np.linalg.svd(t.J[:m], compute_uv=False)[-1] < 0.02 or (n - m > 1 and np.abs(t.Z).max() > 10.0)
+        if near:  # near the basis' singular set (j's, or det j_B = 0) the differences lose their digits
             continue
         R = se.frames(chain, q)[2].copy()
         fd_J, fd_dJ = np.zeros((n, n)), np.zeros((n, n, n))

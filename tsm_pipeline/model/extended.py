@@ -45,7 +45,7 @@ from .null_space import (
     reduced_gradient_basis_d2,
 )
 from .orientation import error_map, error_map_transposed, error_quaternion, error_rates
-from .serial import forward_kinematics, frame_jacobian, kinematic_hessian, planar_kinematics
+from .serial import forward_kinematics, frame_jacobian, kinematic_hessian, kinematics_into, planar_kinematics
 from .spatial import ZERO, mat33
 
 PLANAR_POSITION, PLANAR_POSE, SPATIAL_POSITION, SPATIAL_POSE = 0, 1, 2, 3
@@ -64,6 +64,7 @@ TaskObjective = namedtuple(
         "space",  # int: PLANAR_POSITION, PLANAR_POSE, SPATIAL_POSITION or SPATIAL_POSE
         "m",  # int: the task dimension, TASK_DIMENSION[space]
         "rows",  # (m,) tuple of int: TASK_ROWS[space]; its length, known at compile time, picks the kernels
+        "basic",  # (n,) int: the joints in the reduced-gradient basis' order, the m basic ones first (r > 1)
         "q_rest",  # (n,) rest posture of A [rad]
         "cK",  # (n,) c_A K_A, the diagonal of the Hessian of A
         "normalized",  # bool: unit N (r = 1 only; the reduced-gradient basis of r > 1 is not normalised)
@@ -103,12 +104,43 @@ def task_data(n: int, m: int = 2) -> TaskData:
                     D2=z((m, n)), lu=z((m, m)), piv=np.zeros(m, dtype=np.int64), G=z((m, m)), y=z(m), b=z(m))
 
 
-def task_objective(q_rest, cK, normalized: bool = True, space: int = PLANAR_POSITION) -> TaskObjective:
-    """The TaskObjective: the task space, A's rest posture and c_A K_A (diagonal) of Eq. (2.9), the choice of N."""
+def task_objective(q_rest, cK, normalized: bool = True, space: int = PLANAR_POSITION, basic=None) -> TaskObjective:
+    """The TaskObjective: the task space, A's rest posture and c_A K_A (diagonal) of Eq. (2.9), the choice of N, and
+    the basic joints of the reduced-gradient basis (default: the first m, in order; ``basic_joints``)."""
     q_rest = np.ascontiguousarray(q_rest, dtype=float)
     cK = np.ascontiguousarray(np.broadcast_to(np.asarray(cK, float), q_rest.shape))
+    n = q_rest.shape[0]
+    basic = np.arange(n) if basic is None else np.asarray(basic, dtype=np.int64)
+    if sorted(basic.tolist()) != list(range(n)):
+        raise ValueError(f"basic joints {basic.tolist()} must order the n = {n} joints 0..{n - 1}, each once")
+    if int(space) == PLANAR_POSITION and basic.tolist() != list(range(n)):
+        raise ValueError("the planar position task's basis takes the first two joints as basic (its closed form)")
     return TaskObjective(space=int(space), m=TASK_DIMENSION[int(space)], rows=TASK_ROWS[int(space)], q_rest=q_rest,
-                         cK=cK, normalized=bool(normalized))
+                         cK=cK, normalized=bool(normalized), basic=np.ascontiguousarray(basic, dtype=np.int64))
+
+
+def _combinations(n: int, m: int, start: int = 0) -> list[list[int]]:
+    """The m-element subsets of start..n-1, in lexicographic order."""
+    if m == 0:
+        return [[]]
+    return [[k, *rest] for k in range(start, n - m + 1) for rest in _combinations(n, m - 1, k + 1)]
+
+
+def basic_joints(chain: Chain, q, space: int) -> np.ndarray:
+    """The joints of the reduced-gradient basis, the m basic ones first, for a run from q (docs/interpretation.md,
+    "Redundancy of any degree"): for the planar position task, and whenever r = 1, the joints in order (j_B the
+    first m columns, as the paper's arm); else the m joints whose columns j_B of the task rows at q have the largest
+    least singular value (the best conditioned partition at the start; the first such in lexicographic order), then
+    the others in order. Fixed for the run, so that Z(q) stays smooth."""
+    n, m, rows = chain.n, TASK_DIMENSION[space], list(TASK_ROWS[space])
+    if space == PLANAR_POSITION or n - m == 1:
+        return np.arange(n)
+    data = chain_data(chain)
+    kinematics_into(chain, data, np.ascontiguousarray(q, dtype=float), np.zeros(n))
+    j = data.J[rows]
+    best = max(_combinations(n, m), key=lambda cols: (np.linalg.svd(j[:, cols], compute_uv=False)[-1],
+                                                      [-c for c in cols]))
+    return np.array([*best, *(k for k in range(n) if k not in best)], dtype=np.int64)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -153,16 +185,17 @@ def task_jacobian(chain, data, task, obj, q, with_objective):
     r = n - m
     null_basis(data, task, obj, n)
     Z, dZ = task.Z, task.dZ
-    rows = n if r == 1 else m  # the reduced-gradient basis: rows m.. of Z are the identity, of dZ zero
+    rows = n if r == 1 else m  # the reduced-gradient basis: rows basic[m:] of Z are the identity, of dZ zero
+    basic = obj.basic
     for a in range(r):
-        ea = 0.0 if r == 1 else g[m + a]
+        ea = 0.0 if r == 1 else g[basic[m + a]]
         for i in range(rows):
-            ea += Z[i, a] * g[i]
+            ea += Z[basic[i], a] * g[basic[i]]
         f[m + a] = ea
         for k in range(n):
             acc = Z[k, a] * cK[k]
             for i in range(rows):
-                acc += dZ[i, a, k] * g[i]
+                acc += dZ[basic[i], a, k] * g[basic[i]]
             J[m + a, k] = acc
 
 
@@ -310,7 +343,7 @@ def _null_basis_any(data, task, obj, n):
         gcp_null_row(data, task, obj.rows, m, n)
         gcp_basis(task, obj.normalized, n)
     else:
-        reduced_gradient_basis(data, task, obj.rows, m, n)
+        reduced_gradient_basis(data, task, obj.rows, obj.basic, m, n)
 
 
 def null_basis(data, task, obj, n):
@@ -341,7 +374,7 @@ def _null_basis_d2_any(data, task, obj, n):
     if n - m == 1:
         gcp_basis_d2(data, task, obj.rows, obj.normalized, m, n)
     else:
-        reduced_gradient_basis_d2(data, task, obj.rows, m, n)
+        reduced_gradient_basis_d2(data, task, obj.rows, obj.basic, m, n)
 
 
 def null_basis_d2(data, task, obj, n):
@@ -444,13 +477,14 @@ def task_error_into(chain, data, task, obj, q, qd, pt, e, ed, pdd):
 
 
 def extended_task(chain: Chain, q, q_rest, cK, normalized: bool = True, qd=None,
-                  space: int = PLANAR_POSITION) -> TaskData:
-    """The extended task of a chain at q (and its q-derivatives at qd if given), Eqs (2.8)-(2.10).
+                  space: int = PLANAR_POSITION, basic=None) -> TaskData:
+    """The extended task of a chain at q (and its q-derivatives at qd if given), Eqs (2.8)-(2.10); ``basic`` the basic
+    joints of the reduced-gradient basis (default: the first m).
 
     Returns the filled ``TaskData``: f (n,), J (n, n) (kinematic rows j), the basis Z (n, r), dJ/dq and J-dot qd
     (with qd).
     """
-    obj = task_objective(q_rest, cK, normalized, space)
+    obj = task_objective(q_rest, cK, normalized, space, basic)
     data, task = chain_data(chain), task_data(chain.n, obj.m)
     q = np.ascontiguousarray(q, dtype=float)
     second = qd is not None

@@ -12,8 +12,10 @@ the six rows, linear then angular); r = n - m is the degree of redundancy.
   (dj_l = dj/dq_l; the derivative of N = det(F) F^-1 e_m, F = [j; y^T], for a fixed y with y . N != 0, evaluated
   at y = N, where F^-1[:, :m] = j^+). For m = 2 (n = 3) N = j_row0 x j_row1, the closed form of
   ``model.kinematics.null_space``. ``normalized`` divides by ||N||.
-- r > 1: the reduced-gradient basis j = [j_B | j_R], j_B the first m columns, Z(q) = [-j_B^-1 j_R; I_r] (n, r), so
-  j Z = 0 and Z has rank r wherever det j_B != 0 (its singular set). dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] and
+- r > 1: the reduced-gradient basis j = [j_B | j_R], j_B the m columns of the basic joints (``TaskObjective.basic``:
+  the first m for the planar position task; for m > 2 chosen once per run, ``model.extended.basic_joints``),
+  Z(q) = [-j_B^-1 j_R; I_r] (n, r; rows in the joints' order), so j Z = 0 and Z has rank r wherever det j_B != 0
+  (its singular set). dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] and
   d2Z/dq_l dq_p = [-j_B^-1 (dj_B/dq_p dZ_B/dq_l + dj_B/dq_l dZ_B/dq_p + d2j/dq_l dq_p Z); 0] (Z_B the top m rows).
 
 The second derivative of j for revolute joints, with lo = min(k, l), hi = max(k, l), ``model.serial``'s
@@ -111,10 +113,7 @@ def cross_null_row(data, task, normalized):
 
 @kernel
 def reduced_gradient_basis_2(data, task, n):
-    """Z = [-j_B^-1 j_R; I] and dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (m = 2, r = n - 2 > 1, module docstring).
-
-    Returns (b00, b01, b10, b11), the entries of j_B^-1.
-    """
+    """Z = [-j_B^-1 j_R; I] and dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (m = 2, r = n - 2 > 1, module docstring)."""
     J, dJ, Z, dZ = data.J, data.dJ, task.Z, task.dZ
     r = n - 2
     det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
@@ -132,7 +131,6 @@ def reduced_gradient_basis_2(data, task, n):
             x1 = dJ[1, 0, l] * Z[0, a] + dJ[1, 1, l] * Z[1, a] + dJ[1, 2 + a, l]
             dZ[0, a, l] = -(b00 * x0 + b01 * x1)
             dZ[1, a, l] = -(b10 * x0 + b11 * x1)  # rows 2.. of dZ stay 0 (``task_data`` allocates zeros)
-    return b00, b01, b10, b11
 
 
 @kernel
@@ -267,13 +265,12 @@ def gcp_basis(task, normalized, n):
     task.nu[0] = nu
     for k in range(n):
         Z[k, 0] = N[k] / nu
-    for l in range(n):  # d(N/nu) = (I - Nu Nu^T) dN / nu
-        dnu = 0.0
+    for l in range(n):  # d(N/nu) = (I - Nu Nu^T) dN / nu; d nu/dq_l = Nu . dN_l
+        task.nu[1 + l] = 0.0
         for k in range(n):
-            dnu += Z[k, 0] * dN[k, l]
-        task.nu[1 + l] = dnu
+            task.nu[1 + l] += Z[k, 0] * dN[k, l]
         for k in range(n):
-            dZ[k, 0, l] = (dN[k, l] - Z[k, 0] * dnu) / nu
+            dZ[k, 0, l] = (dN[k, l] - Z[k, 0] * task.nu[1 + l]) / nu
 
 
 @kernel
@@ -330,38 +327,39 @@ def gcp_basis_d2(data, task, rows, normalized, m, n):
 
 
 @kernel
-def reduced_gradient_basis(data, task, rows, m, n):
+def reduced_gradient_basis(data, task, rows, basic, m, n):
     """Z = [-j_B^-1 j_R; I] and dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (r = n - m > 1, module docstring), j_B's LU in
-    task.lu."""
+    task.lu; the basic joints are basic[:m] (j_B = j[:, basic[:m]]), the others basic[m:] (row basic[m + a] of Z
+    is e_a)."""
     J, A, piv, Z, dZ, y = task.J, task.lu, task.piv, task.Z, task.dZ, task.y
     r = n - m
     for i in range(m):
         for c in range(m):
-            A[i, c] = J[i, c]
+            A[i, c] = J[i, basic[c]]
     lu_factor(A, piv, m)
     for a in range(r):
         for i in range(m):
-            y[i] = J[i, m + a]
+            y[i] = J[i, basic[m + a]]
         lu_solve(A, piv, y, m)
         for i in range(m):
-            Z[i, a] = -y[i]
+            Z[basic[i], a] = -y[i]
         for i in range(m, n):
-            Z[i, a] = 1.0 if i == m + a else 0.0
+            Z[basic[i], a] = 1.0 if i == m + a else 0.0
     for l in range(n):
         for a in range(r):
             for i in range(m):  # (dj/dq_l) Z[:, a] = dj_B Z_B + dj_R[:, a]
                 row = rows[i]
-                acc = data.dJ[row, m + a, l]
+                acc = data.dJ[row, basic[m + a], l]
                 for c in range(m):
-                    acc += data.dJ[row, c, l] * Z[c, a]
+                    acc += data.dJ[row, basic[c], l] * Z[basic[c], a]
                 y[i] = acc
             lu_solve(A, piv, y, m)
             for i in range(m):
-                dZ[i, a, l] = -y[i]  # rows m.. stay 0 (``task_data`` allocates zeros)
+                dZ[basic[i], a, l] = -y[i]  # the rows basic[m:] stay 0 (``task_data`` allocates zeros)
 
 
 @kernel
-def reduced_gradient_basis_d2(data, task, rows, m, n):
+def reduced_gradient_basis_d2(data, task, rows, basic, m, n):
     """d2Z[:, a, l, p] of the reduced-gradient basis (module docstring), after ``reduced_gradient_basis``."""
     A, piv, Z, dZ, d2Z, D2, y = task.lu, task.piv, task.Z, task.dZ, task.d2Z, task.D2, task.y
     r = n - m
@@ -371,13 +369,13 @@ def reduced_gradient_basis_d2(data, task, rows, m, n):
             for a in range(r):
                 for i in range(m):
                     row = rows[i]
-                    acc = D2[i, m + a]
+                    acc = D2[i, basic[m + a]]
                     for c in range(m):
-                        acc += (data.dJ[row, c, p] * dZ[c, a, l] + data.dJ[row, c, l] * dZ[c, a, p]
-                                + D2[i, c] * Z[c, a])
+                        k = basic[c]
+                        acc += data.dJ[row, k, p] * dZ[k, a, l] + data.dJ[row, k, l] * dZ[k, a, p] + D2[i, k] * Z[k, a]
                     y[i] = acc
                 lu_solve(A, piv, y, m)
                 for i in range(m):
-                    d2Z[i, a, l, p] = d2Z[i, a, p, l] = -y[i]
+                    d2Z[basic[i], a, l, p] = d2Z[basic[i], a, p, l] = -y[i]
                 for i in range(m, n):
-                    d2Z[i, a, l, p] = d2Z[i, a, p, l] = 0.0
+                    d2Z[basic[i], a, l, p] = d2Z[basic[i], a, p, l] = 0.0

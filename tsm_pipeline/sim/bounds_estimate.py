@@ -4,7 +4,8 @@ The paper prints a, Lambda_max and c1..c6 for its arm (Section 4); for another a
 on the generic serial core (``model.serial``, ``model.extended``) over a region of postures:
 
 - the reference motion: q(0), the straight joint-space segment from q(0) to q*(0), then q*(t) on ``n_path`` times
-  of [0, t_final], q* the A-optimal exact tracker f(q*) = (p_d(t), 0) (e = 0, e^a = 0; Newton on the extended task);
+  of [0, t_final], q* the A-optimal exact tracker of the run's task, e(q*, t) = 0 (e^e = 0, e^a = 0; Newton on the
+  extended task's error, ``model.extended.task_error``);
 - the region: the union of the boxes q_ref +- ``margin`` [rad] per joint around every reference posture, sampled at
   the reference postures and ``samples`` seeded uniform points in each box;
 - over every sampled q:
@@ -13,7 +14,8 @@ on the generic serial core (``model.serial``, ``model.extended``) over a region 
     at most sqrt(sum_i ||H_i||_2^2), H_i from RNEA by polarisation (an upper bound at each q, not a sample);
   - c2 >= ||G|| (2.13);
   - (c3, c4), (c5, c6): the upper envelope line over the samples (r, y), r = ||q - q_rest||, y = ||J||_F or
-    ||dJ/dq||_F of the true task Jacobian (2.15): the slope is the least-squares slope (>= 0), the intercept the
+    ||dJ/dq||_F of the true task Jacobian (2.15) (the kinematic rows j of a pose task, which its error's de/dq is
+    at e = 0): the slope is the least-squares slope (>= 0), the intercept the
     least that keeps every sample below the line; without the objective (Remark 8) c3 = max ||j||_F, c4 = 0
     (c5, c6 likewise);
   - a <= lambda_min(J_hat M^-1 J_hat^T) (3.3) over q and X_hat in the box (2.6) [X_lower, X_upper]: its corners
@@ -37,9 +39,16 @@ import numpy as np
 
 from ..model import serial as se
 from ..model.chain import Chain, chain_data
-from ..model.extended import extended_into, task_data, task_objective
+from ..model.extended import (
+    PLANAR_POSITION,
+    basic_joints,
+    extended_into,
+    task_data,
+    task_error_into,
+    task_objective,
+)
 from ..model.records import Bounds, vec
-from ..model.trajectories import desired
+from ..model.trajectories import N_PARAMS, desired_task
 from .arm_chain import hat_chain
 from .contract import BOUNDS_METRICS
 
@@ -83,31 +92,38 @@ class TaskAt:
 
     def __init__(self, chain: Chain, obj, with_objective: bool):
         self.chain, self.obj, self.with_obj = chain, obj, with_objective
-        self.data, self.task = chain_data(chain), task_data(chain.n)
+        self.data, self.task = chain_data(chain), task_data(chain.n, obj.m)
         self.zero = np.zeros(chain.n)
 
     def __call__(self, q: np.ndarray, second: bool = False):
         extended_into(self.chain, self.data, self.task, self.obj, q, self.zero, self.with_obj, second)
         return self.task
 
+    def error(self, q: np.ndarray, pt) -> tuple[np.ndarray, np.ndarray]:
+        """(e, de/dq) of the extended task at q against the desired ``pt`` (``model.extended.task_error``)."""
+        n = self.chain.n
+        e, ed, pdd = np.zeros(n), np.zeros(n), np.zeros(n)
+        task_error_into(self.chain, self.data, self.task, self.obj, q, self.zero, pt, e, ed, pdd)
+        return e, self.task.J
+
 
 def reference_postures(chain: Chain, obj, q0, trajectory, t_final: float, n_path: int = 60,
                        n_approach: int = 10) -> np.ndarray:
     """(K, n) reference postures: q(0), the segment q(0) -> q*(0), the A-optimal exact tracker q*(t), Eqs (2.8)-(2.10).
 
-    q* solves f(q*) = (p_d(t), 0) by Newton on the extended task (with the objective), warm-started along t from
+    q* solves e(q*, t) = 0 by Newton on the extended task's error (with the objective), warm-started along t from
     q(0), with steps of at most 0.1 rad per joint so that it stays on the branch the closed loop reaches.
     """
     task = TaskAt(chain, obj, True)
     kind, params = trajectory
+    params = vec(np.pad(np.asarray(params, float), (0, N_PARAMS - len(params))))
     q = np.array(q0, float)
     path = []
     for t in np.linspace(0.0, t_final, n_path):
-        target = np.zeros(chain.n)
-        target[:2] = desired(kind, params, t)[0]
+        pt = desired_task(int(kind), params, float(t))
         for _ in range(200):
-            tk = task(q)
-            step = np.linalg.solve(tk.J, tk.f - target)
+            e, J = task.error(q, pt)
+            step = np.linalg.solve(J, e)
             q = q - step * min(1.0, 0.1 / max(np.abs(step).max(), 1e-300))  # damped: stay on q(0)'s branch
             if np.abs(step).max() < 1e-12:
                 break
@@ -166,15 +182,17 @@ def coriolis_gain(chain: Chain, data, q: np.ndarray) -> float:
 
 def estimate_bounds(chain: Chain, *, X_hat, X_lower, X_upper, q0, q_rest, cK, normalized: bool, trajectory,
                     t_final: float, with_objective: bool = True, friction=None, margin: float = 0.2,
-                    samples: int = 8, safety: float = 1.1, seed: int = 0) -> BoundsEstimate:
+                    samples: int = 8, safety: float = 1.1, seed: int = 0,
+                    space: int = PLANAR_POSITION) -> BoundsEstimate:
     """The bounds a, Lambda_max, c1..c6 (2.13), (2.15), (3.3) and alpha_0's terms (2.4) of a chain over the region
-    of the module docstring. ``friction``: the true d0..d4 per joint, (5, n) (default none: zero terms)."""
+    of the module docstring, for the task ``space`` of ``model.extended``. ``friction``: the true d0..d4 per joint,
+    (5, n) (default none: zero terms)."""
     rng_q, rng_x = np.random.default_rng([seed, 0]), np.random.default_rng([seed, 1])  # streams apart: the X_hat
     # samples do not move with the margin
-    obj = task_objective(q_rest, cK, normalized)
+    obj = task_objective(q_rest, cK, normalized, space, basic_joints(chain, q0, space))
     q_ref = reference_postures(chain, obj, q0, trajectory, t_final)
     qs = region_samples(q_ref, margin, samples, rng_q)
-    nt = chain.n if with_objective else 2
+    nt = chain.n if with_objective else obj.m
     data, task = chain_data(chain), TaskAt(chain, obj, with_objective)
     Minv = np.empty((qs.shape[0], chain.n, chain.n))
     nJ, ndJ, c1, nG = (np.empty(qs.shape[0]) for _ in range(4))

@@ -30,7 +30,7 @@ from ..controllers.tsm import TSMController
 from ..model import serial, trajectories
 from ..model.chain import Chain
 from ..model.dynamics import regressor_from_physical
-from ..model.extended import SPACES
+from ..model.extended import SPACES, TaskObjective, basic_joints, task_objective
 from ..model.records import Bounds, Diff, Hardware, Model, Objective, Run, Sim, vec
 from .arm_chain import true_chain
 from .bounds_estimate import BoundsEstimate, estimate_bounds
@@ -72,6 +72,14 @@ def task_space(cfg: RunConfig) -> int:
     planar = isinstance(cfg.robot, PaperArm | PlanarArm)
     kind = "pose" if isinstance(cfg.task, PoseTask) else "position"
     return SPACES[f"{'planar' if planar else 'spatial'}_{kind}"]
+
+
+def run_objective(cfg: RunConfig, chain: Chain) -> TaskObjective:
+    """The extended task's definition of a run on the generic core: its task space, the objective A (2.9) and N's
+    choice, and the basic joints of the reduced-gradient basis at q(0) (``model.extended.basic_joints``)."""
+    o, space = cfg.objective, task_space(cfg)
+    return task_objective(q_rest(cfg), o.c_A * np.array(o.K_A, float), o.null_space == "normalized", space,
+                          basic_joints(chain, cfg.robot.q_init, space))
 
 
 def rotation_matrix(rotation_vector) -> np.ndarray:
@@ -147,7 +155,8 @@ def computed_bounds(cfg: RunConfig) -> BoundsEstimate:
     d = keyed_dump(cfg)
     ctl = cfg.controller
     with_obj = not (isinstance(ctl, TSMController) and not ctl.objective)
-    key = repr((d["robot"], d["uncertainty"], d["objective"], d["trajectory"], cfg.simulation.t_final, with_obj))
+    key = repr((d["robot"], d["uncertainty"], d["objective"], d["task"], d["trajectory"], cfg.simulation.t_final,
+                with_obj))
     if key not in _BOUNDS_CACHE:
         _BOUNDS_CACHE[key] = _estimate(cfg, with_obj)
     return _BOUNDS_CACHE[key]
@@ -162,8 +171,8 @@ def _estimate(cfg: RunConfig, with_obj: bool) -> BoundsEstimate:
     est = estimate_bounds(
         chain, X_hat=unc.X_hat, X_lower=unc.X_lower, X_upper=unc.X_upper, q0=cfg.robot.q_init, q_rest=q_rest(cfg),
         cK=obj.c_A * np.array(obj.K_A, float), normalized=obj.null_space == "normalized",
-        trajectory=trajectory_params(cfg), t_final=cfg.simulation.t_final, with_objective=with_obj, friction=d,
-        margin=b.margin, samples=b.samples, safety=b.safety, seed=b.seed)
+        trajectory=task_trajectory(cfg, chain), t_final=cfg.simulation.t_final, with_objective=with_obj, friction=d,
+        margin=b.margin, samples=b.samples, safety=b.safety, seed=b.seed, space=task_space(cfg))
     if b.friction == "computed":
         return est
     f = b.friction

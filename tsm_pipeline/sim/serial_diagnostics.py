@@ -2,7 +2,8 @@
 
 The audit of ``sim.diagnostics`` (its docstring says what each quantity is and which bound it is paired with) on
 ``model.serial`` and ``model.extended``, for a planar arm: the same names, ``contract.DIAGNOSTICS``, in its order.
-J is the task Jacobian of the run: the extended one (n x n), or j (2 x n) when the TSM controller runs without A;
+J is the task Jacobian of the run: the extended one (n x n), or j (m x n) when the TSM controller runs without A
+(the kinematic rows j of a pose task, which its error's de/dq is at e = 0);
 det_J is the determinant of the true extended Jacobian; D the friction (2.3) with its constants per joint.
 """
 
@@ -13,11 +14,10 @@ import numpy as np
 from ..config.schemas import RunConfig
 from ..model import serial as se
 from ..model.chain import chain_data
-from ..model.extended import task_objective
 from .arm_chain import hat_chain, true_chain
 from .audit import audit_constants, paired_with_bounds
 from .bounds_estimate import TaskAt
-from .compile import bounds_params, q_rest
+from .compile import bounds_params, run_objective
 
 
 def friction_torque(q: np.ndarray, qd: np.ndarray, q_init, d: np.ndarray) -> np.ndarray:
@@ -31,9 +31,8 @@ def serial_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndar
     chain, d = true_chain(cfg)
     b = bounds_params(cfg)
     with_obj, delta = audit_constants(cfg.controller)
-    n, nt, n_s = chain.n, chain.n if with_obj else 2, t.shape[0]
-    o = cfg.objective
-    obj = task_objective(q_rest(cfg), o.c_A * np.array(o.K_A, float), o.null_space == "normalized")
+    n, nt, n_s = chain.n, chain.n if with_obj else cfg.task_dimensions[0], t.shape[0]
+    obj = run_objective(cfg, chain)
     true_ext, true_task = TaskAt(chain, obj, True), TaskAt(chain, obj, with_obj)
     hat = TaskAt(hat_chain(chain, cfg.uncertainty.X_hat), obj, with_obj)
     data = chain_data(chain)

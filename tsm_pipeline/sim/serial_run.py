@@ -24,11 +24,11 @@ from ..controllers.registry import declaration, declarations
 from ..controllers.tsm import Tsm, record
 from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients
-from ..model.extended import PLANAR_POSITION, TASK_POSITIONS, extended_task, task_data, task_objective
+from ..model.extended import PLANAR_POSITION, TASK_POSITIONS, basic_joints, extended_task, task_data, task_objective
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, vec
 from ..model.trajectories import N_PARAMS
 from .arm_chain import hat_chain, true_chain
-from .compile import bounds_as_values, bounds_params, model_params, q_rest, task_space, task_trajectory
+from .compile import bounds_as_values, bounds_params, model_params, q_rest, run_objective, task_space, task_trajectory
 from .metrics import run_metrics
 from .result import SimulationResult
 from .serial_loop import SerialRecording, SerialRun, SerialWork, serial_loop_for
@@ -44,7 +44,7 @@ def nominal_input_gain(chain: Chain, chain_hat: Chain, objective, q0, with_objec
     """
     q0 = np.asarray(q0, float)
     J_hat = extended_task(chain_hat, q0, objective.q_rest, objective.cK, objective.normalized,
-                          space=objective.space).J
+                          space=objective.space, basic=objective.basic).J
     J_hat = J_hat[: chain.n if with_objective else objective.m]
     G = J_hat @ np.linalg.solve(se.mass_matrix(chain, q0), J_hat.T)
     return float(np.linalg.eigvalsh(0.5 * (G + G.T)).max()) * (delay + 1) ** (delay + 1) / delay**delay
@@ -54,21 +54,22 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
                normalized: bool = True, friction=(2.0, 2.0, 5.0, 2.0, 0.2), trajectory=(0, (0.4, 0.4, 0.15, 1.0, 0.0)),
                t_final: float = 9.0, dt: float = 1e-5, control_period: float = 1e-5, record_period: float = 1e-3,
                max_joint_speed: float = 1e3, nt: int | None = None, space: int = PLANAR_POSITION,
-               chain_hat: Chain | None = None) -> SerialRun:
+               chain_hat: Chain | None = None, basic=None) -> SerialRun:
     """The SerialRun of a chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
 
     X_hat the estimated link lengths of a planar chain (``hat_chain``), or ``chain_hat`` the estimated chain itself
     (X_hat None); q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n values; ``friction`` d0..d4
     of (2.3), (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories`` (default: the paper's circle
     (4.6)); the time grid in s as ``simulation:``; ``space`` the task space of ``model.extended`` (m = its
-    dimension); ``nt`` the task dimension the controller uses (default: a Tsm record's, n with the objective, else
-    m).
+    dimension) and ``basic`` the basic joints of its reduced-gradient basis (default: ``basic_joints`` at q0);
+    ``nt`` the task dimension the controller uses (default: a Tsm record's, n with the objective, else m).
     """
     n = chain.n
-    objective = task_objective(q0 if q_rest is None else q_rest, cK, normalized, space)
     q0 = np.ascontiguousarray(q0, dtype=float)
     if q0.shape != (n,):
         raise ValueError(f"q0 needs {n} entries, one per joint (n = {n}), got {q0.shape[0]}")
+    basic = basic_joints(chain, q0, space) if basic is None else basic
+    objective = task_objective(q0 if q_rest is None else q_rest, cK, normalized, space, basic)
     qd0 = np.zeros(n) if qd0 is None else np.ascontiguousarray(qd0, dtype=float)
     kind, params = trajectory
     substeps, n_steps = round(control_period / dt), round(t_final / control_period)
@@ -138,8 +139,7 @@ def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
         return record(cfg, model_params(cfg))
     if ctl.switching != "implicit" or ctl.b_nominal != "model":
         return record(cfg, None)  # the model is read for b_nominal: model only
-    obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
-                         cfg.objective.null_space == "normalized", task_space(cfg))
+    obj = run_objective(cfg, chain)
     b = nominal_input_gain(chain, hat_chain(chain, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective)
     at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
     return record(at_b, None)
