@@ -88,7 +88,7 @@ def circle_params(chain, q0):
     u, v = plane_basis((0.0, 0.6, 0.8))
     params = np.zeros(N_PARAMS)
     params[0:3], params[3:6], params[6:9] = (0.2, 0.1, 0.3), u, v
-    params[9:12] = 0.15, 1.3, 0.4
+    params[9:12] = 0.15, 0.5, 0.4
     params[12:21] = se.frames(chain, q0)[2].reshape(9)
     params[21] = 1.0  # turning: omega_d = omega n
     return tuple(params)
@@ -98,8 +98,8 @@ def test_the_error_and_its_rate_along_a_trajectory_match_finite_differences(chai
     """e-dot = de/dt and e-ddot = J qdd + J-dot qd - pdd along q(t) = q0 + qd0 t + a t^2/2 against R_d(t), every row."""
     n = chain.n
     rng = np.random.default_rng(3)
-    q0, qd0, a = rng.uniform(-2, 2, n), rng.uniform(-1, 1, n), rng.uniform(-2, 2, n)
-    params = circle_params(chain, q0 + 0.4)  # the error starts away from zero (theta ~ 1 rad)
+    q0, qd0, a = rng.uniform(-2, 2, n), rng.uniform(-0.5, 0.5, n), rng.uniform(-1, 1, n)
+    params = circle_params(chain, q0 + 0.2)  # the error starts away from zero (theta ~ 1 rad)
     obj = task_objective(rng.uniform(-1, 1, n), 0.05, True, SPATIAL_POSE)
     data, task = chain_data(chain), task_data(n, 6)
 
@@ -110,7 +110,7 @@ def test_the_error_and_its_rate_along_a_trajectory_match_finite_differences(chai
         return e, ed, pdd, task.J.copy(), q, qd
 
     h = 1e-5
-    for t in (0.0, 0.7, 1.9):
+    for t in (0.0, 0.6, 1.3):
         e, ed, pdd, J, q, qd = sense(t)
         assert 0.1 < np.linalg.norm(e[3:6]) < 1.9  # well inside the domain theta < pi
         ep, edp, *_ = sense(t + h)

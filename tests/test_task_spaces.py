@@ -8,7 +8,9 @@ Task spaces: the planar pose (x, y, phi), m = 3, on planar 4R (r = 1) and 6R (r 
 - r = 1: N, the generalised cross product of the m rows of j, is orthogonal to every row of j to 1e-12, parallel to
   the SVD's null-space vector of j, and unnormalised it is det[j; e_k^T] (numpy's determinant) with ||N||^2 =
   det(j j^T) (Cauchy-Binet).
-- r > 1: the reduced-gradient basis Z has j Z = 0, rank r and lies in the SVD's null space of j.
+- r > 1: the reduced-gradient basis Z has j Z = 0, rank r and lies in the SVD's null space of j; its basic joints
+  (chosen at q(0)) give the best-conditioned j_B, away from a partition that is singular at every posture (the
+  first three joints of a spherical shoulder).
 - Central finite differences: of f and of the frame's rotation give J (its orientation rows are J_omega: dR/dq_k R^T
   = S(J_omega[:, k])), of J give dJ/dq (so the second derivatives of j, linear and angular, through the Hessian of
   e^a), and d(J qd)/dt along qd gives J-dot qd.
@@ -21,6 +23,7 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
+from arms import arm7  # noqa: E402
 from pin_chains import chain_from_pinocchio, pin_spatial  # noqa: E402
 
 from tsm_pipeline.model import serial as se  # noqa: E402
@@ -30,6 +33,7 @@ from tsm_pipeline.model.extended import (  # noqa: E402
     SPATIAL_POSE,
     SPATIAL_POSITION,
     TASK_DIMENSION,
+    basic_joints,
     extended_task,
 )
 
@@ -151,3 +155,24 @@ def test_the_extended_jacobian_and_its_derivatives_match_finite_differences(case
         assert np.abs(t.dJ[m:]).max() > 0.0
         checked += 1
     assert checked >= 6
+
+
+def test_the_basic_joints_are_the_best_conditioned_partition_not_a_singular_shoulder(rng):
+    """On an arm whose first three axes meet in a point, j_B = j[:, :3] of the position task is singular at every
+    posture (each column is a_i x (p_e - shoulder), normal to the same vector); ``basic_joints`` takes the three
+    columns with the largest least singular value, and the basis on them is regular along the way."""
+    chain = arm7()
+    q0 = np.array([0.3, 0.6, 0.5, -1.2, 0.4, 0.9, 0.2])
+    basic = basic_joints(chain, q0, SPATIAL_POSITION)
+    assert sorted(basic.tolist()) == list(range(7))
+    j = se.jacobians(chain, q0, np.zeros(7))[0][:3]
+    least = {c: np.linalg.svd(j[:, list(c)], compute_uv=False)[-1]
+             for c in ((a, b, d) for a in range(7) for b in range(a + 1, 7) for d in range(b + 1, 7))}
+    assert least[tuple(basic[:3])] == max(least.values()) > 0.1
+    for q, *_ in states(rng, 7, 20):
+        j = se.jacobians(chain, q, np.zeros(7))[0][:3]
+        assert np.linalg.svd(j[:, :3], compute_uv=False)[-1] < 1e-12 * np.abs(j).max()
+    t = extended_task(chain, q0, q0, 0.05, space=SPATIAL_POSITION, basic=basic)
+    np.testing.assert_allclose(t.J[:3] @ t.Z, 0.0, atol=1e-13)
+    np.testing.assert_array_equal(t.Z[basic[3:]], np.eye(4))
+    assert np.abs(t.Z).max() < 10.0
