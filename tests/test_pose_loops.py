@@ -9,6 +9,7 @@
 - One control step of osc and of jt_pd on the spatial pose (m = 6, the orientation error's E) and on the planar pose
   (m = 3) equals the law written out in numpy (pseudo-inverses, projector, the RNEA's inverse dynamics of
   ``model.serial``) on the sensor's e, e-dot and desired acceleration, to 1e-10.
+- The computed bounds' reference motion tracks the planar pose exactly (e = 0), and a run's audit reads its rows.
 - (slow) osc and jt_pd track the spatial pose.
 
 The explicit switchings chatter on the planar pose at dt = 1e-5 s with the paper's gains: the angle's row of J
@@ -32,8 +33,10 @@ from tsm_pipeline.controllers.registry import declaration
 from tsm_pipeline.controllers.tsm import record as tsm_record
 from tsm_pipeline.model import serial as se
 from tsm_pipeline.model.extended import SPATIAL_POSE, SPATIAL_POSITION, basic_joints, task_objective
-from tsm_pipeline.model.trajectories import CIRCLE_3D, N_PARAMS, desired_pose, plane_basis
-from tsm_pipeline.sim.compile import bounds_params
+from tsm_pipeline.model.trajectories import CIRCLE_3D, N_PARAMS, desired_pose, desired_task, plane_basis
+from tsm_pipeline.sim.arm_chain import true_chain
+from tsm_pipeline.sim.bounds_estimate import TaskAt, reference_postures
+from tsm_pipeline.sim.compile import bounds_params, computed_bounds, run_objective, task_trajectory
 from tsm_pipeline.sim.serial_loop import control_step_into
 from tsm_pipeline.sim.serial_run import (
     nominal_input_gain,
@@ -197,3 +200,26 @@ def test_the_baselines_track_the_spatial_pose(kind):
     assert res.status == "ok"
     assert np.abs(late(res, 2.5)[:, :3]).max() < 5e-3
     assert np.abs(late(res, 2.5)[:, 3:6]).max() < 5e-3
+
+
+def test_the_computed_bounds_and_the_audit_follow_the_pose_task():
+    """Theorem 1's bounds estimated for the planar pose (sim.bounds_estimate: its reference motion is the A-optimal
+    exact tracker of the pose, e = 0 along it) and the audit of a short run read the pose task's rows."""
+    spec = {"robot": {"kind": "planar", "links": LINKS4}, "task": {"kind": "pose"},
+            "trajectory": {"kind": "circle", "phi": 0.3, "turning": True}, "uncertainty": {"bounds": "computed"},
+            "controller": {"kind": "tsm", "switching": "implicit"}, "simulation": {"t_final": 0.2},
+            "evaluation": {"torque_window": [0.0, 0.2], "error_window": [0.1, 0.2]}}
+    cfg = RunConfig.model_validate(spec)
+    chain, _ = true_chain(cfg)
+    obj = run_objective(cfg, chain)
+    kind, params = task_trajectory(cfg, chain)
+    path = reference_postures(chain, obj, cfg.robot.q_init, (kind, params), 2.0, n_path=5)[-5:]
+    task = TaskAt(chain, obj, True)
+    for t, q in zip(np.linspace(0.0, 2.0, 5), path, strict=True):
+        e, _ = task.error(np.ascontiguousarray(q), desired_task(kind, tuple(params), float(t)))
+        np.testing.assert_allclose(e, 0.0, atol=1e-10)  # (x, y, phi) on the circle at the turning angle, e^a = 0
+    bounds = computed_bounds(cfg).values()
+    assert all(np.isfinite(v) and v >= 0.0 for v in bounds.values()) and bounds["a"] > 0.0
+    res = tp.simulate(cfg)
+    audit = res.diagnostics()
+    assert res.status == "ok" and all(np.isfinite(audit["lambda_min"]))
