@@ -31,12 +31,16 @@ REQUIRED = {
     "robot[planar]": {"links": [{"length": 0.4, "mass": 2.0, "com": 0.2, "inertia": 0.03},
                                 {"length": 0.36, "mass": 2.0, "com": 0.18, "inertia": 0.02},
                                 {"length": 0.3, "mass": 1.0, "com": 0.15, "inertia": 0.01}]},
+    "robot[urdf]": {"model": "panda"},  # the [robots] extra: make test installs it
     "trajectory[setpoint]": {"point": [0.5, 0.3]},
     "uncertainty.noise[white]": {"std": 1e-3},
 }
 # Branches that need a section elsewhere: computed bounds need the links (the paper arm's regressor has none).
+# A URDF arm's estimates need a URDF arm.
 CONTEXT = {"uncertainty.bounds[computed]": {"robot": {"dynamics": {"kind": "physical",
-                                                                   **REQUIRED["robot[paper].dynamics[physical]"]}}}}
+                                                                   **REQUIRED["robot[paper].dynamics[physical]"]}}},
+           **{f"uncertainty.{name}": {"robot": {"kind": "urdf", **REQUIRED["robot[urdf]"]}}
+              for name in ("placement_offsets", "inertial_error")}}
 SEGMENT = re.compile(r"^(\w+)(?:\[(\w+)\])?$")
 
 
@@ -118,9 +122,13 @@ def variants(value, annotation) -> list:
     return []
 
 
-# kind: see the branch test; version: one value; a planar arm's links (a list of sections): tests/test_robots.py
+# kind: see the branch test; version: one value; a planar arm's links (a list of sections): tests/test_robots.py;
+# the fields of a URDF arm (a valid other value names another file, joint or frame, or has its n entries): test_urdf.py
+URDF_NAMES = tuple(f"robot[urdf].{name}" for name in ("model", "path", "srdf", "lock", "ee_frame", "posture", "q0",
+                                                      "qd0"))
 LEAVES = [p for p in schema_paths() if not _models_of(field_info(p).annotation)
-          and not p.endswith(".kind") and p != "schema_version" and ".links." not in p]
+          and not p.endswith(".kind") and p != "schema_version" and ".links." not in p
+          and not p.startswith(URDF_NAMES) and not p.startswith("robot[urdf].friction.")]
 
 
 def test_the_property_sees_every_field():
@@ -153,11 +161,12 @@ def test_every_branch_of_a_union_has_its_own_id():
     branches (regressor, no noise, tsm, circle) are the default run."""
     ids = {path.rsplit(".", 1)[0]: run_id(RunConfig.model_validate(base_for(path)))
            for path in schema_paths() if path.endswith(".kind")}
-    assert len(ids) == 16  # with the baselines osc and jt_pd (issue 11), the robots' kinds and computed bounds (21)
+    assert len(ids) == 17  # with the baselines osc and jt_pd (issue 11), the robots' kinds and computed bounds (21),
+    # the URDF arm (22)
     default = [branch for branch, rid in ids.items() if rid == run_id(RunConfig())]
     assert sorted(default) == ["controller[tsm]", "robot[paper]", "robot[paper].dynamics[regressor]",
                                "trajectory[circle]", "uncertainty.noise[none]"]
-    assert len(set(ids.values())) == 16 - 5 + 1
+    assert len(set(ids.values())) == 17 - 5 + 1
 
 
 # --- every option changes the result ------------------------------------------------------------

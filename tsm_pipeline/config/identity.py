@@ -81,6 +81,12 @@ _ADDED_FIELDS: dict[str, Any] = {
     "recording.series": "all",
     "recording.diagnostics": True,
     "recording.dtype": "float64",
+    # issue 22: a URDF arm's estimates (null on every other arm; a URDF arm's runs are new, hashed whole)
+    "uncertainty.placement_offsets": None,
+    "uncertainty.inertial_error": None,
+    "uncertainty.inertial_error.mass": None,
+    "uncertainty.inertial_error.com": None,
+    "uncertainty.inertial_error.inertia": None,
 }
 
 # Fields renamed after schema version 1: today's dotted path -> its path in _V1_FIELDS. The canonical

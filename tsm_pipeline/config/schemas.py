@@ -19,6 +19,7 @@ from ..controllers.tsm import TSMController
 from .series import SERIES_NAMES
 from .spec import Pos, Spec, Vec2, Vec3, kind_of
 from .units import DJ_UNIT, J_UNIT, JMJ_UNIT, Y_UNITS, field
+from .urdf import PACKAGED, Description, Joint, describe, packaged_files, require_pinocchio
 
 SCHEMA_VERSION = 1
 
@@ -160,9 +161,170 @@ class PlanarArm(Spec):
         return self
 
 
-# The robot: the paper's arm (default, no kind needed) or a planar arm of any n.
+class UrdfArm(Spec):
+    """A serial arm of revolute joints from a URDF: a packaged model by name or a file, with joints locked.
+
+    Read at validation by ``config.urdf`` (the standard library: joints, limits, frames, the SRDF's postures); its
+    chain is exported by Pinocchio at compile time only (``sim.urdf_chain``), onto the generic serial core. Needs
+    the optional extra [robots] (Pinocchio, example-robot-data): ``pip install 'tsm-pipeline[robots]'``.
+    """
+
+    kind: Literal["urdf"] = "urdf"
+    model: Literal[tuple(PACKAGED)] | None = Field(  # type: ignore[valid-type]
+        None, description="a packaged model by name: panda (the Franka Emika Panda of example-robot-data, "
+        "its two finger joints locked: 7 revolute joints); give model or path")
+    path: str | None = Field(None, description="a URDF file (absolute, or relative to the working directory); give "
+                             "model or path")
+    srdf: str | None = Field(None, description="an SRDF file whose group states name postures (robot.posture); a "
+                             "packaged model reads its package's")
+    lock: tuple[str, ...] | None = Field(None, description="joints fixed at the posture (their value there, else "
+                                         "0), by name; null: a packaged model's default (panda: panda_finger_joint1, "
+                                         "panda_finger_joint2), none for a file. What is left must be a chain of "
+                                         "revolute joints")
+    ee_frame: str | None = Field(None, description="the end-effector frame (a link or joint name) on the last "
+                                 "moving link; null: a packaged model's (panda: panda_hand_tcp, the SRDF's end "
+                                 "effector), else the SRDF's end effector, else the last moving joint's child link")
+    posture: str | None = Field(None, description="the SRDF group state that gives q(0) and the locked joints' "
+                                "positions; null: a packaged model's (panda: default), else ready or default if the "
+                                "SRDF has it, else none (q(0) the middle of each joint's range, locked joints at 0)")
+    q0: tuple[float, ...] | None = field(None, description="initial joint positions q(0), in the chain's order; "
+                                         "null: the posture's", unit="rad")
+    qd0: tuple[float, ...] | None = field(None, description="initial joint velocities; null: zero", unit="rad/s")
+    friction: tuple[Friction | None, ...] | None = Field(
+        None, description="true friction and disturbance D of Eq. (2.3) per joint, base to tip (an entry null: "
+        "uncertainty.friction); null: uncertainty.friction at every joint, as on the paper's arm")
+
+    # --- what the files say (config.urdf; cached per file) ---
+
+    def description(self) -> Description:
+        """The URDF's (and SRDF's) Description; MissingExtra if a packaged model's distribution is not installed."""
+        if self.model is not None:
+            return describe(*packaged_files(self.model))
+        return describe(self.path, self.srdf)
+
+    @property
+    def locked(self) -> tuple[str, ...]:
+        """The joints fixed: ``lock``, or the packaged model's default."""
+        return self.lock if self.lock is not None else (PACKAGED[self.model].lock if self.model else ())
+
+    @property
+    def posture_name(self) -> str | None:
+        """The SRDF group state of q(0): ``posture``, the packaged model's, ready or default (if the SRDF has it)."""
+        if self.posture is not None or self.model is not None:
+            return self.posture or PACKAGED[self.model].posture
+        return next((p for p in ("ready", "default") if p in self.description().postures), None)
+
+    @property
+    def frame(self) -> str:
+        """The end-effector frame: ``ee_frame``, the packaged model's, the SRDF's end effector or the last child."""
+        if self.ee_frame is not None or self.model is not None:
+            return self.ee_frame or PACKAGED[self.model].ee_frame
+        desc = self.description()
+        return desc.end_effector or self.joints()[-1].child
+
+    def joints(self) -> tuple[Joint, ...]:
+        """The moving joints left after ``lock``, base to tip: the chain's joints."""
+        return tuple(j for j in self.description().moving() if j.name not in self.locked)
+
+    @property
+    def n(self) -> int:
+        """The number of joints of the chain (moving, not locked)."""
+        return len(self.joints())
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return tuple(j.name for j in self.joints())
+
+    def posture_values(self) -> dict[str, float]:
+        """{joint: value} of the posture (empty without one)."""
+        name = self.posture_name
+        return dict(self.description().postures[name]) if name is not None else {}
+
+    @property
+    def q_init(self) -> tuple[float, ...]:
+        """q(0) [rad]: ``q0``, or the posture's values (0 for a joint it does not list, as Pinocchio reads it), or
+        without a posture the middle of each joint's range."""
+        if self.q0 is not None:
+            return self.q0
+        if self.posture_name is None:
+            return tuple(0.5 * (j.lower + j.upper) for j in self.joints())
+        values = self.posture_values()
+        return tuple(values.get(j.name, 0.0) for j in self.joints())
+
+    @property
+    def qd_init(self) -> tuple[float, ...]:
+        """qd(0) [rad/s]: ``qd0``, or zero."""
+        return self.qd0 if self.qd0 is not None else (0.0,) * self.n
+
+    @property
+    def position_limits(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """(lower, upper) position limits of the chain's joints from the URDF's <limit> [rad]."""
+        joints = self.joints()
+        return tuple(j.lower for j in joints), tuple(j.upper for j in joints)
+
+    @property
+    def velocity_limits(self) -> tuple[float, ...]:
+        """The URDF's velocity limits of the chain's joints [rad/s]."""
+        return tuple(j.velocity for j in self.joints())
+
+    @property
+    def torque_limits(self) -> tuple[float, ...]:
+        """The URDF's effort limits of the chain's joints [N m] (``hardware.torque_limit: urdf``)."""
+        return tuple(j.effort for j in self.joints())
+
+    @model_validator(mode="after")
+    def _files(self) -> UrdfArm:
+        if (self.model is None) == (self.path is None):
+            raise ValueError("robot: {kind: urdf} takes a packaged model (robot.model: panda) or a URDF file "
+                             "(robot.path: FILE), exactly one of them")
+        if self.model is not None and self.srdf is not None:
+            raise ValueError("robot.srdf: a packaged model reads its package's SRDF; give srdf with robot.path")
+        require_pinocchio()
+        desc = self.description()
+        moving = {j.name: j for j in desc.moving()}
+        unknown = [name for name in self.locked if name not in moving]
+        if unknown:
+            raise ValueError(f"robot.lock names {unknown}, not moving joints of {desc.name}; its moving joints are "
+                             f"{', '.join(moving)}")
+        joints = self.joints()
+        if len(joints) < 2:
+            raise ValueError(f"robot.lock leaves {len(joints)} moving joint(s) of {desc.name}; an arm needs n >= 2")
+        for j in joints:
+            if j.type != "revolute":
+                raise ValueError(f"robot: joint {j.name} of {desc.name} is {j.type}; the generic core has revolute "
+                                 "joints with limits only: add it to robot.lock")
+        for k, j in enumerate(joints):  # the moving joints above each must be the ones before it: a chain
+            above = [a for a in desc.ancestors(j.child)[:-1] if a in moving and a not in self.locked]
+            if above != [x.name for x in joints[:k]]:
+                raise ValueError(f"robot: the joints left after robot.lock do not form a chain ({j.name} hangs below "
+                                 f"{above or 'the root'}, not below {[x.name for x in joints[:k]] or 'the root'}): "
+                                 "lock the joints of the other branches")
+        if self.posture is not None and self.posture not in desc.postures:
+            raise ValueError(f"robot.posture = {self.posture!r} is not a group state of the SRDF "
+                             f"({', '.join(desc.postures) or 'none'})")
+        frame = self.frame
+        if frame not in desc.frames():
+            raise ValueError(f"robot.ee_frame = {frame!r} is not a link or joint of {desc.name}")
+        if joints[-1].name not in desc.ancestors(desc.link_of(frame)):
+            raise ValueError(f"robot.ee_frame = {frame!r} does not move with the last joint of the chain "
+                             f"({joints[-1].name}): name a frame at or beyond it")
+        for name in ("q0", "qd0", "friction"):
+            value = getattr(self, name)
+            if value is not None and len(value) != self.n:
+                raise ValueError(f"robot.{name} has {len(value)} entries; this arm has n = {self.n} joints "
+                                 f"({', '.join(self.joint_names)}), so it needs {self.n}")
+        lower, upper = self.position_limits
+        for i, (lo, q, hi) in enumerate(zip(lower, self.q_init, upper, strict=True)):
+            if not lo - 1e-9 <= q <= hi + 1e-9:
+                origin = "robot.q0" if self.q0 is not None else f"the posture {self.posture_name!r}"
+                raise ValueError(f"{origin} puts joint {joints[i].name} at {q:g} rad, outside its limits "
+                                 f"[{lo:g}, {hi:g}] rad of the URDF")
+        return self
+
+
+# The robot: the paper's arm (default, no kind needed), a planar arm of any n, or an arm from a URDF.
 Robot = Annotated[
-    Annotated[PaperArm, Tag("paper")] | Annotated[PlanarArm, Tag("planar")],
+    Annotated[PaperArm, Tag("paper")] | Annotated[PlanarArm, Tag("planar")] | Annotated[UrdfArm, Tag("urdf")],
     kind_of("paper"),
 ]
 
@@ -266,6 +428,19 @@ Noise = Annotated[
 ]
 
 
+class InertialError(Spec):
+    """The inertial estimate of a URDF arm as relative errors per link, base to tip (one entry per joint): link i's
+    estimated mass is (1 + mass_i) m_i, its centre of mass (1 + com_i) c_i (each coordinate in its joint's frame),
+    its rotational inertia about the centre of mass (1 + inertia_i) I_i (positive definite as I_i is). 0: exact."""
+
+    mass: tuple[Annotated[float, Field(gt=-1)], ...] = field(description="relative error of each link's mass",
+                                                              unit="1")
+    com: tuple[float, ...] = field(description="relative error of each link's centre of mass (all three coordinates)",
+                                   unit="1")
+    inertia: tuple[Annotated[float, Field(gt=-1)], ...] = field(
+        description="relative error of each link's rotational inertia about its centre of mass", unit="1")
+
+
 class Uncertainty(Spec):
     """What the controllers do not know exactly: kinematics, dynamics, friction, measurements."""
 
@@ -287,6 +462,13 @@ class Uncertainty(Spec):
         ModelBounds(), description="Theorem 1's bounds: values (the paper's printed ones by default, on any arm) or "
         "their estimate for the arm: 'computed' or {kind: computed, margin, samples, safety, seed, friction}")
     noise: Noise = NoNoise()
+    placement_offsets: tuple[float, ...] | None = field(
+        None, description="the estimated kinematics of a URDF arm: each joint's placement in its parent's frame offset "
+        "by (x, y, z), joint 1 first (3 n entries), in J_hat; null: exact (a URDF arm's default is zeros, so that "
+        "sample: can draw them)", unit="m")
+    inertial_error: InertialError | None = Field(
+        None, description="the inertial estimate of a URDF arm's model-based controllers, relative errors per link "
+        "{mass, com, inertia}; null: exact (a URDF arm's default is zeros, so that sample: can draw them)")
 
     @field_validator("bounds", mode="before")
     @classmethod
@@ -416,13 +598,18 @@ class Hardware(Spec):
         None, description="task-space sensor resolution: the end-effector position f_e(q) is read as the "
         "nearest multiple (e^e = read position - p_d); null = exact", unit="m"
     )
-    torque_limit: tuple[Pos, ...] | None = field(
-        None, description="saturation of the applied torque, one entry per joint; null = none", unit="N m"
+    torque_limit: tuple[Pos, ...] | Literal["urdf"] | None = field(
+        None, description="saturation of the applied torque, one entry per joint, or urdf: the effort limits of a "
+        "URDF arm; null = none", unit="N m"
     )
     delay: int = field(
         0, ge=0, unit="control periods", description="computation delay: the torque computed from the sample at t_k "
         "is applied from t_(k+delay); zero torque is applied before t_delay"
     )
+
+    def torque_limits(self, robot: Any) -> tuple[float, ...] | None:
+        """The saturation per joint [N m]: ``torque_limit``, with urdf read as the URDF arm's effort limits."""
+        return robot.torque_limits if self.torque_limit == "urdf" else self.torque_limit
 
 
 class Evaluation(Spec):
@@ -553,6 +740,8 @@ class RunConfig(Spec):
         if not isinstance(data, dict) or not isinstance(data.get("robot"), dict):
             return data
         robot = data["robot"]
+        if robot.get("kind") == "urdf":
+            return cls._urdf_defaults(data)
         if robot.get("kind") != "planar" or not isinstance(robot.get("links"), list | tuple):
             return data
         try:
@@ -568,18 +757,61 @@ class RunConfig(Spec):
             out["objective"] = {"K_A": [0.05] * len(X), **obj}
         return out
 
+    @classmethod
+    def _urdf_defaults(cls, data: dict[str, Any]) -> dict[str, Any]:
+        # a URDF arm's per-joint defaults by the rule of n (docs/interpretation.md, "A URDF arm"): K_A = 0.05 per
+        # joint as in Section 4, exact estimates written as zeros so that sample: can draw them
+        n = UrdfArm.model_validate(data["robot"]).n  # its own errors are the ones to show
+        out = dict(data)
+        unc, obj = data.get("uncertainty", {}), data.get("objective", {})
+        if isinstance(unc, dict):
+            inertial = unc.get("inertial_error", {})
+            if isinstance(inertial, dict):  # each relative error not given is zero
+                inertial = {**dict.fromkeys(InertialError.model_fields, [0.0] * n), **inertial}
+            out["uncertainty"] = {"placement_offsets": [0.0] * (3 * n), **unc, "inertial_error": inertial}
+        if isinstance(obj, dict):
+            out["objective"] = {"K_A": [0.05] * n, **obj}
+        return out
+
     @model_validator(mode="after")
     def _lengths(self) -> RunConfig:
         n = self.robot.n
-        arm = "the paper's arm" if isinstance(self.robot, PaperArm) else "this arm (robot.links)"
+        urdf = isinstance(self.robot, UrdfArm)
+        arm = {PaperArm: "the paper's arm", PlanarArm: "this arm (robot.links)"}.get(
+            type(self.robot), f"this arm ({', '.join(getattr(self.robot, 'joint_names', ()))})")
         unc = self.uncertainty
-        per_joint = {"objective.K_A": self.objective.K_A, "objective.q_rest": self.objective.q_rest,
-                     "uncertainty.X_hat": unc.X_hat, "uncertainty.X_lower": unc.X_lower,
-                     "uncertainty.X_upper": unc.X_upper, "hardware.torque_limit": self.hardware.torque_limit}
+        per_joint = {"objective.K_A": self.objective.K_A, "objective.q_rest": self.objective.q_rest}
+        if not urdf:
+            per_joint.update({"uncertainty.X_hat": unc.X_hat, "uncertainty.X_lower": unc.X_lower,
+                              "uncertainty.X_upper": unc.X_upper})
+        if not isinstance(self.hardware.torque_limit, str):
+            per_joint["hardware.torque_limit"] = self.hardware.torque_limit
+        if unc.inertial_error is not None:
+            per_joint.update({f"uncertainty.inertial_error.{k}": getattr(unc.inertial_error, k)
+                              for k in InertialError.model_fields})
         for name, value in per_joint.items():
             if value is not None and len(value) != n:
                 raise ValueError(f"{name} has {len(value)} entries; {arm} has n = {n} joints, so it needs {n}, "
                                  "one per joint")
+        if unc.placement_offsets is not None and len(unc.placement_offsets) != 3 * n:
+            raise ValueError(f"uncertainty.placement_offsets has {len(unc.placement_offsets)} entries; {arm} has "
+                             f"n = {n} joints, so it needs 3 n = {3 * n}: x, y, z of each joint's placement")
+        if not urdf:
+            for name in ("placement_offsets", "inertial_error"):
+                if getattr(unc, name) is not None:
+                    raise ValueError(f"uncertainty.{name} is a URDF arm's estimate (robot: {{kind: urdf}}); this "
+                                     f"arm's estimates are uncertainty.X_hat and Y_hat: omit {name}")
+            if self.hardware.torque_limit == "urdf":
+                raise ValueError("hardware.torque_limit: urdf reads the limits of a URDF arm (robot: {kind: urdf}); "
+                                 "give this arm's limits as values, one per joint")
+        else:
+            default = Uncertainty()
+            for name in ("X_hat", "X_lower", "X_upper", "Y_hat"):
+                if getattr(unc, name) != getattr(default, name):
+                    raise ValueError(f"uncertainty.{name} is the paper arm's estimate (link lengths X, regressor "
+                                     "Y); a URDF arm's estimates are uncertainty.placement_offsets and "
+                                     f"uncertainty.inertial_error: omit {name}")
+            return self
         if isinstance(self.robot, PlanarArm) and self.uncertainty.Y_hat is not None:
             raise ValueError("uncertainty.Y_hat is the paper arm's estimate (Y_1..Y_9, d0, d1 of (4.2)-(4.4)); a "
                              "planar arm's model-based controllers use its true link parameters: omit Y_hat")
