@@ -1,4 +1,5 @@
-"""A run's arm as a serial chain of the generic core (``model.chain``): the true one and the one of X_hat.
+"""A run's arm as a serial chain of the generic core (``model.chain``): the true one and the one the controllers know
+(X_hat, or a URDF arm's estimates).
 
 Apart from ``sim.serial_run`` so that ``sim.compile`` (computed bounds, ``sim.bounds_estimate``) reads the chain
 without importing the closed loop.
@@ -8,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config.schemas import PhysicalDynamics, PlanarArm, RunConfig
+from ..config.schemas import PhysicalDynamics, PlanarArm, RunConfig, UrdfArm
 from ..model.chain import Chain, friction_coefficients, planar_chain
 
 
@@ -27,6 +28,12 @@ def true_chain(cfg: RunConfig) -> tuple[Chain, np.ndarray]:
     its physical parameters (``dynamics: {kind: physical}``), with ``uncertainty.friction`` at every joint.
     """
     robot, fr = cfg.robot, cfg.uncertainty.friction
+    if isinstance(robot, UrdfArm):  # its chain from Pinocchio (sim.urdf_chain), friction per joint as a planar arm's
+        from .urdf_chain import urdf_chain
+
+        d = [[f.d0, f.d1, f.d2, f.d3, f.d4] for f in (robot.friction[i] or fr if robot.friction else fr
+                                                       for i in range(robot.n))]
+        return urdf_chain(robot), np.ascontiguousarray(np.array(d, float).T)
     if isinstance(robot, PlanarArm):
         links = robot.links
         chain = planar_chain(robot.X, [ln.mass for ln in links], [ln.com for ln in links],
@@ -39,3 +46,13 @@ def true_chain(cfg: RunConfig) -> tuple[Chain, np.ndarray]:
                          "masses, com, inertias}), or a planar arm (robot: {kind: planar, links: [...]})")
     return planar_chain(robot.X, dyn.masses, dyn.com, dyn.inertias, dyn.gravity), friction_coefficients(
         [fr.d0, fr.d1, fr.d2, fr.d3, fr.d4], 3)
+
+
+def controller_chain(cfg: RunConfig, chain: Chain) -> Chain:
+    """The chain the controllers know: a URDF arm's with ``uncertainty.placement_offsets`` and ``inertial_error``
+    (``sim.urdf_chain.estimated_chain``), a planar one's with the estimated lengths X_hat (``hat_chain``)."""
+    if isinstance(cfg.robot, UrdfArm):
+        from .urdf_chain import estimated_chain
+
+        return estimated_chain(chain, cfg.uncertainty.placement_offsets, cfg.uncertainty.inertial_error)
+    return hat_chain(chain, cfg.uncertainty.X_hat)

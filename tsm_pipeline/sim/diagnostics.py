@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ..config.schemas import PlanarArm, RunConfig
+from ..config.schemas import PaperArm, RunConfig
 from ..model.dynamics import friction_terms, mass_entries, solve_spd3, trig3
 from ..model.jit import entry, kernel
 from ..model.kinematics import extended_jacobian_dq_into, extended_kinematics, frobenius_rows, link_trig, tail_sums
@@ -106,8 +106,8 @@ def _along_motion(q, qd, m, with_obj, J, J_hat, norm_dJ, Minv, norm_D, det_J, la
 
 def assumption_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndarray) -> dict[str, np.ndarray]:
     """Per-sample diagnostics, each (N,), keyed by the names of ``contract.DIAGNOSTICS`` (in its order); a planar
-    arm's on the generic core (``serial_diagnostics``)."""
-    if isinstance(cfg.robot, PlanarArm):
+    arm's and a URDF arm's on the generic core (``serial_diagnostics``)."""
+    if not isinstance(cfg.robot, PaperArm):
         from .serial_diagnostics import serial_diagnostics  # here: it imports the generic core
 
         return serial_diagnostics(cfg, t, q, qd)

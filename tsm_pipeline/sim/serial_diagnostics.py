@@ -14,7 +14,7 @@ from ..config.schemas import RunConfig
 from ..model import serial as se
 from ..model.chain import chain_data
 from ..model.extended import task_objective
-from .arm_chain import hat_chain, true_chain
+from .arm_chain import controller_chain, true_chain
 from .audit import audit_constants, paired_with_bounds
 from .bounds_estimate import TaskAt
 from .compile import bounds_params, q_rest
@@ -35,7 +35,7 @@ def serial_diagnostics(cfg: RunConfig, t: np.ndarray, q: np.ndarray, qd: np.ndar
     o = cfg.objective
     obj = task_objective(q_rest(cfg), o.c_A * np.array(o.K_A, float), o.null_space == "normalized")
     true_ext, true_task = TaskAt(chain, obj, True), TaskAt(chain, obj, with_obj)
-    hat = TaskAt(hat_chain(chain, cfg.uncertainty.X_hat), obj, with_obj)
+    hat = TaskAt(controller_chain(cfg, chain), obj, with_obj)
     data = chain_data(chain)
     q, qd = np.ascontiguousarray(q, float), np.ascontiguousarray(qd, float)
     J, J_hat, Minv = np.empty((n_s, nt, n)), np.empty((n_s, nt, n)), np.empty((n_s, n, n))

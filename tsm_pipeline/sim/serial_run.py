@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config.schemas import NoNoise, PlanarArm, RunConfig, as_config
+from ..config.schemas import NoNoise, PaperArm, RunConfig, as_config
 from ..config.series import SERIES
 from ..controllers.registry import declaration, declarations
 from ..controllers.tsm import Tsm, record
@@ -25,7 +25,7 @@ from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients
 from ..model.extended import extended_task, task_data, task_objective
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, vec
-from .arm_chain import hat_chain, true_chain
+from .arm_chain import controller_chain, hat_chain, true_chain
 from .compile import bounds_as_values, bounds_params, model_params, q_rest, trajectory_params
 from .metrics import run_metrics
 from .result import SimulationResult
@@ -51,7 +51,10 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
                normalized: bool = True, friction=(2.0, 2.0, 5.0, 2.0, 0.2), trajectory=(0, (0.4, 0.4, 0.15, 1.0, 0.0)),
                t_final: float = 9.0, dt: float = 1e-5, control_period: float = 1e-5, record_period: float = 1e-3,
                max_joint_speed: float = 1e3, nt: int | None = None) -> SerialRun:
-    """The SerialRun of a planar chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
+    """The SerialRun of a chain: the controller's record ``ctl``, ``bounds``, and the rest as arrays.
+
+    ``X_hat``: the estimated link lengths of a planar chain (``arm_chain.hat_chain``), or the chain the controller
+    knows (``arm_chain.controller_chain``).
 
     q0, qd0 (default 0), q_rest (default q0) [rad]; cK = c_A K_A, one or n values; ``friction`` d0..d4 of (2.3),
     (5,) or (5, n); ``trajectory`` = (kind, params) of ``model.trajectories`` (default: the paper's circle (4.6));
@@ -66,7 +69,7 @@ def serial_run(chain: Chain, X_hat, ctl: Tsm, bounds: Bounds, *, q0, qd0=None, q
     kind, params = trajectory
     substeps, n_steps = round(control_period / dt), round(t_final / control_period)
     return SerialRun(
-        chain=chain, chain_hat=hat_chain(chain, X_hat),
+        chain=chain, chain_hat=X_hat if isinstance(X_hat, Chain) else hat_chain(chain, X_hat),
         objective=task_objective(q0 if q_rest is None else q_rest, cK, normalized),
         d=friction_coefficients(friction, n), q_init=q0, qd_init=qd0, traj_kind=int(kind),
         traj_params=vec(np.pad(np.asarray(params, float), (0, 5 - len(params)))), bounds=bounds, ctl=ctl,
@@ -93,6 +96,9 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
          "velocities only (no differentiators yet); use 'exact'"),
         (ctl.kind != "tsm" and cfg.uncertainty.Y_hat is not None, "uncertainty.Y_hat: the baselines on the "
          "generic core take their model from the true link parameters (no inertial estimate yet); omit it"),
+        (ctl.kind != "tsm" and _inexact(cfg.uncertainty.inertial_error), "uncertainty.inertial_error: the "
+         "baselines on the generic core take their model from the true link parameters (no inertial estimate yet); "
+         "leave it at zero"),
         (not isinstance(cfg.uncertainty.noise, NoNoise), "uncertainty.noise: the generic loop has no measurement "
          "noise yet; use {kind: none}"),
         (cfg.hardware != type(cfg.hardware)(), "hardware: the generic loop has no hardware effects yet; leave it out"),
@@ -105,13 +111,18 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     decl = declaration(ctl.kind)
     ctl_record = _tsm_record(cfg, chain) if ctl.kind == "tsm" else decl.record(cfg, _NO_MODEL)
     run = serial_run(
-        chain, cfg.uncertainty.X_hat, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
+        chain, controller_chain(cfg, chain), ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
         qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
         normalized=cfg.objective.null_space == "normalized", friction=d,
         trajectory=trajectory_params(cfg), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
         record_period=s.record_period, max_joint_speed=s.max_joint_speed,
         nt=None if ctl.kind == "tsm" else decl.needs(ctl).nt)  # the TSM's: n with A (the paper arm's 3), else 2
     return run, cfg
+
+
+def _inexact(inertial_error) -> bool:
+    """Whether a URDF arm's inertial estimate differs from the truth (``uncertainty.inertial_error`` not zero)."""
+    return inertial_error is not None and any(any(v) for v in inertial_error.model_dump().values())
 
 
 # The model a baseline's record reads on the paper's arm (its Y_hat); the generic core's baselines take their model
@@ -124,13 +135,13 @@ def _tsm_record(cfg: RunConfig, chain: Chain) -> Tsm:
     b from the generic core (``nominal_input_gain``: the true M, as a planar arm has no inertial estimate)."""
     cfg = bounds_as_values(cfg)  # b_nominal: a reads the bounds' a
     ctl = cfg.controller
-    if not isinstance(cfg.robot, PlanarArm):
+    if isinstance(cfg.robot, PaperArm):
         return record(cfg, model_params(cfg))
     if ctl.switching != "implicit" or ctl.b_nominal != "model":
         return record(cfg, None)  # the model is read for b_nominal: model only
     obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
                          cfg.objective.null_space == "normalized")
-    b = nominal_input_gain(chain, hat_chain(chain, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective)
+    b = nominal_input_gain(chain, controller_chain(cfg, chain), obj, cfg.robot.q_init, ctl.objective)
     at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
     return record(at_b, None)
 

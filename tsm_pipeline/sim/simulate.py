@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config.schemas import NoNoise, PlanarArm, RunConfig, WhiteNoise, as_config
+from ..config.schemas import NoNoise, PaperArm, RunConfig, WhiteNoise, as_config
 from ..config.series import layout, row_width
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Noise
 from .compile import compile_config, compiled_law
@@ -30,7 +30,7 @@ def simulate(config: RunConfig | dict[str, Any]) -> SimulationResult:
         Recorded time series (see its docstring for shapes), status and metrics.
     """
     cfg = as_config(config)
-    if isinstance(cfg.robot, PlanarArm):  # the generic core (the paper's arm keeps its closed form)
+    if not isinstance(cfg.robot, PaperArm):  # the generic core (the paper's arm keeps its closed form)
         from .serial_run import simulate_generic
 
         return simulate_generic(cfg)
