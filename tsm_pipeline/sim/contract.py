@@ -119,6 +119,15 @@ BOUNDS_METRICS = tuple(Quantity(f"bounds_{name}", unit, f"{what}, computed (sim.
 ))
 
 
+# --- the joint-limit margin of an arm with position limits (a URDF arm's, ``robot.position_limits``) -----------------
+
+# Stored beside its metrics (metrics.joint_limit_margin in the index; NaN for an arm without limits).
+LIMIT_METRICS = (
+    Quantity("joint_limit_margin", "rad", "min over the recorded samples and the joints of the distance of q_i to the "
+             "nearer of its position limits (robot.position_limits of a URDF arm); negative beyond a limit"),
+)
+
+
 def floor_key(config: RunConfig | dict) -> str:
     """What the A-optimal perfect tracker depends on (robot, friction, objective, trajectory, recording grid), as a
     cache key."""

@@ -108,6 +108,14 @@ def peak_torque(v_peak: np.ndarray) -> float:
     return float(v_peak.max()) if v_peak.size else math.nan
 
 
+def joint_limit_margin(q: np.ndarray, lower, upper) -> float:
+    """min over the samples and the joints of min(q_i - lower_i, upper_i - q_i) [rad] (``contract.LIMIT_METRICS``);
+    q is (N, n), negative where a joint is beyond a limit, NaN without samples."""
+    if q.shape[0] == 0:
+        return math.nan
+    return float(np.minimum(q - np.asarray(lower, float), np.asarray(upper, float) - q).min())
+
+
 def mean_objective(t: np.ndarray, A: np.ndarray, window=ERROR_WINDOW) -> float:
     """Mean of A over ``window`` (samples are uniform in t)."""
     if not _covered(t, window):

@@ -81,14 +81,19 @@ class SimulationResult:
     def metrics(self, torque_window: tuple[float, float] | None = None, error_window: tuple[float, float] | None = None,
                 threshold: float | None = None) -> dict[str, float]:
         """The scalar metrics of ``metrics.METRICS``: both torque-norm readings, max errors, settling time,
-        chattering, peak torque, mean A.
+        chattering, peak torque, mean A; for an arm with position limits (a URDF arm) also the joint-limit margin
+        of ``contract.LIMIT_METRICS``.
 
         Windows [s] and the settling threshold [m] default to the run's ``config.evaluation`` (the paper's
         [1, 9], [5, 9] and 1e-3 unless the run sets them).
         """
         m = self.config.evaluation
-        return mx.run_metrics(self.t, self.e, self.A, self.v_peak, self.cum, torque_window or m.torque_window,
-                              error_window or m.error_window, m.settling_threshold if threshold is None else threshold)
+        out = mx.run_metrics(self.t, self.e, self.A, self.v_peak, self.cum, torque_window or m.torque_window,
+                             error_window or m.error_window, m.settling_threshold if threshold is None else threshold)
+        limits = getattr(self.config.robot, "position_limits", None)  # a URDF arm's (contract.LIMIT_METRICS)
+        if limits is not None:
+            out["joint_limit_margin"] = mx.joint_limit_margin(self.q, *limits)
+        return out
 
     def diagnostics(self) -> dict[str, np.ndarray]:
         """Theorem 1's assumptions along the motion (see ``diagnostics.assumption_diagnostics``)."""

@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import pandas as pd
 
-from ..sim.contract import BOUNDS_METRICS, FLOOR_METRICS
+from ..sim.contract import BOUNDS_METRICS, FLOOR_METRICS, LIMIT_METRICS
 from ..sim.metrics import METRICS
 
 # --- typed columnar tables ---------------------------------------------------------------------
@@ -248,7 +248,7 @@ def flatten(data: dict[str, Any], prefix: str = "") -> dict[str, Any]:
 
 
 # The index column of every metric of the recorded-data contract (``index_row`` writes them so).
-METRIC_COLUMNS = tuple(f"metrics.{q.name}" for q in (*METRICS, *FLOOR_METRICS, *BOUNDS_METRICS))
+METRIC_COLUMNS = tuple(f"metrics.{q.name}" for q in (*METRICS, *FLOOR_METRICS, *BOUNDS_METRICS, *LIMIT_METRICS))
 
 META_FIELDS = ("status", "reason", "error", "t_stop", "steps", "sim_wall_time", "run_time", "started", "finished",
                 "host", "package_version", "git_commit", "diagnostics_error", "floor_error")

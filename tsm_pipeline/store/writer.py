@@ -15,7 +15,7 @@ import h5py
 import numpy as np
 
 from ..config.series import SERIES
-from ..sim.contract import BOUNDS_METRICS, DIAGNOSTICS, FLOOR_METRICS, by_name, width
+from ..sim.contract import BOUNDS_METRICS, DIAGNOSTICS, FLOOR_METRICS, LIMIT_METRICS, by_name, width
 from ..sim.metrics import METRICS
 from .base import StoreError, StoreWriteError, _fault, _fsync
 from .catalogue import Snapshot, append_entry, compact, encode, entry_path, log_dir, prune_log, read_snapshot
@@ -316,7 +316,7 @@ class StoreWriter:
 # The recorded-data contract: every dataset a shard holds, and every metric, is declared here.
 _SERIES = by_name(SERIES)
 _DIAGNOSTICS = by_name(DIAGNOSTICS)
-_SCALARS = by_name((*METRICS, *FLOOR_METRICS, *BOUNDS_METRICS))
+_SCALARS = by_name((*METRICS, *FLOOR_METRICS, *BOUNDS_METRICS, *LIMIT_METRICS))
 _METRIC_COLUMN_ATTRS = {f"metrics.{q.name}": {"units": q.unit, "description": q.description}
                         for q in _SCALARS.values()}
 
@@ -331,7 +331,8 @@ def _check_contract(rec: dict[str, Any]) -> None:
         if unknown:
             raise ValueError(f"run {rec['run_id']}: {part} {unknown} are not declared by the recorded-data contract "
                              f"(config.series.SERIES, sim.contract.DIAGNOSTICS, sim.metrics.METRICS, "
-                             f"sim.contract.FLOOR_METRICS, BOUNDS_METRICS); declare them there with their units")
+                             f"sim.contract.FLOOR_METRICS, BOUNDS_METRICS, LIMIT_METRICS); declare them there with "
+                             "their units")
 
 
 _TEXT = ("canonical", "status", "reason", "error", "traceback", "started", "finished", "host", "package_version",
