@@ -17,7 +17,11 @@ In one run it measures and prints, for each controller in the paper's Section 4 
   continuously (``tsm_pipeline.sim.reference``), over a short horizon: us of wall time per simulated
   1e-5 s, RHS evaluations, and max |q_ivp(T) - q_fixed_step(T)|;
 - the machine, and the time to first result of a fresh interpreter with a cold numba cache (an empty
-  NUMBA_CACHE_DIR: the one-off compile) and with the warm cache (what every later run pays).
+  NUMBA_CACHE_DIR: the one-off compile) and with the warm cache (what every later run pays);
+- the Panda's plant step (issue 22, ``_panda.py``): one RK4 step of (2.1), (2.3) of the 7-joint arm exported from its
+  URDF on the generic core (``model.serial``, compiled), the same step driven from Python through Pinocchio
+  (``pin.aba`` per stage) as a peer, and the closed-form 3R step as the yardstick, round-robin in the same run
+  (needs the extra [robots]; ``--panda-only`` runs this part alone).
 
 Targets: the loop within 2.0x of the plant alone for (3.13),(3.23) and (4.5) (issue 13; flagged
 "!" when over), >= 100x faster than uncompiled (issue 2). The machine is shared: the load average is
@@ -44,6 +48,7 @@ import scipy
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
+import _panda  # noqa: E402
 from _controllers import CONTROLLERS, whole_run  # noqa: E402
 from _kernels import plant_steps  # noqa: E402
 
@@ -173,6 +178,28 @@ def _make_rhs():
     return make_closed_loop(compile_config(cfg), compiled_law(cfg))
 
 
+def panda(repeats: int, n_generic: int, n_pinocchio: int) -> None:
+    """Print the Panda's plant step three ways (``_panda``), measured round-robin now."""
+    why = _panda.available()
+    print()
+    if why:
+        print(f"Panda plant step: left out ({why})")
+        return
+    model = compile_config(as_config({})).model
+    r = _panda.measure(repeats, n_generic, n_pinocchio, lambda n: plant_steps(model, n))
+    print(f"Panda plant step: one RK4 step of (2.1) with the friction (2.3), CPU us per step, best of {repeats} "
+          f"round-robin batches ({n_generic:,} compiled steps, {n_pinocchio:,} from Python); load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    head = f"{'plant':<64}{'n':>3}{'us/step':>10}{'x 3R':>8}"
+    print(head)
+    print("-" * len(head))
+    for label, n, key in (("closed-form 3R, model.dynamics.rk4_step (the yardstick)", 3, "closed_form"),
+                          ("Panda, model.serial.rk4_step on the exported chain (compiled)", r["n"], "generic"),
+                          ("Panda, RK4 in Python, pin.aba per stage (Pinocchio from Python)", r["n"], "pinocchio")):
+        print(f"{label:<64}{n:>3}{r[key]:>10.3f}{r[key] / r['closed_form']:>8.2f}")
+    print(f"(the Panda's two plants after {n_pinocchio:,} steps from the same state: max |dq| = {r['dq']:.1e} rad)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeats", type=int, default=5, help="full 9 s runs per controller (compiled)")
@@ -181,10 +208,17 @@ def main() -> None:
     ap.add_argument("--ivp-horizon", type=float, default=0.05, help="s integrated by solve_ivp")
     ap.add_argument("--ivp-max-nfev", type=int, default=200_000, help="RHS budget per solve_ivp run")
     ap.add_argument("--no-cold-start", action="store_true", help="skip the cold-cache compile measurement")
+    ap.add_argument("--panda-repeats", type=int, default=5, help="batches of the Panda's plant step")
+    ap.add_argument("--panda-steps", type=int, default=100_000, help="compiled steps per Panda batch (the Python "
+                    "peer runs 1/50 of them)")
+    ap.add_argument("--panda-only", action="store_true", help="measure the Panda's plant step alone")
     args = ap.parse_args()
 
     print("# bench_sim: the paper's Section 4 scenario, 9 s at control period = RK4 step = 1e-5 s")
     print(f"# machine: {machine()}")
+    if args.panda_only:
+        panda(args.panda_repeats, args.panda_steps, max(args.panda_steps // 50, 10))
+        return
 
     if not args.no_cold_start:
         with tempfile.TemporaryDirectory(prefix="numba-cold-") as cache:
@@ -247,6 +281,7 @@ def main() -> None:
           f"{nfev:,} evaluations; in the fixed-step run qd_3 first changes sign at t = {t_flip:.5f} s, where the "
           "Coulomb/Stribeck sign(qd) of (2.3) makes the joint stick, a sliding mode of the plant itself. The "
           "unit-vector switching (3.12) and the differentiators' sign(y0 - q) (3.27) stall it likewise.)")
+    panda(args.panda_repeats, args.panda_steps, max(args.panda_steps // 50, 10))
     print(f"# load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 
