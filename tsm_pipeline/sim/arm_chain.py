@@ -48,11 +48,20 @@ def true_chain(cfg: RunConfig) -> tuple[Chain, np.ndarray]:
         [fr.d0, fr.d1, fr.d2, fr.d3, fr.d4], 3)
 
 
-def controller_chain(cfg: RunConfig, chain: Chain) -> Chain:
+def controller_chain(cfg: RunConfig, chain: Chain, exact_kinematics: bool = False) -> Chain:
     """The chain the controllers know: a URDF arm's with ``uncertainty.placement_offsets`` and ``inertial_error``
-    (``sim.urdf_chain.estimated_chain``), a planar one's with the estimated lengths X_hat (``hat_chain``)."""
+    (``sim.urdf_chain.estimated_chain``), a planar one's with the estimated lengths X_hat (``hat_chain``); with
+    ``exact_kinematics`` (Zergeroglu's ``kinematics: exact``) the true kinematics."""
+    unc = cfg.uncertainty
     if isinstance(cfg.robot, UrdfArm):
         from .urdf_chain import estimated_chain
 
-        return estimated_chain(chain, cfg.uncertainty.placement_offsets, cfg.uncertainty.inertial_error)
-    return hat_chain(chain, cfg.uncertainty.X_hat)
+        return estimated_chain(chain, None if exact_kinematics else unc.placement_offsets, unc.inertial_error)
+    return hat_chain(chain, cfg.robot.X if exact_kinematics else unc.X_hat)
+
+
+def model_chain(cfg: RunConfig, chain_hat: Chain) -> Chain | None:
+    """The chain of the model-based controllers' model terms (``SerialRun.chain_m``): a URDF arm's estimated chain
+    ``chain_hat`` (``controller_chain``: its inertial_error), None (the true chain) for an arm without an inertial
+    estimate on the generic core."""
+    return chain_hat if isinstance(cfg.robot, UrdfArm) else None
