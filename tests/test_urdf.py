@@ -313,3 +313,20 @@ def test_the_joint_limit_margin_is_the_least_distance_to_a_limit_over_the_run():
     assert np.isclose(result.metrics()["joint_limit_margin"], 0.0302, rtol=0, atol=1e-15)
     assert "joint_limit_margin" not in SimulationResult(RunConfig(), {**series, "q": q[:, :3]}, "ok", None, 0.002,
                                                         0.0, 2).metrics()
+
+
+def test_a_urdf_run_on_the_generic_core_carries_its_estimates_and_limits():
+    """The controllers' chain has the offsets, the model-based controllers' chain the inertial error too, and
+    hardware.torque_limit: urdf saturates at the URDF's effort limits."""
+    from tsm_pipeline.sim.serial_run import serial_run_from_config
+
+    offsets = [0.001 * (i % 3) for i in range(21)]
+    spec = {"robot": PANDA, "controller": {"kind": "osc"}, "hardware": {"torque_limit": "urdf"},
+            "uncertainty": {"placement_offsets": offsets, "inertial_error": {"mass": [0.2] * 7}}}
+    run, cfg = serial_run_from_config(spec)
+    assert np.allclose(run.chain_hat.joint_p - run.chain.joint_p, np.reshape(offsets, (7, 3)), rtol=0, atol=1e-15)
+    assert np.allclose(run.chain_m.mass, 1.2 * run.chain.mass) and np.array_equal(run.chain_m.com, run.chain.com)
+    assert run.hardware.limited and run.hardware.limit.tolist() == [87.0] * 4 + [12.0] * 3
+    exact, _ = serial_run_from_config({**spec, "uncertainty": {}})
+    assert np.array_equal(exact.chain_hat.joint_p, exact.chain.joint_p)
+    assert np.array_equal(exact.chain_m.mass, exact.chain.mass)
