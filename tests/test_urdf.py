@@ -330,3 +330,23 @@ def test_a_urdf_run_on_the_generic_core_carries_its_estimates_and_limits():
     exact, _ = serial_run_from_config({**spec, "uncertainty": {}})
     assert np.array_equal(exact.chain_hat.joint_p, exact.chain.joint_p)
     assert np.array_equal(exact.chain_m.mass, exact.chain.mass)
+
+
+def test_the_stdlib_forward_kinematics_is_pinocchios():
+    """config.urdf places frames from the <origin> and <axis> elements alone: Pinocchio's oMf at random postures."""
+    desc = urdf_info.describe(URDF, SRDF)
+    full = pin.buildModelFromUrdf(str(URDF))
+    data = full.createData()
+    rng = np.random.default_rng(8)
+    for _ in range(20):
+        q = rng.uniform(full.lowerPositionLimit, full.upperPositionLimit)
+        pin.framesForwardKinematics(full, data, q)
+        positions = {full.names[i]: q[full.idx_qs[i]] for i in range(1, full.njoints)}
+        for frame in ("panda_hand_tcp", "panda_leftfinger", "panda_link4", "panda_joint3"):
+            ours = desc.frame_position(frame, positions)
+            assert np.abs(ours - data.oMf[full.getFrameId(frame)].translation).max() < 1e-14, frame
+    robot = UrdfArm(**PANDA)
+    model, frame = pinocchio_model(robot)
+    pdata = model.createData()
+    pin.framesForwardKinematics(model, pdata, np.array(robot.q_init))
+    assert np.abs(np.array(robot.start_position()) - pdata.oMf[frame].translation).max() < 1e-14

@@ -256,6 +256,12 @@ class UrdfArm(Spec):
         """qd(0) [rad/s]: ``qd0``, or zero."""
         return self.qd0 if self.qd0 is not None else (0.0,) * self.n
 
+    def start_position(self) -> tuple[float, float, float]:
+        """The end-effector frame's origin at q(0) in the base frame [m], the locked joints at the posture (else 0)
+        (``config.urdf.Description.frame_position``)."""
+        positions = {**self.posture_values(), **dict(zip(self.joint_names, self.q_init, strict=True))}
+        return tuple(float(x) for x in self.description().frame_position(self.frame, positions))
+
     @property
     def position_limits(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """(lower, upper) position limits of the chain's joints from the URDF's <limit> [rad]."""

@@ -8,6 +8,8 @@ stored run need no Pinocchio; the chain itself is built by Pinocchio at compile 
 - ``PACKAGED``: the models known by name (``robot: {kind: urdf, model: panda}``), with the files of their Python
   distribution and their defaults (the joints locked, the end-effector frame, the reference posture).
 - ``describe(urdf, srdf)``: a ``Description`` of the files (cached per file and modification time).
+- ``Description.frame_position``: forward kinematics of the joint origins (``<origin xyz rpy>``, ``<axis>``), so
+  that a URDF arm's default trajectory is placed from its start posture at validation (``config.schemas``).
 - ``MissingExtra``: raised when the optional extra ``[robots]`` (Pinocchio, example-robot-data) is not installed.
 """
 
@@ -20,6 +22,8 @@ import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 EXTRA = "pip install 'tsm-pipeline[robots]'"
 MOVING = ("revolute", "continuous", "prismatic")  # the URDF joint types that move (fixed, floating, planar: not)
@@ -103,6 +107,9 @@ class Joint:
     upper: float
     velocity: float  # [rad/s] or [m/s]
     effort: float  # [N m] or [N]
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)  # <origin>: the child link's frame in the parent's [m]
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)  # [rad], roll-pitch-yaw about the fixed x, y, z axes
+    axis: tuple[float, float, float] = (1.0, 0.0, 0.0)  # <axis> in the joint's frame (the URDF default is x)
 
 
 @dataclass(frozen=True)
@@ -141,10 +148,47 @@ class Description:
         """The link a frame moves with (a joint's frame moves with its child link)."""
         return frame if frame in self.links else self.joint(frame).child
 
+    def frame_position(self, frame: str, positions: dict[str, float]) -> np.ndarray:
+        """The origin of a frame in the root link's frame [m], every moving joint at ``positions`` (0 if absent).
+
+        Along the joints from the root: T <- T Origin(xyz, R(rpy)) Motion(axis, q), with R(rpy) = Rz(yaw) Ry(pitch)
+        Rx(roll) (the URDF's convention), a revolute joint turning about its axis and a prismatic one sliding along
+        it; a frame is its link's frame.
+        """
+        R, p = np.eye(3), np.zeros(3)
+        for name in self.ancestors(self.link_of(frame)):
+            j = self.joint(name)
+            p = p + R @ np.array(j.xyz)
+            R = R @ _rpy(*j.rpy)
+            q = positions.get(name, 0.0) if j.type in MOVING else 0.0
+            axis = np.array(j.axis) / np.linalg.norm(j.axis)
+            if j.type == "prismatic":
+                p = p + R @ (q * axis)
+            elif j.type in ("revolute", "continuous"):
+                R = R @ _rotation(axis, q)
+        return p
+
+
+def _rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    return _rotation(np.array([0.0, 0.0, 1.0]), yaw) @ _rotation(np.array([0.0, 1.0, 0.0]), pitch) @ _rotation(
+        np.array([1.0, 0.0, 0.0]), roll)
+
+
+def _rotation(k: np.ndarray, angle: float) -> np.ndarray:
+    """Rot(k, angle) by Rodrigues' formula, k a unit vector."""
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
 
 def _float(element, key: str, default: float) -> float:
     value = element.get(key) if element is not None else None
     return default if value is None else float(value)
+
+
+def _triple(element, key: str, default: tuple[float, float, float]) -> tuple[float, float, float]:
+    value = element.get(key) if element is not None else None
+    return default if value is None else tuple(float(x) for x in value.split())
 
 
 def _read_urdf(path: Path) -> tuple[str, tuple[Joint, ...], tuple[str, ...]]:
@@ -154,14 +198,16 @@ def _read_urdf(path: Path) -> tuple[str, tuple[Joint, ...], tuple[str, ...]]:
     links = tuple(link.get("name") for link in root.findall("link"))
     joints = {}
     for el in root.findall("joint"):
-        limit = el.find("limit")
+        limit, origin, axis = el.find("limit"), el.find("origin"), el.find("axis")
         kind = el.get("type")
         bounded = kind in ("revolute", "prismatic")
         joints[el.get("name")] = Joint(
             name=el.get("name"), type=kind, parent=el.find("parent").get("link"), child=el.find("child").get("link"),
             lower=_float(limit, "lower", 0.0) if bounded else -math.inf,
             upper=_float(limit, "upper", 0.0) if bounded else math.inf,
-            velocity=_float(limit, "velocity", math.inf), effort=_float(limit, "effort", math.inf))
+            velocity=_float(limit, "velocity", math.inf), effort=_float(limit, "effort", math.inf),
+            xyz=_triple(origin, "xyz", (0.0, 0.0, 0.0)), rpy=_triple(origin, "rpy", (0.0, 0.0, 0.0)),
+            axis=_triple(axis, "xyz", (1.0, 0.0, 0.0)))
     children = {}
     for j in joints.values():
         children.setdefault(j.parent, []).append(j)
