@@ -350,3 +350,31 @@ def test_the_stdlib_forward_kinematics_is_pinocchios():
     pdata = model.createData()
     pin.framesForwardKinematics(model, pdata, np.array(robot.q_init))
     assert np.abs(np.array(robot.start_position()) - pdata.oMf[frame].translation).max() < 1e-14
+
+
+TREE = """<robot name="tree">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="l3"/>
+  <joint name="zeta" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="alpha" type="{kind}"><parent link="base"/><child link="l2"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="mid" type="revolute"><parent link="l1"/><child link="l3"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="1" effort="1" velocity="1"/></joint>
+</robot>"""
+
+
+def test_a_branching_file_needs_its_other_branches_locked(tmp_path):
+    """Pinocchio orders the root's children by joint name (alpha, zeta), as config.urdf reads them."""
+    path = tmp_path / "tree.urdf"
+    path.write_text(TREE.format(kind="revolute"))
+    with pytest.raises(ValidationError, match=r"do not form a chain \(zeta hangs below the root, not below "
+                                              r"\['alpha'\]\)"):
+        UrdfArm(kind="urdf", path=str(path))
+    arm = UrdfArm(kind="urdf", path=str(path), lock=("alpha",))
+    assert arm.joint_names == ("zeta", "mid") and arm.frame == "l3" and arm.q_init == (0.0, -0.5)
+    assert [j.name for j in urdf_info.describe(path).joints] == ["alpha", "zeta", "mid"]
+    chain = urdf_chain(arm)
+    assert chain.n == 2 and chain.joint_p[1].tolist() == [0.3, 0.0, 0.0] and chain.axis_kind.tolist() == [2, 1]
+    path.write_text(TREE.format(kind="continuous"))
+    with pytest.raises(ValidationError, match="joint alpha of tree is continuous; the generic core has revolute"):
+        UrdfArm(kind="urdf", path=str(path), lock=("zeta",))
