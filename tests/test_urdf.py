@@ -378,3 +378,22 @@ def test_a_branching_file_needs_its_other_branches_locked(tmp_path):
     path.write_text(TREE.format(kind="continuous"))
     with pytest.raises(ValidationError, match="joint alpha of tree is continuous; the generic core has revolute"):
         UrdfArm(kind="urdf", path=str(path), lock=("zeta",))
+
+
+SHORT = {"simulation": {"t_final": 0.01}, "evaluation": {"torque_window": [0, 0.01], "error_window": [0, 0.01]}}
+
+
+def test_the_runner_stores_the_joint_limit_margin_of_a_urdf_run():
+    from tsm_pipeline.config.identity import run_id as compute_id
+    from tsm_pipeline.pipeline.runner import execute_run
+    from tsm_pipeline.sim.metrics import joint_limit_margin
+    from tsm_pipeline.store.table import index_row
+
+    cfg = RunConfig.model_validate({"robot": PANDA, "controller": {"kind": "tsm", "switching": "boundary_layer"},
+                                    **SHORT})
+    rec = execute_run(compute_id(cfg), cfg.model_dump(mode="json"), floor=False)
+    assert rec["status"] == "ok", rec.get("error")
+    margin = rec["metrics"]["joint_limit_margin"]
+    assert margin == joint_limit_margin(rec["arrays"]["q"], *cfg.robot.position_limits)
+    assert abs(margin - (-2.35619 + 3.0718)) < 0.01  # joint 4 near its start, 0.7156 rad above its lower limit
+    assert index_row(rec, "shard")["metrics.joint_limit_margin"] == margin
