@@ -28,7 +28,11 @@ LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def circle(tr, t: float):
-    """(p_d, p_d', p_d'') of a circle3d section at t."""
+    """(p_d, p_d', p_d'') of a circle3d section at t (of a planar circle: its (x, y))."""
+    if tr.kind == "circle":
+        a, r, w = tr.omega * t + tr.phase, tr.radius, tr.omega
+        c, s = math.cos(a), math.sin(a)
+        return (np.array(tr.center) + r * np.array([c, s]), r * w * np.array([-s, c]), -r * w * w * np.array([c, s]))
     nrm = np.array(tr.normal, float)
     x = np.array([1.0, 0.0, 0.0]) if abs(nrm[0]) < 1.0 - 1e-12 else np.array([0.0, 1.0, 0.0])
     u = x - (x @ nrm) * nrm
@@ -41,16 +45,16 @@ def circle(tr, t: float):
 
 
 class ExtendedTask:
-    """The extended position task of a Pinocchio model at q: (f, J), module docstring."""
+    """The extended position task of a Pinocchio model at q: (f, J), module docstring; m = 3 (x, y, z), or 2 (x, y)."""
 
-    def __init__(self, model, frame: int, q_rest, cK):
-        self.model, self.frame, self.data = model, frame, model.createData()
+    def __init__(self, model, frame: int, q_rest, cK, m: int = 3):
+        self.model, self.frame, self.data, self.m = model, frame, model.createData(), m
         self.q_rest, self.cK = np.asarray(q_rest, float), np.asarray(cK, float)
 
     def __call__(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        model, data, n, m = self.model, self.data, self.model.nv, 3
+        model, data, n, m = self.model, self.data, self.model.nv, self.m
         j = pin.computeFrameJacobian(model, data, q, self.frame, LWA)[:m].copy()
-        pe = data.oMf[self.frame].translation.copy()  # computeFrameJacobian updated the frame placement
+        pe = data.oMf[self.frame].translation[:m].copy()  # computeFrameJacobian updated the frame placement
         dj = np.empty((n, m, n))
         for l in range(n):
             pin.computeJointJacobiansTimeVariation(model, data, q, np.eye(n)[l])
@@ -90,15 +94,15 @@ def friction(d, q, qd, q_init):
     return d[0] * (q - q_init) + d[1] * qd + (d[2] + d[3] * ex) * np.sign(qd)
 
 
-def closed_loop(cfg, run, model, frame, model_hat=None):
+def closed_loop(cfg, run, model, frame, model_hat=None, m: int = 3):
     """The reference run of ``cfg`` (its SerialRun ``run`` gives the law's constants: the Tsm record, the bounds,
     q_rest, c_A K_A and the friction): (t, q, v) at the recorded samples."""
     sim = cfg.simulation
     Tc, h = sim.control_period, sim.dt
     q0, qd = np.array(run.q_init), np.array(run.qd_init)
     q_rest, cK, d = np.array(run.objective.q_rest), np.array(run.objective.cK), np.array(run.d)
-    task = ExtendedTask(model, frame, q_rest, cK)
-    task_hat = task if model_hat is None else ExtendedTask(model_hat, frame, q_rest, cK)
+    task = ExtendedTask(model, frame, q_rest, cK, m)
+    task_hat = task if model_hat is None else ExtendedTask(model_hat, frame, q_rest, cK, m)
     pdata = model.createData()
     n = model.nv
     q, integral = q0.copy(), np.zeros(n)
@@ -112,10 +116,10 @@ def closed_loop(cfg, run, model, frame, model_hat=None):
         p, pd, pdd = circle(cfg.trajectory, t)
         f, J = task(q)
         e, ed = f.copy(), J @ qd
-        e[:3] -= p
-        ed[:3] -= pd
+        e[:m] -= p
+        ed[:m] -= pd
         _, J_hat = task_hat(q)
-        v, w, _ = law(q, qd, e, ed, np.concatenate([pdd, np.zeros(n - 3)]), integral, J_hat, q0, q_rest, run.ctl,
+        v, w, _ = law(q, qd, e, ed, np.concatenate([pdd, np.zeros(n - m)]), integral, J_hat, q0, q_rest, run.ctl,
                       run.bounds)
         integral = integral + Tc * w
         if k % sim.record_every == 0:
