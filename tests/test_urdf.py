@@ -185,6 +185,7 @@ def test_a_urdf_arms_estimates_default_to_exact_and_can_be_sampled_paired():
     cfg = RunConfig.model_validate({"robot": PANDA})
     assert cfg.uncertainty.placement_offsets == (0.0,) * 21 and cfg.uncertainty.inertial_error.mass == (0.0,) * 7
     assert cfg.objective.K_A == (0.05,) * 7
+    assert RunConfig(robot=UrdfArm(**PANDA)) == cfg  # the defaults follow n from a section as from a dict
     cases = {"tsm": {}, "tsm_objective_off": {"controller": {"objective": False}}}
     study = Study(name="mc", seed=5, base={"robot": {**PANDA, "friction": [{}] * 7}}, cases=cases, sample={
         "n": 3, "fields": {

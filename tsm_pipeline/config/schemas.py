@@ -743,11 +743,12 @@ class RunConfig(Spec):
         # a planar arm's per-joint estimates default by a rule of n (docs/interpretation.md, "Arms of any size"):
         # exact kinematics inside (2.6)'s box [0.7 X, 1.4 X], K_A = 0.05 per joint as in Section 4 (Theorem 1's
         # bounds stay the printed ones unless computed is asked for: docs/interpretation.md, item 15)
+        if isinstance(data, dict) and (isinstance(data.get("robot"), UrdfArm) or (
+                isinstance(data.get("robot"), dict) and data["robot"].get("kind") == "urdf")):
+            return cls._urdf_defaults(data)
         if not isinstance(data, dict) or not isinstance(data.get("robot"), dict):
             return data
         robot = data["robot"]
-        if robot.get("kind") == "urdf":
-            return cls._urdf_defaults(data)
         if robot.get("kind") != "planar" or not isinstance(robot.get("links"), list | tuple):
             return data
         try:
@@ -767,7 +768,8 @@ class RunConfig(Spec):
     def _urdf_defaults(cls, data: dict[str, Any]) -> dict[str, Any]:
         # a URDF arm's per-joint defaults by the rule of n (docs/interpretation.md, "A URDF arm"): K_A = 0.05 per
         # joint as in Section 4, exact estimates written as zeros so that sample: can draw them
-        n = UrdfArm.model_validate(data["robot"]).n  # its own errors are the ones to show
+        robot = data["robot"]
+        n = (robot if isinstance(robot, UrdfArm) else UrdfArm.model_validate(robot)).n  # its own errors show first
         out = dict(data)
         unc, obj = data.get("uncertainty", {}), data.get("objective", {})
         if isinstance(unc, dict):
