@@ -262,6 +262,15 @@ class UrdfArm(Spec):
         positions = {**self.posture_values(), **dict(zip(self.joint_names, self.q_init, strict=True))}
         return tuple(float(x) for x in self.description().frame_position(self.frame, positions))
 
+    def default_trajectory(self) -> dict[str, Any]:
+        """The trajectory of a URDF arm given none: the paper's circle (4.6), radius 0.15 m at 1 rad/s, lifted into
+        the horizontal plane through the end effector's start position p_0 (``start_position``), centred 0.15 m
+        beyond it along the base x axis, from phase pi: it starts at p_0 (e^e(0) = 0) and turns counter-clockwise
+        seen from above (docs/interpretation.md, item 17)."""
+        x, y, z = self.start_position()
+        return {"kind": "circle3d", "center": [x + 0.15, y, z], "normal": [0.0, 0.0, 1.0], "radius": 0.15,
+                "omega": 1.0, "phase": math.pi}
+
     @property
     def position_limits(self) -> tuple[tuple[float, ...], tuple[float, ...]]:
         """(lower, upper) position limits of the chain's joints from the URDF's <limit> [rad]."""
