@@ -81,7 +81,9 @@ _ADDED_FIELDS: dict[str, Any] = {
     "recording.series": "all",
     "recording.diagnostics": True,
     "recording.dtype": "float64",
-    # issue 21: a planar arm's inertial estimate (exact by default)
+    # issue 21: a planar arm's inertial estimate (exact by default); issue 22: a URDF arm's kinematic estimate (null
+    # on every other arm; a URDF arm's runs are new, hashed whole)
+    "uncertainty.placement_offsets": None,
     "uncertainty.inertial_error": None,
     "uncertainty.inertial_error.mass": None,
     "uncertainty.inertial_error.com": None,

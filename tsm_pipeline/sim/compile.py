@@ -229,11 +229,13 @@ def diff_params(cfg: RunConfig) -> Diff:
 
 
 def hardware_params(cfg: RunConfig) -> Hardware:
-    """The Hardware record of ``hardware:`` (its ``limit`` one entry per joint; zeros without a limit)."""
+    """The Hardware record of ``hardware:`` (its ``limit`` one entry per joint, a URDF arm's effort limits for
+    ``torque_limit: urdf``; zeros without a limit)."""
     hw = cfg.hardware
+    limit = hw.torque_limits(cfg.robot)
     return Hardware(
         q_res=float(hw.encoder_resolution or 0.0), p_res=float(hw.task_sensor_resolution or 0.0),
-        limited=hw.torque_limit is not None, limit=vec(hw.torque_limit or (0.0,) * cfg.robot.n), delay=int(hw.delay),
+        limited=limit is not None, limit=vec(limit or (0.0,) * cfg.robot.n), delay=int(hw.delay),
     )
 
 

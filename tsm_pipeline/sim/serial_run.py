@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..config.schemas import NoNoise, PlanarArm, RunConfig, as_config
+from ..config.schemas import NoNoise, PaperArm, RunConfig, as_config
 from ..config.series import SERIES
 from ..controllers.registry import declaration, declarations
 from ..controllers.tsm import Tsm, record
@@ -29,7 +29,7 @@ from ..model.chain import Chain, chain_data, friction_coefficients
 from ..model.extended import PLANAR_POSITION, TASK_POSITIONS, basic_joints, extended_task, task_data, task_objective
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, Diff, Hardware, vec
 from ..model.trajectories import N_PARAMS
-from .arm_chain import hat_chain, model_chain, true_chain
+from .arm_chain import controller_chain, hat_chain, model_chain, true_chain
 from .compile import (
     bounds_as_values,
     bounds_params,
@@ -143,24 +143,26 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
         raise ValueError("this run is outside the generic loop: " + "; ".join(problems))
     s = cfg.simulation
     chain, d = true_chain(cfg)
-    chain_m = model_chain(cfg, chain)
+    chain_m = model_chain(cfg, chain, getattr(ctl, "kinematics", "estimated") == "exact")
     n = chain.n
     m, _ = cfg.task_dimensions
     needs = decl.needs(ctl)
     nt, ns = _over_n(needs.nt, n, m), _over_n(needs.ns, n, m)
-    ctl_record = _tsm_record(cfg, chain_m) if ctl.kind == "tsm" else decl.record(bounds_as_values(cfg), _NO_MODEL)
-    # the controller's kinematics: X_hat, or the true X for (4.5) with kinematics: exact
-    X_model = cfg.robot.X if getattr(ctl, "kinematics", "estimated") == "exact" else cfg.uncertainty.X_hat
+    ctl_record = _tsm_record(cfg, chain, chain_m) if ctl.kind == "tsm" else decl.record(bounds_as_values(cfg),
+                                                                                        _NO_MODEL)
+    # the controller's kinematics: X_hat (a URDF arm's estimated chain), or the true ones for (4.5) with kinematics:
+    # exact
+    chain_hat = controller_chain(cfg, chain, getattr(ctl, "kinematics", "estimated") == "exact")
     noisy = not isinstance(cfg.uncertainty.noise, NoNoise)
     hw = hardware_params(cfg)
     run = serial_run(
-        chain, X_model, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
+        chain, None, ctl_record, bounds_params(cfg), q0=cfg.robot.q_init,
         qd0=cfg.robot.qd_init, q_rest=q_rest(cfg), cK=cfg.objective.c_A * np.array(cfg.objective.K_A, float),
         normalized=cfg.objective.null_space == "normalized", friction=d,
         trajectory=task_trajectory(cfg, chain), t_final=s.t_final, dt=s.dt, control_period=s.control_period,
         record_period=s.record_period, max_joint_speed=s.max_joint_speed, nt=nt, ns=ns, chain_m=chain_m,
         task_sensor=needs.task_sensor, diff=diff_params(cfg), hardware=hw._replace(limit=np.array(hw.limit, float)),
-        noise=run_noise(cfg, (n, nt)) if noisy else None, space=task_space(cfg))
+        noise=run_noise(cfg, (n, nt)) if noisy else None, space=task_space(cfg), chain_hat=chain_hat)
     return run, cfg
 
 
@@ -176,17 +178,18 @@ def _over_n(dim: int, n: int, m: int) -> int:
 _NO_MODEL = SimpleNamespace(Y=(), d=(math.nan, math.nan), X=(), X_hat=())
 
 
-def _tsm_record(cfg: RunConfig, chain_m: Chain) -> Tsm:
+def _tsm_record(cfg: RunConfig, chain: Chain, chain_m: Chain) -> Tsm:
     """The Tsm record of the run's controller; for the implicit switching on a planar arm with ``b_nominal: model``,
-    b from the generic core (``nominal_input_gain`` with M_hat of ``chain_m``, the inertial estimate's chain)."""
+    b from the generic core (``nominal_input_gain`` with M_hat of ``chain_m``, the inertial estimate's chain, and
+    J_hat of the controller's kinematics)."""
     cfg = bounds_as_values(cfg)  # b_nominal: a reads the bounds' a
     ctl = cfg.controller
-    if not isinstance(cfg.robot, PlanarArm):
+    if isinstance(cfg.robot, PaperArm):
         return record(cfg, model_params(cfg))
     if ctl.switching != "implicit" or ctl.b_nominal != "model":
         return record(cfg, None)  # the model is read for b_nominal: model only
-    obj = run_objective(cfg, chain_m)
-    b = nominal_input_gain(chain_m, hat_chain(chain_m, cfg.uncertainty.X_hat), obj, cfg.robot.q_init, ctl.objective,
+    obj = run_objective(cfg, chain)
+    b = nominal_input_gain(chain_m, controller_chain(cfg, chain), obj, cfg.robot.q_init, ctl.objective,
                            cfg.hardware.delay)
     at_b = cfg.model_copy(update={"controller": ctl.model_copy(update={"b_nominal": b})})
     return record(at_b, None)
