@@ -241,6 +241,7 @@ def simulate_serial(run: SerialRun, evaluation=None, kind: str = "tsm") -> Seria
 def simulate_generic(cfg: RunConfig) -> SimulationResult:
     """``simulate`` of a run on the generic core (a planar arm): its SimulationResult, series as ``config.series``."""
     run, cfg = serial_run_from_config(cfg)
+    _run_loop(run._replace(n_steps=1), cfg.controller.kind)  # compile (or load) the loop outside the timed call
     start = time.perf_counter()
     status, t_stop, rec = _run_loop(run, cfg.controller.kind)
     wall = time.perf_counter() - start
