@@ -126,7 +126,7 @@ def test_force_asks_for_confirmation(spec, tmp_path, capsys, monkeypatch):
     assert main(["run", str(spec), "--store", str(store), "--no-floor"]) == 0
     monkeypatch.setattr(sys.stdin, "isatty", lambda: False)
     assert main(["run", str(spec), "--store", str(store), "--force"]) == 2
-    assert "add --yes to confirm" in capsys.readouterr().err
+    assert "add --yes to confirm" in " ".join(capsys.readouterr().err.split())  # the message wraps at the path
     assert main(["run", str(spec), "--store", str(store), "--force", "--yes", "--no-floor"]) == 0
     assert "4 run now: 4 ok" in capsys.readouterr().err
 

@@ -40,7 +40,13 @@ REQUIRED = {
 CONTEXT = {"uncertainty.bounds[computed]": {"robot": {"dynamics": {"kind": "physical",
                                                                    **REQUIRED["robot[paper].dynamics[physical]"]}}},
            "uncertainty.inertial_error": {"robot": {"kind": "planar", **REQUIRED["robot[planar]"]}},
-           "uncertainty.placement_offsets": {"robot": {"kind": "urdf", **REQUIRED["robot[urdf]"]}}}
+           "uncertainty.placement_offsets": {"robot": {"kind": "urdf", **REQUIRED["robot[urdf]"]}},
+           # a planar trajectory's desired angle is a pose task's (m = 3: a planar arm of 4 joints); the 3-D
+           # trajectories need a spatial arm
+           **{f"trajectory[{kind}]": {"robot": {"kind": "planar", "links": REQUIRED["robot[planar]"]["links"] * 2},
+                                      "task": {"kind": "pose"}} for kind in ("circle", "setpoint", "lemniscate")},
+           **{f"trajectory[{kind}]": {"robot": {"kind": "urdf", **REQUIRED["robot[urdf]"]}}
+              for kind in ("circle3d", "figure8")}}
 SEGMENT = re.compile(r"^(\w+)(?:\[(\w+)\])?$")
 
 

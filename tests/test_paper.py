@@ -39,8 +39,8 @@ def test_the_schema_defaults_are_the_gains_section_4_prints(path):
 
 def test_the_metrics_windows_and_tolerance_are_the_papers():
     assert metrics.torque_norms.__defaults__ == (paper.TORQUE_WINDOW,)
-    assert metrics.max_abs_errors.__defaults__ == (paper.ERROR_WINDOW,)
-    assert metrics.settling_time.__defaults__ == (paper.TRACKING_TOLERANCE,)
+    assert metrics.max_abs_errors.__defaults__[0] == paper.ERROR_WINDOW  # then the task (m, p): the planar (2, 2)
+    assert metrics.settling_time.__defaults__[0] == paper.TRACKING_TOLERANCE
     assert RunConfig().simulation.t_final == paper.HORIZON[1]
 
 

@@ -211,7 +211,7 @@ def test_tsm_run_sample_k_runs_that_sample_and_keeps_the_study_whole(tmp_path, c
     x_hat = idx[[f"uncertainty.X_hat[{i}]" for i in range(3)]].to_numpy(float)  # ordinary config columns
     assert len({tuple(x) for x in x_hat}) == 3
     assert main(["run", str(spec), "--store", str(store), "--sample", "3"]) == 2
-    assert "sample 3 does not exist" in capsys.readouterr().err
+    assert "sample 3 does not exist" in " ".join(capsys.readouterr().err.split())  # the message wraps at the path
 
 
 # --- the report's statistics -------------------------------------------------------------------

@@ -204,7 +204,30 @@ def test_the_report_section_marks_the_selection_of_a_stored_grid(tmp_path):
     assert (tmp_path / "reports" / "figures" / "tuning_osc_grid.png").stat().st_size > 1000
 
 
-@pytest.mark.parametrize("grid", [g for g in GRIDS if g.used_by], ids=lambda g: g.study)
+LIMITED = [g for g in GRIDS if g.study.endswith("_limited")]
+PANDA = [g for g in GRIDS if g.used_by and g.used_by[0] == "panda"]
+
+
+@pytest.mark.parametrize("grid", PANDA, ids=lambda g: g.study)
+def test_the_panda_grids_tune_in_the_panda_studys_setting_on_its_first_path(grid):
+    """Fair tuning on the Panda: the grid's runs are the Panda study's runs of its controller on path (a) (the same
+    arm, path, time grid, torque limits, sensors and options), at the exact model and with the grid's gains."""
+    study, case = grid.used_by
+    runs = [r for r in load_study(_spec(study)).expand() if r.case == case]
+    first = runs[0].config
+    assert first.trajectory.kind == "circle3d"  # path (a), the paper's circle lifted
+    gains = [g.split(".")[-1] for g in grid.gains]
+    for r in load_study(_spec(grid.study)).expand():
+        c = r.config
+        assert (c.robot, c.trajectory, c.simulation, c.hardware, c.task) == (
+            first.robot, first.trajectory, first.simulation, first.hardware, first.task)
+        assert c.controller.model_copy(update={g: getattr(first.controller, g) for g in gains}) == first.controller
+        assert c.uncertainty.inertial_error == type(c.uncertainty.inertial_error)(
+            **dict.fromkeys(type(c.uncertainty.inertial_error).model_fields, (0.0,) * 7))
+    assert grid.controller in {type(first.controller)}
+
+
+@pytest.mark.parametrize("grid", LIMITED, ids=lambda g: g.study)
 def test_a_limited_grid_is_its_unlimited_twin_with_the_torque_limit(grid):
     """Fair tuning under actuators: the same setting as the unlimited grid, the limit of the limited benchmark."""
     from tsm_pipeline.config.schemas import Hardware

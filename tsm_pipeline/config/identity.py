@@ -118,9 +118,17 @@ _ADDED_BRANCHES = ("uncertainty.bounds[computed]", "task[pose]", "trajectory[cir
 
 
 def keyed_dump(config: RunConfig) -> dict[str, Any]:
-    """``config.model_dump(mode="json")`` with the kind of each later union's version-1 branch left out, as a cache
-    key reads it: the key of a paper-arm run stays what it was before the robot became a union."""
+    """``config.model_dump(mode="json")`` with the kind of each later union's version-1 branch and a section's fields
+    added later at their defaults then left out, as a cache key reads it: the key of a paper-arm run stays what it
+    was before the robot became a union or the trajectories gained a pose task's angle."""
     d = config.model_dump(mode="json")
+    for path, default in _ADDED_FIELDS.items():  # a field added later to a branch, at its default then: left out
+        head, _, name = path.rpartition(".")
+        section, bracket, kind = head.partition("[")
+        sub = d.get(section)
+        if (bracket and "." not in head and name != "kind" and isinstance(sub, dict)
+                and sub.get("kind") == kind.rstrip("]") and sub.get(name, not default) == default):
+            del sub[name]
     for section, kind in LATER_UNIONS.items():
         if d[section].get("kind") == kind:
             d[section] = {k: v for k, v in d[section].items() if k != "kind"}

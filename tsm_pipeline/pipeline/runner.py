@@ -37,7 +37,7 @@ from ..config.series import SERIES
 from ..sim.compile import bounds_metrics
 from ..sim.contract import floor_key
 from ..sim.floor import floor_metrics
-from ..sim.serial_floor import serial_floor_metrics
+from ..sim.serial_floor import has_floor, serial_floor_metrics
 from ..sim.simulate import simulate
 from ..store import COMPLETE, ResultStore
 from ..store.writer import pack
@@ -145,7 +145,7 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
                 rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in diagnostics.items()}
             except Exception as exc:  # diagnostics are extras: keep the run
                 rec["diagnostics_error"] = f"{type(exc).__name__}: {exc}"
-        if floor:
+        if floor and has_floor(cfg):  # the spatial and pose tasks have no perfect tracker yet
             try:
                 with first_compile("floor"):
                     extra = cached_floor_metrics(cfg)

@@ -193,6 +193,16 @@ STUDIES = (
     StudyInfo("planar_arms", "Arms of any size: the TSM law and the baselines on planar arms of 3 to 7 joints",
               "whether the law tracks with 1 to 5 degrees of redundancy on the generic serial core, what it costs "
               "per step, and whether the generic 3R is the closed-form 3R"),
+    StudyInfo("panda", "A real redundant arm: the 7-DOF Franka Panda from its URDF",
+              "whether the TSM law and the baselines track the paper's circle, a figure-8, a path from a near-singular "
+              "posture and one towards joint 4's limit on a 7-DOF arm under its torque limits at 1 kHz, over a "
+              "paired Monte Carlo of its inertial parameters and joint placements (issue 22)"),
+    StudyInfo("tuning_osc_panda", "Tuning osc on the Panda",
+              "its gains K_p, K_d on the Panda's circle under the URDF's torque limits at 1 kHz with differentiated "
+              "velocities: the gains of the osc case of experiments/panda.yaml"),
+    StudyInfo("tuning_jt_pd_panda", "Tuning jt_pd on the Panda",
+              "its gains K_p, K_v on the Panda's circle under the URDF's torque limits at 1 kHz with differentiated "
+              "velocities: the gains of the jt_pd case of experiments/panda.yaml"),
     StudyInfo("worst_case", "The worst case: a falsification search over the uncertainty set",
               "differential evolution and random search look for the model error within Theorem 1's admissible set "
               f"that breaks the {paper.TRACKING_TOLERANCE:g} m tracking of each controller (issue 23)"),

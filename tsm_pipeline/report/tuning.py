@@ -60,6 +60,9 @@ GRIDS = (
     # issue 20: the same grids under hardware.torque_limit select the limited benchmark's gains
     TuningGrid("tuning_osc_limited", *_OSC, ships_defaults=False, used_by=("benchmark_limited", "osc")),
     TuningGrid("tuning_jt_pd_limited", *_JT_PD, ships_defaults=False, used_by=("benchmark_limited", "jt_pd")),
+    # issue 22: the grids on the Panda select the Panda study's baselines' gains
+    TuningGrid("tuning_osc_panda", *_OSC, ships_defaults=False, used_by=("panda", "osc")),
+    TuningGrid("tuning_jt_pd_panda", *_JT_PD, ships_defaults=False, used_by=("panda", "jt_pd")),
     TuningGrid("tuning_fine_osc", *_OSC, ships_defaults=False),  # benchmarks/
     TuningGrid("tuning_fine_jt_pd", *_JT_PD, ships_defaults=False),
 )

@@ -18,11 +18,11 @@ import numpy as np
 from ..config.schemas import RunConfig, as_config
 from ..model import serial as se
 from ..model.chain import Chain
-from ..model.extended import extended_task, task_objective
+from ..model.extended import PLANAR_POSITION, extended_task, task_objective
 from ..model.trajectories import desired_motion
 from ..paper import TORQUE_WINDOW
 from .arm_chain import true_chain
-from .compile import q_rest, trajectory_params
+from .compile import q_rest, task_space, trajectory_params
 from .floor import TorqueFloor
 
 
@@ -40,9 +40,18 @@ def _newton(chain: Chain, obj, q: np.ndarray, target: np.ndarray) -> tuple[np.nd
     return q, False, residual
 
 
+def has_floor(cfg: RunConfig) -> bool:
+    """Whether the run has an A-optimal perfect tracker here: the planar position task (the paper's arm, a planar
+    arm); the spatial and pose tasks have none yet."""
+    return task_space(cfg) == PLANAR_POSITION
+
+
 def serial_torque_floor(config: RunConfig | dict) -> TorqueFloor:
     """The A-optimal perfect tracker's torque tau*(t) of a run on the generic core, on its recording grid."""
     cfg = as_config(config)
+    if not has_floor(cfg):
+        raise ValueError("the A-optimal perfect tracker covers the planar position task (x, y) only: this run's "
+                         f"task is {cfg.task.kind!r} on a {cfg.robot.kind!r} arm")
     sim = cfg.simulation
     chain, d = true_chain(cfg)
     n = chain.n
