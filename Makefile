@@ -34,12 +34,13 @@ report: $(VENV)/.main
 	$(BIN)/tsm run $(MAIN_STUDIES:%=experiments/%.yaml) --jobs $(JOBS)
 	$(BIN)/tsm report
 
-# report-all's studies need the optional optimiser of the search (cma, for worst_case_seeds_cmaes)
+# report-all's studies need the optional optimiser of the search (cma, for worst_case_seeds_cmaes) and the URDF
+# arm's extra (Pinocchio, example-robot-data: experiments/panda.yaml and its tuning grids)
 $(VENV)/.all: pyproject.toml | $(BIN)/python
-	$(call INSTALL,-e ".[search]")
+	$(call INSTALL,-e ".[search,robots]")
 	touch $@
 
-## report-all: every study of experiments/ (with step_size, tuning, servo_rate, the worst_case search) and the full benchmark (1120 runs), then the report
+## report-all: every study of experiments/ (with step_size, tuning, servo_rate, the worst_case search, the Panda) and the full benchmark (1120 runs), then the report
 report-all: $(VENV)/.all
 	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml benchmarks/benchmark_limited_full.yaml --jobs $(JOBS)
 	$(BIN)/tsm report
@@ -47,12 +48,12 @@ report-all: $(VENV)/.all
 ## test: lint and run the whole test suite, slow tests included (what CI runs)
 test: $(VENV)/.test
 	$(BIN)/ruff check tsm_pipeline tests benchmarks
-	$(BIN)/python -m pytest -q -m "slow or not slow"
+	$(BIN)/python -m pytest -q -n $(JOBS) -m "slow or not slow"
 
 ## test-fast: lint and run the suite without the tests marked slow (the edit-run loop, under 5 minutes)
 test-fast: $(VENV)/.test
 	$(BIN)/ruff check tsm_pipeline tests benchmarks
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n $(JOBS)
 
 ## bench: speed of the simulator and of the store
 bench: $(VENV)/.test
