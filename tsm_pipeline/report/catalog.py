@@ -199,6 +199,10 @@ STUDIES = (
     StudyInfo("worst_case_seeds", "The worst case on 10 seeds: differential evolution against random search",
               "whether DE finds a lower rho_track than random search at the same budget on at least 8 of 10 seeds "
               "(issue 23's acceptance), for (4.5), osc and jt_pd over a 1 s horizon"),
+    StudyInfo("worst_case_seeds_cmaes", "The worst case on 10 seeds: CMA-ES against random search",
+              "whether CMA-ES finds a lower rho_track than random search at the same budget on at least 8 of 10 "
+              "seeds (issue 23's acceptance), for (4.5), osc and jt_pd over a 1 s horizon; the random-search runs "
+              "are worst_case_seeds' own"),
 )
 STUDY_NAMES = tuple(s.name for s in STUDIES)
 
