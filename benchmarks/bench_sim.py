@@ -198,6 +198,31 @@ def panda(repeats: int, n_generic: int, n_pinocchio: int) -> None:
                           ("Panda, RK4 in Python, pin.aba per stage (Pinocchio from Python)", r["n"], "pinocchio")):
         print(f"{label:<64}{n:>3}{r[key]:>10.3f}{r[key] / r['closed_form']:>8.2f}")
     print(f"(the Panda's two plants after {n_pinocchio:,} steps from the same state: max |dq| = {r['dq']:.1e} rad)")
+    panda_closed_loop(repeats)
+
+
+def panda_closed_loop(repeats: int) -> None:
+    """The Panda's closed loop (plant plus the TSM law (3.13),(3.23) with the boundary layer, exact velocities) at the
+    paper's dt = 1e-5 s on the lifted circle: us per step (best of ``repeats`` 1 s runs) and the CPU of a 9 s run,
+    beside the closed-form 3R's same loop."""
+    law = {"kind": "tsm", "switching": "boundary_layer"}
+    short = {"simulation": {"t_final": 1.0}, "evaluation": {"torque_window": [0.0, 1.0], "error_window": [0.5, 1.0]},
+             "recording": {"diagnostics": False}, "controller": law}
+    rows = []
+    for label, robot in (("closed-form 3R (the yardstick)", {}), ("Panda on the generic core", {"kind": "urdf",
+                                                                                               "model": "panda"})):
+        spec = {**short, **({"robot": robot} if robot else {})}
+        best = min((lambda r: r.wall_time / r.steps)(simulate(spec)) for _ in range(repeats))
+        rows.append((label, best * 1e6))
+    cpu = time.process_time()
+    nine = simulate({"robot": {"kind": "urdf", "model": "panda"}, "controller": law,
+                     "recording": {"diagnostics": False}})
+    cpu = time.process_time() - cpu
+    print(f"Panda closed loop, dt = 1e-5 s, plant + TSM law, us per step (best of {repeats} 1 s runs); load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    for label, us in rows:
+        print(f"  {label:<40}{us:>8.2f} us/step{us / rows[0][1]:>8.2f} x 3R")
+    print(f"  a 9 s Panda run ({nine.steps:,} steps, {nine.status}): {cpu:.2f} s of CPU (the issue's target: 5 s)")
 
 
 def main() -> None:
