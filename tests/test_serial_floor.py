@@ -49,3 +49,17 @@ def test_for_a_planar_arm_the_motion_tracks_exactly_with_ea_zero_under_its_torqu
     h = fl.t[1] - fl.t[0]
     assert np.max(np.abs((fl.q[2:] - fl.q[:-2]) / (2 * h) - fl.qd[1:-1])) < 1e-4
     assert np.max(np.abs((fl.qd[2:] - fl.qd[:-2]) / (2 * h) - fl.qdd[1:-1])) < 1e-3
+
+
+def test_the_perfect_tracker_is_refused_outside_the_planar_position_task():
+    """The A-optimal tracker covers the planar position task (the paper's arm, a planar arm); a pose task gets a
+    clear error (the runner asks ``has_floor`` first and stores no floor for it)."""
+    from tsm_pipeline.config.schemas import RunConfig
+    from tsm_pipeline.sim.serial_floor import has_floor, serial_torque_floor
+
+    planar = {"robot": {"kind": "planar", "links": [{"length": 0.3, "mass": 1.0, "com": 0.15, "inertia": 0.01}] * 4}}
+    assert has_floor(RunConfig.model_validate(planar)) and has_floor(RunConfig())
+    pose = RunConfig.model_validate({**planar, "task": {"kind": "pose"}})
+    assert not has_floor(pose)
+    with pytest.raises(ValueError, match="planar position task"):
+        serial_torque_floor(pose)

@@ -19,6 +19,7 @@ GAINS = ("controller.K_p", "controller.K_d")
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = [g for g in GRIDS if g.ships_defaults]
 SELECTING = [g for g in GRIDS if g.ships_defaults or g.used_by]  # grids whose selection some study must run
+PANDA = [g for g in GRIDS if g.used_by and g.used_by[0] == "panda"]  # in the Panda study's setting, not the paper's
 
 
 def _spec(study: str) -> Path:
@@ -101,7 +102,7 @@ def test_no_finished_run_is_an_error():
         select_gains(_grid([(1e3, 10, "diverged", math.nan, math.nan)]), GAINS)
 
 
-@pytest.mark.parametrize("grid", GRIDS, ids=[g.study for g in GRIDS])
+@pytest.mark.parametrize("grid", [g for g in GRIDS if g not in PANDA], ids=lambda g: g.study)
 def test_the_tuning_study_varies_exactly_its_two_gains_around_the_defaults(grid):
     """Each grid (experiments/ and the finer benchmarks/ ones) holds the schema's defaults and varies nothing else."""
     runs = load_study(_spec(grid.study)).expand()
@@ -205,7 +206,6 @@ def test_the_report_section_marks_the_selection_of_a_stored_grid(tmp_path):
 
 
 LIMITED = [g for g in GRIDS if g.study.endswith("_limited")]
-PANDA = [g for g in GRIDS if g.used_by and g.used_by[0] == "panda"]
 
 
 @pytest.mark.parametrize("grid", PANDA, ids=lambda g: g.study)
@@ -217,7 +217,9 @@ def test_the_panda_grids_tune_in_the_panda_studys_setting_on_its_first_path(grid
     first = runs[0].config
     assert first.trajectory.kind == "circle3d"  # path (a), the paper's circle lifted
     gains = [g.split(".")[-1] for g in grid.gains]
-    for r in load_study(_spec(grid.study)).expand():
+    grid_runs = load_study(_spec(grid.study)).expand()
+    assert len({tuple(getattr(r.config.controller, g) for g in gains) for r in grid_runs}) == len(grid_runs) >= 16
+    for r in grid_runs:
         c = r.config
         assert (c.robot, c.trajectory, c.simulation, c.hardware, c.task) == (
             first.robot, first.trajectory, first.simulation, first.hardware, first.task)
