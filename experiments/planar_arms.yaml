@@ -5,7 +5,8 @@ description: >
   1, 2, 3, 5 degrees of redundancy) on the generic serial core, beside the closed-form 3R of the same parameters;
   the paper's circle, gains and bounds; each arm a chain of uniform rods of 7.5 kg/m reaching 1.06 m, like the
   paper's arm, under the paper's kinematic error pattern X_hat = X (1.25, 0.778, 1.167, 1.25, ...); exact
-  velocities, no noise (what the generic loop covers so far; (4.5) does not run on it yet). The bounds of
+  velocities, no noise (what the generic loop covered when the study was set up; it now also runs (4.5), noise,
+  the differentiators and the hardware effects, which this study leaves out to keep its runs). The bounds of
   Theorem 1 are the paper's printed values, given explicitly (uncertainty.bounds:
   {}, every arm's default): the bounds computed for the arm (uncertainty.bounds: computed, sim.bounds_estimate)
   give gains c/a (V + W + c') some 1e3 times larger, with which the explicit switchings (3.12), (3.23) diverge
