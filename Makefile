@@ -45,10 +45,11 @@ report-all: $(VENV)/.all
 	$(BIN)/tsm run experiments/*.yaml benchmarks/benchmark_full.yaml benchmarks/benchmark_limited_full.yaml --jobs $(JOBS)
 	$(BIN)/tsm report
 
-## test: lint and run the whole test suite, slow tests included (what CI runs)
+## test: lint and run the whole test suite, slow tests included (what CI runs): the fast tests on JOBS processes, then the slow ones (signals, kill -9, timing) in one
 test: $(VENV)/.test
 	$(BIN)/ruff check tsm_pipeline tests benchmarks
-	$(BIN)/python -m pytest -q -n $(JOBS) -m "slow or not slow"
+	$(BIN)/python -m pytest -q -n $(JOBS) -m "not slow"
+	$(BIN)/python -m pytest -q -m slow
 
 ## test-fast: lint and run the suite without the tests marked slow (the edit-run loop, under 5 minutes)
 test-fast: $(VENV)/.test
