@@ -62,7 +62,7 @@ SECTIONS: dict[str, Callable[[Context], list[Block]]] = {
 GENERATED = {"exp1": {"points", "extra"}, "exp2": {"points", "extra"}, "exp3": {"points", "extra"},
              "as_printed": {"points", "extra"}, "ablation_objective": {"points", "heatmap", "extra"},
              "benchmark": {"extra"}, "benchmark_full": {"extra"}, "benchmark_limited": {"extra"},
-             "benchmark_limited_full": {"extra"}}
+             "benchmark_limited_full": {"extra"}, "panda": {"extra"}}  # the Monte Carlo's scenarios, not axes
 
 
 @dataclass
