@@ -41,11 +41,14 @@ CONTEXT = {"uncertainty.bounds[computed]": {"robot": {"dynamics": {"kind": "phys
                                                                    **REQUIRED["robot[paper].dynamics[physical]"]}}},
            "uncertainty.inertial_error": {"robot": {"kind": "planar", **REQUIRED["robot[planar]"]}},
            "uncertainty.placement_offsets": {"robot": {"kind": "urdf", **REQUIRED["robot[urdf]"]}},
-           # a planar trajectory's desired angle is a pose task's (m = 3: a planar arm of 4 joints); the 3-D
-           # trajectories need a spatial arm
-           **{f"trajectory[{kind}]": {"robot": {"kind": "planar", "links": REQUIRED["robot[planar]"]["links"] * 2},
-                                      "task": {"kind": "pose"}} for kind in ("circle", "setpoint", "lemniscate")},
-           **{f"trajectory[{kind}]": {"robot": {"kind": "urdf", **REQUIRED["robot[urdf]"]}}
+           # a pose task needs m + 1 = 4 joints on a planar arm, and a planar trajectory's desired angle is a pose
+           # task's; the 3-D trajectories need a spatial arm (their orientation fields, a pose task)
+           "task[pose]": {"robot": {"kind": "planar", "links": REQUIRED["robot[planar]"]["links"] * 2}},
+           **{f"trajectory[{kind}].{name}": {"robot": {"kind": "planar",
+                                                       "links": REQUIRED["robot[planar]"]["links"] * 2},
+                                             "task": {"kind": "pose"}}
+              for kind, name in (("circle", "phi"), ("circle", "turning"), ("setpoint", "phi"), ("lemniscate", "phi"))},
+           **{f"trajectory[{kind}]": {"robot": {"kind": "urdf", **REQUIRED["robot[urdf]"]}, "task": {"kind": "pose"}}
               for kind in ("circle3d", "figure8")}}
 SEGMENT = re.compile(r"^(\w+)(?:\[(\w+)\])?$")
 
@@ -124,7 +127,9 @@ def variants(value, annotation) -> list:
     if isinstance(value, str):  # alpha_1 = a/b
         return ["5/7", "7/9", "7/11"]
     if isinstance(value, tuple):
-        return [value[:i] + (v,) + value[i + 1:] for i in range(len(value)) for v in _float_variants(value[i])]
+        unit = len(value) == 3 and abs(sum(x * x for x in value) - 1.0) < 1e-9  # a plane's normal: unit vectors
+        turned = [value[1:] + value[:1], tuple(-x for x in value)] if unit else []
+        return turned + [value[:i] + (v,) + value[i + 1:] for i in range(len(value)) for v in _float_variants(value[i])]
     return []
 
 
@@ -167,12 +172,12 @@ def test_every_branch_of_a_union_has_its_own_id():
     branches (regressor, no noise, tsm, circle) are the default run."""
     ids = {path.rsplit(".", 1)[0]: run_id(RunConfig.model_validate(base_for(path)))
            for path in schema_paths() if path.endswith(".kind")}
-    assert len(ids) == 17  # with the baselines osc and jt_pd (issue 11), the robots' kinds and computed bounds (21),
-    # the URDF arm (22)
+    assert len(ids) == 21  # with the baselines osc and jt_pd (issue 11), the robots' kinds and computed bounds (21),
+    # the URDF arm (22), the tasks and the 3-D trajectories (21-22)
     default = [branch for branch, rid in ids.items() if rid == run_id(RunConfig())]
     assert sorted(default) == ["controller[tsm]", "robot[paper]", "robot[paper].dynamics[regressor]",
-                               "trajectory[circle]", "uncertainty.noise[none]"]
-    assert len(set(ids.values())) == 17 - 5 + 1
+                               "task[position]", "trajectory[circle]", "uncertainty.noise[none]"]
+    assert len(set(ids.values())) == 21 - 6 + 1
 
 
 # --- every option changes the result ------------------------------------------------------------
