@@ -10,7 +10,8 @@
   (m = 3) equals the law written out in numpy (pseudo-inverses, projector, the RNEA's inverse dynamics of
   ``model.serial``) on the sensor's e, e-dot and desired acceleration, to 1e-10.
 - The computed bounds' reference motion tracks the planar pose exactly (e = 0), and a run's audit reads its rows.
-- (slow) osc and jt_pd track the spatial pose.
+- (slow) osc and jt_pd track the spatial pose: osc up to the wrist's friction, which it does not model; jt_pd
+  within the sampled-data limit of its damping on the light last link (the default gains need h = 5e-6 s).
 
 The explicit switchings chatter on the planar pose at dt = 1e-5 s with the paper's gains: the angle's row of J
 (all ones) makes lambda_max(J M^-1 J^T) ~ 140 against ~ 4 for the position task, so the implicit switching is the
@@ -70,7 +71,10 @@ def circle_around(chain, q0, turning=0.0):
     return CIRCLE_3D, params
 
 
-def spatial_run(kind: str, space: int, t_final: float, chain_hat=None, **ctl):
+FRICTION = (0.5, 0.5, 0.5, 0.2, 0.2)  # d0..d4 of (2.3)
+
+
+def spatial_run(kind: str, space: int, t_final: float, chain_hat=None, friction=FRICTION, dt=1e-5, **ctl):
     chain = arm7()
     cfg = RunConfig.model_validate({"controller": {"kind": kind, **ctl}})
     if kind == "tsm":  # the implicit switching's b of this arm (serial_run_from_config does it for a planar arm)
@@ -80,10 +84,10 @@ def spatial_run(kind: str, space: int, t_final: float, chain_hat=None, **ctl):
         record = tsm_record(cfg, None)
     else:
         record = declaration(kind).record(cfg, SimpleNamespace(Y=()))
+    nt = None if kind == "tsm" else (6 if space == SPATIAL_POSE else 3)
     return serial_run(chain, None, record, bounds_params(cfg), q0=Q0, chain_hat=chain if chain_hat is None else
                       chain_hat, trajectory=circle_around(chain, Q0), t_final=t_final, space=space,
-                      friction=(0.5, 0.5, 0.5, 0.2, 0.2), nt=None if kind == "tsm" else (6 if space == SPATIAL_POSE
-                                                                                          else 3))
+                      friction=friction, dt=dt, control_period=dt, nt=nt)
 
 
 def late(result, t0):
@@ -194,14 +198,36 @@ def test_one_step_of_each_baseline_is_its_law_written_out(kind, task, rng):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="open (2026-12-21 fresh clone): on the merged loop osc ends 7.0e-3 off the spatial pose and "
-                   "jt_pd diverges; not yet investigated", strict=False)
-@pytest.mark.parametrize("kind", ["osc", "jt_pd"])
-def test_the_baselines_track_the_spatial_pose(kind):
-    res = simulate_serial(spatial_run(kind, SPATIAL_POSE, 3.0), kind=kind)
+@pytest.mark.slow
+def test_osc_tracks_the_spatial_pose_up_to_the_friction_it_does_not_model():
+    """osc's model is M, C, G: the friction (2.3) of the wrist (M_77 = 1.5e-3 kg m^2) is a task-space acceleration
+    disturbance J M^-1 tau_f that the PD of the task acceleration holds off at about that over K_p. Without friction
+    the pose is tracked to 1e-9; with it, 4 times K_p brings the orientation error to under 0.4 times."""
+    def late_error(**kw):
+        res = simulate_serial(spatial_run("osc", SPATIAL_POSE, 3.0, **kw), kind="osc")
+        assert res.status == "ok"
+        return np.abs(late(res, 2.5)[:, :3]).max(), np.abs(late(res, 2.5)[:, 3:6]).max()
+
+    assert max(late_error(friction=(0.0,) * 5)) < 1e-8  # measured 3.3e-10 m, 6.2e-10
+    position, orientation = late_error()  # measured 6.3e-5 m, 7.0e-3 (2 sin(theta/2): 0.8 degrees)
+    stiff_position, stiff_orientation = late_error(K_p=1.2e5)  # measured 1.4e-5 m, 2.2e-3
+    assert position < 1e-4 and stiff_position < 0.4 * position and stiff_orientation < 0.4 * orientation
+
+
+@pytest.mark.slow
+def test_jt_pd_tracks_the_spatial_pose_within_its_sampled_data_damping_limit():
+    """jt_pd's damping of the last joint, K_v (its orientation row, z_7 a unit column) + K_q, held over a control
+    period h on M_77 = 1.5e-3 kg m^2, contracts qd_7 by 1 - (K_v + K_q) h / M_77 per period: with the default gains
+    that is 2.07 at h = 1e-5 s (past 2: the run diverges) and 1.03 at h = 5e-6 s, where the pose is tracked."""
+    M77 = se.mass_matrix(arm7(), Q0)[6, 6]
+    ctl = RunConfig.model_validate({"controller": {"kind": "jt_pd"}}).controller
+    ratio = (ctl.K_v + ctl.K_q) / M77
+    assert ratio * 1e-5 > 2.0 > ratio * 5e-6
+    assert simulate_serial(spatial_run("jt_pd", SPATIAL_POSE, 0.1), kind="jt_pd").status == "diverged"
+    res = simulate_serial(spatial_run("jt_pd", SPATIAL_POSE, 3.0, dt=5e-6), kind="jt_pd")
     assert res.status == "ok"
-    assert np.abs(late(res, 2.5)[:, :3]).max() < 5e-3
-    assert np.abs(late(res, 2.5)[:, 3:6]).max() < 5e-3
+    assert np.abs(late(res, 2.5)[:, :3]).max() < 2e-4  # measured 6.1e-5 m
+    assert np.abs(late(res, 2.5)[:, 3:6]).max() < 1e-4  # measured 2.3e-5
 
 
 def test_the_computed_bounds_and_the_audit_follow_the_pose_task():

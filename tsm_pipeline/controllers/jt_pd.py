@@ -20,7 +20,9 @@ class JtPdController(Spec):
     v = -J_hat^T (K_p e + K_v e-dot) - K_q (qd - qd_d) + M_hat qdd_d + C_hat(q, qd_d) qd_d + G_hat
     - (I - J_hat# J_hat) k_N grad A, with qd_d = J_hat# p_d' and qdd_d = J_hat# (p_d'' - J_hat-dot(q, qd_d) qd_d)
     (control/jt_pd.py; at a set point the law of Cheah et al.). The gains' defaults come from
-    experiments/tuning_jt_pd.yaml (docs/interpretation.md).
+    experiments/tuning_jt_pd.yaml (docs/interpretation.md). Its damping is a torque, so the control period h bounds
+    it on a light distal joint: (K_v + K_q) h / M_jj < 2, or qd_j grows each period (tests/test_pose_loops.py: the
+    default gains on a 1.5e-3 kg m^2 wrist need h = 5e-6 s).
     """
 
     kind: Literal["jt_pd"] = "jt_pd"
