@@ -228,25 +228,46 @@ def plant_steps(chain, data, q, qd, v, h, substeps, fric):
         rk4_step(chain, data, q, qd, v, h, friction, fric)
 
 
+@borrowing_entry
+def sense_apart(chain, data, task, obj, q, qd, pt, e, ed, pdd):
+    """``sense`` compiled on its own, for the loops of a spatial chain (``serial_loop_for``)."""
+    sense(chain, data, task, obj, q, qd, pt, e, ed, pdd)
+
+
+@borrowing_entry
+def plant_apart(chain, data, q, qd, v, h, substeps, fric):
+    """``plant_steps`` compiled on its own, for the loops of a spatial chain (``serial_loop_for``)."""
+    plant_steps(chain, data, q, qd, v, h, substeps, fric)
+
+
 _LOOPS: dict = {}
 
 
-def serial_loop_for(step):
+def serial_loop_for(step, apart: bool = False):
     """The compiled closed loop of a controller on the generic core: ``closed_loop`` with its ``step`` (its
-    declaration's ``serial_law``) inlined, one cached entry per step, as ``sim.loop.loop_for``."""
-    if step not in _LOOPS:
+    declaration's ``serial_law``) inlined, one cached entry per step, as ``sim.loop.loop_for``.
+
+    ``apart``: the sensor and the plant are called, not inlined (``sense_apart``, ``plant_apart``: compiled once per
+    chain and task type and shared by every controller's loop). For a spatial chain each of them costs about 2 us
+    of work, and calling them costs no measurable time while the loop compiles in about half the time; for a planar
+    chain, whose step is about 1 us, the calls would double it (benchmarks/bench_loop_apart.py).
+    """
+    key = (step, apart)
+    if key not in _LOOPS:
+        sense_step, plant_step = (sense_apart, plant_apart) if apart else (sense, plant_steps)
 
         def controller_loop(run, work, rec):
-            return closed_loop(step, run, work, rec)
+            return closed_loop(step, sense_step, plant_step, run, work, rec)
 
-        _LOOPS[step] = borrowing_entry(controller_loop)
-    return _LOOPS[step]
+        _LOOPS[key] = borrowing_entry(controller_loop)
+    return _LOOPS[key]
 
 
 @kernel
-def closed_loop(law, run, work, rec):
+def closed_loop(law, sense_step, plant_step, run, work, rec):
     """The closed loop of ``run`` (a SerialRun) on ``work`` (a SerialWork) under the controller step ``law``, steps
-    1-5 of the module docstring.
+    1-5 of the module docstring, with the sensor ``sense_step`` (``sense``) and the plant ``plant_step``
+    (``plant_steps``).
 
     Fills ``rec`` (a SerialRecording). Returns (status, samples recorded, stop time).
     """
@@ -269,7 +290,7 @@ def closed_loop(law, run, work, rec):
         until_record = run.record_every - 1 if recording else until_record - 1
         pt = desired_task(run.traj_kind, run.traj_params, t)
         if run.task_sensor or recording:  # 1. (the baseline (4.5) computes its own e^e: the sensor only records)
-            sense(chain, work.data, work.task, run.objective, x, xd, pt, work.e_true, work.ed_true, work.pdd)
+            sense_step(chain, work.data, work.task, run.objective, x, xd, pt, work.e_true, work.ed_true, work.pdd)
         measure(run, work, k, pt[0])
         if dif.enabled:  # 2.
             differentiate(run, work, k, L, Tc)
@@ -308,7 +329,7 @@ def closed_loop(law, run, work, rec):
             v_prev[i] = v_app[i]
         if k == run.n_steps:
             break
-        plant_steps(chain, work.data, x, xd, v_app, run.h, run.substeps, fric)  # 5.
+        plant_step(chain, work.data, x, xd, v_app, run.h, run.substeps, fric)  # 5.
         finite, fast = True, 0.0
         for i in range(n):
             finite = finite and math.isfinite(x[i]) and math.isfinite(xd[i])

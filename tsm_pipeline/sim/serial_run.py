@@ -218,7 +218,8 @@ def serial_recording(run: SerialRun) -> SerialRecording:
 def _run_loop(run: SerialRun, kind: str) -> tuple[int, float, SerialRecording]:
     """The compiled loop of the controller ``kind`` on ``run``: (status, stop time, the recorded samples)."""
     rec = serial_recording(run)
-    status, n_done, t_stop = serial_loop_for(declaration(kind).serial_law())(run, serial_work(run), rec)
+    loop = serial_loop_for(declaration(kind).serial_law(), apart=not run.chain.planar)
+    status, n_done, t_stop = loop(run, serial_work(run), rec)
     return int(status), float(t_stop), SerialRecording(*(np.ascontiguousarray(a[:n_done]) for a in rec))
 
 
