@@ -4,7 +4,9 @@ written says so, and each case has one look in every figure of its study."""
 
 from __future__ import annotations
 
+import itertools
 import re
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -12,12 +14,25 @@ import pandas as pd
 import pytest
 
 from tsm_pipeline import paper
+from tsm_pipeline.controllers.registry import declarations
 from tsm_pipeline.pipeline.reportspec import FigureSpec
 from tsm_pipeline.pipeline.runner import run_planned
 from tsm_pipeline.pipeline.study import Study, load_study
 from tsm_pipeline.report import montecarlo as mc
 from tsm_pipeline.report.build import build
-from tsm_pipeline.report.catalog import C45, C312, C323, C325, C329, CASE_DASHES, case_styles, controller_color
+from tsm_pipeline.report.catalog import (
+    C45,
+    C312,
+    C323,
+    C325,
+    C329,
+    CASE_DASHES,
+    STUDY_NAMES,
+    case_styles,
+    controller_color,
+    family,
+    registered_colors,
+)
 from tsm_pipeline.report.claims import paired_claims
 from tsm_pipeline.report.doc import Para, Table
 from tsm_pipeline.report.runs import Context, case_labels
@@ -321,6 +336,45 @@ def test_no_two_cases_share_a_colour_and_a_dash_and_paper_controllers_keep_their
     assert styles["c0"].color == controller_color(C323) and styles["c2"].color == controller_color(C329)
     assert styles[f"c{len(labels) - 1}"].color == controller_color(C45) and styles["c0"].dash == CASE_DASHES[0]
     assert styles["c1"].color != styles["c0"].color  # the variant gets a colour of its own
+
+
+def test_every_name_a_controller_gives_is_declared_with_a_colour_no_other_controller_has():
+    """Each label a declaration's ``name`` gives (over every value of its naming fields) is a declared label, or
+    one with the differentiators (3.27)-(3.28), which keeps its colour; no two declared labels share a colour."""
+    colors = registered_colors()
+    assert len(set(colors.values())) == len(colors), colors
+    for decl in declarations():
+        fields = decl.schema.model_fields
+        choices = [typing.get_args(fields[f.removeprefix("controller.")].annotation) or (True, False)
+                   for f in decl.naming]
+        for values in itertools.product(*choices):
+            label, _ = decl.name(dict(zip(decl.naming, values, strict=True)))
+            known = family(label)
+            assert known == label or (known and label.startswith(f"{known} with (3.27)")), label
+            assert controller_color(label) == colors[known]
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if "panda" in n else n
+                                  for n in STUDY_NAMES])  # a Panda study's 16-24 runs read the URDF: 4-7 s
+def test_in_a_catalogue_study_each_controller_keeps_its_colour_and_no_case_takes_another_controllers(name):
+    """Across the study's controllers the colours are distinct (variants keep their controller's), and a case is
+    drawn in its own controller's colour or in one no controller of the study has (planar_arms runs (3.25)-(3.26)
+    with (3.23) beside osc, and each of its cases runs six controllers)."""
+    study = load_study(ROOT / "experiments" / f"{name}.yaml")
+    runs = study.expand([0] if study.sample else None)  # the labels do not depend on the draws
+    idx = pd.DataFrame([{"study": study.name, "case": r.case, **flatten(r.config.model_dump(mode="json"))}
+                        for r in runs])
+    idx["label"] = case_labels(idx)[1]
+    by_family = {family(lab) or lab: controller_color(lab) for lab in idx["label"].unique()}
+    assert len(set(by_family.values())) == len(by_family), by_family
+    styles = case_styles(idx)
+    firsts = idx.drop_duplicates("case").set_index("case")["label"]
+    for case, style in styles.items():
+        own = controller_color(firsts[case])
+        assert style.color == own or style.color not in by_family.values(), (case, style)
+    for first_case in idx.drop_duplicates("label")["case"]:
+        if firsts[first_case] in registered_colors():
+            assert styles[first_case].color == controller_color(firsts[first_case]), first_case
 
 
 def test_a_case_has_the_same_colour_in_the_monte_carlo_boxes_and_the_report_scatter_and_lines():

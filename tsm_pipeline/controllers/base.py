@@ -22,6 +22,7 @@ OKABE_ITO = {
     "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00", "reddish_purple": "#CC79A7",
 }
 GREY = "#666666"  # for a line where Okabe & Ito's yellow is too light on white
+BROWN = "#8C564B"  # matplotlib's tab10 brown: a controller's own colour once Okabe & Ito's are taken
 
 
 class Differentiator(Spec):

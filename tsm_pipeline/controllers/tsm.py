@@ -17,7 +17,7 @@ from pydantic import Field, field_validator
 from .. import paper
 from ..config.spec import Spec
 from ..config.units import field
-from .base import OKABE_ITO, Declaration, Differentiator, Needs, differentiator_fields
+from .base import BROWN, OKABE_ITO, Declaration, Differentiator, Needs, differentiator_fields
 
 
 def _parse_ratio(text: str) -> Fraction:
@@ -161,6 +161,9 @@ def needs(ctl: TSMController) -> Needs:
     return Needs(task_sensor=True, nt=nt, ns=nt, n_state=nt)
 
 
+C325_LAYER = f"{paper.C325.label} with (3.23)"  # (3.25)-(3.26) with the boundary layer of (3.23)
+
+
 def name(values: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     """The paper's equation numbers of a TSM controller (README's table, inverted) and the section they state.
 
@@ -174,7 +177,7 @@ def name(values: Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     layer = str(values["controller.switching"]) != "unit_vector"
     section = {"kind": "tsm", "objective": objective, "switching": "boundary_layer" if layer else "unit_vector"}
     if not objective:  # (3.25)-(3.26) names no velocity option: a differentiator is added to the name
-        return (f"{paper.C325.label} with (3.23)" if layer else paper.C325.label), section
+        return (C325_LAYER if layer else paper.C325.label), section
     section["velocities"] = velocities
     if not layer:
         return (paper.C312.label if exact else f"{paper.C312.label} with (3.27)-(3.28)"), section
@@ -202,6 +205,7 @@ DECLARATION = Declaration(
     name=name,
     naming={"controller.objective": True, "controller.switching": "unit_vector", "controller.velocities": "exact"},
     colors={paper.C312.label: OKABE_ITO["blue"], paper.C325.label: OKABE_ITO["vermillion"],
+            C325_LAYER: BROWN,  # its own: it runs beside (3.25)-(3.26) and osc (planar_arms)
             paper.C323.label: OKABE_ITO["bluish_green"], paper.C329.label: OKABE_ITO["orange"]},
     added_fields={**differentiator_fields("tsm", added_after_v1=False), "controller[tsm].b_nominal": "model"},
 )

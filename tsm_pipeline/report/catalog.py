@@ -16,7 +16,7 @@ import pandas as pd
 from matplotlib.colors import to_hex, to_rgb
 
 from .. import paper
-from ..controllers.base import GREY, OKABE_ITO
+from ..controllers.base import OKABE_ITO
 from ..controllers.registry import DEFAULT_KIND, declaration, declarations
 
 # The paper's controllers by their labels, in the order of Section 4.
@@ -31,7 +31,7 @@ def registered_colors() -> dict[str, str]:
 
 
 CONTROLLER_COLORS = registered_colors()  # the package's (a controller registered later: ``registered_colors``)
-OTHER_COLORS = (OKABE_ITO["sky_blue"], OKABE_ITO["black"], OKABE_ITO["yellow"])
+OTHER_COLORS = (OKABE_ITO["black"], OKABE_ITO["yellow"])  # a label no controller declares
 FLOOR_COLOR = OKABE_ITO["black"]
 JOINT_COLORS = (OKABE_ITO["blue"], OKABE_ITO["vermillion"], OKABE_ITO["bluish_green"])
 
@@ -56,22 +56,26 @@ def controller_name(values: Mapping[str, Any]) -> tuple[str, dict]:
     return decl.name({col: values.get(col, default) for col, default in NAMING_FIELDS.items()})
 
 
+def family(label: str) -> str | None:
+    """The declared label (``registered_colors``) that ``label`` is or extends, the longest, e.g. "(3.13),(3.23)" of
+    "(3.13),(3.23) switching=implicit" and "(3.25)-(3.26) with (3.23)" of itself; None for a label no controller
+    declares."""
+    known = [k for k in registered_colors() if label.startswith(k)]
+    return max(known, key=len) if known else None
+
+
 def controller_color(label: str) -> str:
-    """A fixed colour per controller label, so a controller looks the same in every figure."""
-    colors = registered_colors()
-    if label in colors:
-        return colors[label]
-    if label.startswith(f"{C325} with"):  # no objective, boundary layer: its own colour
-        return OTHER_COLORS[0]
-    for known, color in colors.items():
-        if label.startswith(known):  # a variant of a paper controller keeps its colour
-            return color
-    return OTHER_COLORS[1 + sum(map(ord, label)) % (len(OTHER_COLORS) - 1)]
+    """A fixed colour per controller label, so a controller looks the same in every figure: its declared colour,
+    which a variant of it keeps (``family``); a label no controller declares takes one of ``OTHER_COLORS``."""
+    known = family(label)
+    if known is not None:
+        return registered_colors()[known]
+    return OTHER_COLORS[sum(map(ord, label)) % len(OTHER_COLORS)]
 
 
-# Colours a study's cases take when their controller's own colour is taken (black is the floor's, yellow too light).
-CASE_COLORS = (*(OKABE_ITO[k] for k in ("blue", "vermillion", "bluish_green", "orange", "reddish_purple", "sky_blue")),
-               GREY)
+# Colours a study's cases take when their controller's own colour is taken: the controllers' declared colours (black
+# is the floor's, yellow too light), each only where no controller of the study has it (``case_styles``).
+CASE_COLORS = tuple(dict.fromkeys(CONTROLLER_COLORS.values()))
 CASE_DASHES = ("-", "--", ":", "-.")  # once every colour is taken, the next cases repeat them with the next dash
 CASE_MARKERS = "osD^v<>ph*Xd"
 
@@ -95,9 +99,9 @@ def case_styles(df: pd.DataFrame) -> dict[str, CaseStyle]:
 
     ``df``: every row of the study (``Context.study``, in its order), not a selection, so that each figure gets the
     same mapping. The first case of each controller takes that controller's colour (``controller_color`` of its
-    label, e.g. (4.5)'s purple), solid; the other cases (variants) take a colour no controller of the study has,
-    then their controller's colour with the next dash, then any colour and dash left. No two cases share both
-    colour and dash.
+    label, e.g. (4.5)'s purple), solid; the other cases (variants) take a colour no controller of the study has
+    (of any of its rows: a case may run several controllers), then their controller's colour with the next dash,
+    then any colour and dash left. No two cases share both colour and dash.
     """
     cases = list(dict.fromkeys(df["case"])) if len(df) else []
     first = df.drop_duplicates("case").set_index("case")["label"] if len(df) else pd.Series(dtype=object)
@@ -106,7 +110,8 @@ def case_styles(df: pd.DataFrame) -> dict[str, CaseStyle]:
     for case in cases:  # each controller's colour to its first case
         taken.setdefault((wanted[case], CASE_DASHES[0]), case)
     looks = {case: look for look, case in taken.items()}
-    free = [c for c in CASE_COLORS if c not in wanted.values()]
+    present = {controller_color(str(label)) for label in df["label"].unique()} if len(df) else set()
+    free = [c for c in CASE_COLORS if c not in present]
     for case in cases:
         if case in looks:
             continue
@@ -137,13 +142,10 @@ def case_names(df: pd.DataFrame) -> dict[str, str]:
 def label_order(label: str) -> float:
     """Sort key: the registry's order (the paper's order of Section 4, then the baselines), others last."""
     order = tuple(registered_colors())
-    for i, known in enumerate(order):
-        if label == known:
-            return i
-    for i, known in enumerate(order):
-        if label.startswith(known):
-            return i + 0.5
-    return len(order)
+    known = family(label)
+    if known is None:
+        return len(order)
+    return order.index(known) + (0 if label == known else 0.5)
 
 
 @dataclass(frozen=True)

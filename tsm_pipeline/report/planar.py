@@ -29,7 +29,7 @@ METRICS = ("metrics.max_abs_ee", "metrics.max_abs_ea", "metrics.torque_norm_l2",
            "metrics.peak_torque")
 US = "cost per step [us]"
 FLOOR, OVER_FLOOR = "metrics.floor_torque_norm_l2", "L2 / A-optimal tracker's"
-SPARE_COLORS = ("#8c564b", "#000000", "#e377c2", "#7f7f7f")  # brown, black, pink, grey (matplotlib's tab10)
+SPARE_COLORS = ("#000000", "#e377c2", "#7f7f7f")  # black, pink, grey (matplotlib's tab10)
 
 
 def arm_columns(df: pd.DataFrame) -> pd.DataFrame:
@@ -76,8 +76,8 @@ def _cores(df: pd.DataFrame) -> list[dict]:
 
 
 def distinct_colors(labels: list[str]) -> dict[str, str]:
-    """Each label's controller colour, or, where an earlier label has it (osc and (3.25)-(3.26) with (3.23) share
-    sky blue in the catalog), the next of ``SPARE_COLORS``, which no controller of the catalog has."""
+    """Each label's controller colour, or, where an earlier label has it (two variants of one controller, e.g.
+    "osc" and "osc K_p=1e+04", share osc's), the next of ``SPARE_COLORS``, which no controller of the catalog has."""
     out: dict[str, str] = {}
     spare = iter(SPARE_COLORS)
     for label in labels:
