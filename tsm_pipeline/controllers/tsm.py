@@ -205,7 +205,7 @@ DECLARATION = Declaration(
     name=name,
     naming={"controller.objective": True, "controller.switching": "unit_vector", "controller.velocities": "exact"},
     colors={paper.C312.label: OKABE_ITO["blue"], paper.C325.label: OKABE_ITO["vermillion"],
-            C325_LAYER: BROWN,  # its own: it runs beside (3.25)-(3.26) and osc (planar_arms)
+            C325_LAYER: BROWN,  # its own: it runs beside (3.25)-(3.26) and the baselines (planar_arms)
             paper.C323.label: OKABE_ITO["bluish_green"], paper.C329.label: OKABE_ITO["orange"]},
     added_fields={**differentiator_fields("tsm", added_after_v1=False), "controller[tsm].b_nominal": "model"},
 )
