@@ -72,6 +72,24 @@ def implicit_unit_scale(ns, gain, hb):
 
 
 @kernel
+def switching_scale(ns, gain, ctl):
+    """The scalar k with u = k s of the switching of ``ctl`` (a Tsm record, or the generic core's), ``ns`` = ||s||,
+    ``gain`` = (c/a)(V + W + c').
+
+    Unit vector, Eq. (3.12): u = -gain s/||s||; the boundary layer of Eq. (3.23): u = -gain s/epsilon inside
+    ||s|| < epsilon; implicit: the layer of (3.23) with epsilon_k = h b gain (``implicit_unit_scale``).
+    Returns k (0 at s = 0 with the unit vector).
+    """
+    if ctl.implicit:
+        return implicit_unit_scale(ns, gain, ctl.hb)
+    if ctl.boundary_layer and ns < ctl.epsilon:
+        return -gain / ctl.epsilon
+    if ns > 0.0:
+        return -gain / ns
+    return 0.0
+
+
+@kernel
 def tsm_law(seen, pdd, integral, J_hat, norms, ctl, bnd, m):
     """Torque v = J_hat^T u, Eqs (3.10), (3.12)/(3.23), (3.13); with objective off (3.25)-(3.26).
 
@@ -94,17 +112,7 @@ def tsm_law(seen, pdd, integral, J_hat, norms, ctl, bnd, m):
         nJ, ndJ = jacobian_norm_bounds(q, m.objective.q_rest, bnd, ctl.with_objective)
     W = bound_W(nJ, ndJ, bnd.Lambda_max, E, qd)
     gain = ctl.c / bnd.a * (V + W + ctl.c_prime)
-    ns = math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2])
-    # u = -(c/a)(V + W + c') s/||s|| (3.12); inside the boundary layer s/epsilon (3.23); implicit:
-    # the layer of (3.23) with epsilon_k = h b (c/a)(V + W + c') (implicit_unit_scale)
-    if ctl.implicit:
-        scale = implicit_unit_scale(ns, gain, ctl.hb)
-    elif ctl.boundary_layer and ns < ctl.epsilon:
-        scale = -gain / ctl.epsilon
-    elif ns > 0.0:
-        scale = -gain / ns
-    else:
-        scale = 0.0
+    scale = switching_scale(math.sqrt(s[0] * s[0] + s[1] * s[1] + s[2] * s[2]), gain, ctl)
     # v = J_hat^T u, Eq. (3.13)
     v = (scale * _column_dot(J_hat, s, 0), scale * _column_dot(J_hat, s, 1), scale * _column_dot(J_hat, s, 2))
     return v, w, s

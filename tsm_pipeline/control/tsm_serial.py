@@ -17,7 +17,7 @@ import math
 from ..model.extended import error_jacobian
 from ..model.jit import kernel, leaf
 from .redundancy_serial import extended, extended_dq
-from .tsm import implicit_unit_scale, sig
+from .tsm import sig, switching_scale
 
 
 @leaf
@@ -88,17 +88,7 @@ def tsm_serial_law(q, qd, e, ed, pdd, integral, J_hat, norms, q_init, q_rest, ct
     nqd = norm(qd, n)
     W = nJ * bnd.Lambda_max * E + ndJ * nqd * nqd  # Eq. (3.9)
     gain = ctl.c / bnd.a * (V + W + ctl.c_prime)
-    ns = math.sqrt(ns2)
-    # u = -(c/a)(V + W + c') s/||s|| (3.12); inside the boundary layer s/epsilon (3.23); implicit: the layer of
-    # (3.23) with epsilon_k = h b (c/a)(V + W + c') (control.tsm.implicit_unit_scale)
-    if ctl.implicit:
-        scale = implicit_unit_scale(ns, gain, ctl.hb)
-    elif ctl.boundary_layer and ns < ctl.epsilon:
-        scale = -gain / ctl.epsilon
-    elif ns > 0.0:
-        scale = -gain / ns
-    else:
-        scale = 0.0
+    scale = switching_scale(math.sqrt(ns2), gain, ctl)  # u = scale s, (3.12)/(3.23)
     # v = J_hat^T u, Eq. (3.13)
     for k in range(n):
         acc = 0.0

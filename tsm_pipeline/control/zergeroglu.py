@@ -113,6 +113,18 @@ def reference_motion(q, qd, tails, pt, zp, obj):
 
 
 @kernel
+def robust_scale(nr, zp):
+    """The scalar k with v_R = k r of the robust term of Eq. (4.5), ``nr`` = ||r||, ``zp`` the Zerg record.
+
+    v_R = r Delta^2 / (||r|| Delta + eps_R) (4.5); implicit: v_R in Delta Sgn(r) by implicit Euler, the boundary
+    layer of (3.23) with eps = h b_R Delta (-k of ``tsm.implicit_unit_scale``).
+    """
+    if zp.implicit:
+        return -implicit_unit_scale(nr, zp.Delta, zp.hb)
+    return zp.Delta * zp.Delta / (nr * zp.Delta + zp.eps_R)
+
+
+@kernel
 def zergeroglu_law(q, qd, tails, pt, zp, m):
     """Torque of Eq. (4.5) at positions q and velocities qd (3-tuples).
 
@@ -135,10 +147,7 @@ def zergeroglu_law(q, qd, tails, pt, zp, m):
         m13 * ar[0] + m23 * ar[1] + m33 * ar[2] + h2 + g2,
     )
     nr = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
-    if zp.implicit:  # v_R in Delta Sgn(r) by implicit Euler: -k of implicit_unit_scale, eps = h b_R Delta
-        rob = -implicit_unit_scale(nr, zp.Delta, zp.hb)
-    else:
-        rob = zp.Delta * zp.Delta / (nr * zp.Delta + zp.eps_R)  # v_R = r Delta^2 / (||r|| Delta + eps)
+    rob = robust_scale(nr, zp)
     q_init = m.q_init
     v = (
         th[0] + Yh[9] * (q[0] - q_init[0]) + Yh[10] * qd[0] + zp.K * r[0] - (-Sy[0] * ee[0] + Sx[0] * ee[1])
@@ -253,10 +262,7 @@ def serial_law(chain_kin, data_kin, chain_m, data_m, q, qd, q_init, pt, zp, d, o
         nr2 += r[k] * r[k]
         v[k] = -(j0 * ee0 + j1 * ee1)  # - j^T e^e
     nr = math.sqrt(nr2)
-    if zp.implicit:  # v_R in Delta Sgn(r) by implicit Euler: -k of implicit_unit_scale, eps = h b_R Delta
-        rob = -implicit_unit_scale(nr, zp.Delta, zp.hb)
-    else:
-        rob = zp.Delta * zp.Delta / (nr * zp.Delta + zp.eps_R)  # v_R = r Delta^2 / (||r|| Delta + eps)
+    rob = robust_scale(nr, zp)
     ee[0], ee[1] = ee0, ee1
     # Theta Y_hat: M_hat ar + C_hat(q, qd) qd_r + G_hat by polarisation (module docstring)
     forward_kinematics(chain_m, data_m, q)
