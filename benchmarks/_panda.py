@@ -43,14 +43,16 @@ def _friction(d, q, qd, q_init):
     return d[0] * (q - q_init) + d[1] * qd + (d[2] + d[3] * ex) * np.sign(qd)
 
 
-def pinocchio_steps(model, data, q, qd, tau, d, q_init, n_steps: int):
-    """n_steps RK4 steps of (2.1), (2.3) from Python, each stage by pin.aba; returns (q, qd)."""
+def pinocchio_steps(model, data, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, d: np.ndarray, q_init: np.ndarray,
+                    h: float, n_steps: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    """n_steps RK4 steps of h of (2.1) with the friction (2.3) under a constant torque ``tau``, from Python, each
+    stage's qdd by pin.aba on Pinocchio's ``model``; returns (q, qd). Also the plant of tests/test_urdf.py's
+    closed-loop oracle."""
     import pinocchio as pin
 
     def accel(qs, vs):
         return pin.aba(model, data, qs, vs, tau - _friction(d, qs, vs, q_init))
 
-    h = H
     for _ in range(n_steps):
         a1 = accel(q, qd)
         q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
@@ -95,7 +97,7 @@ class PandaPlant:
     def pinocchio(self, n_steps: int) -> tuple[float, np.ndarray]:
         """(CPU seconds, q) of n_steps RK4 steps from Python through pin.aba."""
         c0 = time.process_time()
-        q, _ = pinocchio_steps(self.model, self.pdata, self.q0.copy(), self.qd0.copy(), self.tau, self.d, self.q0,
+        q, _ = pinocchio_steps(self.model, self.pdata, self.q0.copy(), self.qd0.copy(), self.tau, self.d, self.q0, H,
                                n_steps)
         return time.process_time() - c0, q
 

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import importlib.metadata
 import importlib.util
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -400,27 +402,16 @@ def test_the_runner_stores_the_joint_limit_margin_of_a_urdf_run():
     assert index_row(rec, "shard")["metrics.joint_limit_margin"] == margin
 
 
-def _pinocchio_rk4(model, data, q, qd, tau, h, d, q_init):
-    """One RK4 step of (2.1) with the friction (2.3), the accelerations by ``pin.aba`` (Pinocchio from Python)."""
-    def acc(q, qd):
-        return pin.aba(model, data, q, qd, tau - se.friction_torque(q, qd, d, q_init))
-
-    a1 = acc(q, qd)
-    q2, v2 = q + 0.5 * h * qd, qd + 0.5 * h * a1
-    a2 = acc(q2, v2)
-    q3, v3 = q + 0.5 * h * v2, qd + 0.5 * h * a2
-    a3 = acc(q3, v3)
-    q4, v4 = q + h * v3, qd + h * a3
-    a4 = acc(q4, v4)
-    return q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-
-
 @pytest.mark.slow
 def test_a_short_closed_loop_is_the_pinocchio_driven_reference_loop():
     """Issue 22's closed-loop oracle: 0.05 s of the TSM law (3.13),(3.23) with the boundary layer on the Panda's lifted
     circle at dt = 1e-5 s, the compiled loop against a Python loop that calls the same law step by step
-    (``control_step_into``: the sensor and the law) and integrates the plant with ``pin.aba`` (RK4, friction (2.3)):
-    the joint trajectories agree to 1e-9 (7.8e-18 rad measured on 2026-12-21)."""
+    (``control_step_into``: the sensor and the law) and integrates the plant with ``pin.aba`` (RK4, friction (2.3):
+    ``pinocchio_steps`` of benchmarks/_panda.py): the joint trajectories agree to 1e-9 (7.8e-18 rad measured on
+    2026-12-21)."""
+    sys.path.append(str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from _panda import pinocchio_steps  # the plant of bench_sim.py's Pinocchio row
+
     from tsm_pipeline.controllers.registry import declaration
     from tsm_pipeline.sim.serial_loop import control_step_into
     from tsm_pipeline.sim.serial_run import serial_run_from_config, serial_work, simulate_serial
@@ -441,7 +432,6 @@ def test_a_short_closed_loop_is_the_pinocchio_driven_reference_loop():
         work.q[:], work.qd[:] = x, xd
         control_step_into(step, run, work, k * Tc)
         work.integral[:run.nt] += Tc * work.w[:run.nt]  # the loop's integral of w, after the law
-        for _ in range(run.substeps):
-            x, xd = _pinocchio_rk4(model, data, x, xd, work.v.copy(), run.h, run.d, run.q_init)
+        x, xd = pinocchio_steps(model, data, x, xd, work.v.copy(), run.d, run.q_init, run.h, run.substeps)
     assert compiled.status == "ok" and compiled.recording.q.shape[0] == run.n_steps + 1
     assert worst < 1e-9
