@@ -29,7 +29,7 @@ import math
 from ..model.dynamics import coriolis_times, gravity_entries, mass_entries, trig3
 from ..model.jit import kernel, leaf
 from ..model.kinematics import tail_sums
-from ..model.serial import forward_kinematics, frame_jacobian, kinematic_hessian, link_inertias, planar_kinematics, rnea
+from ..model.serial import chain_kinematics, forward_kinematics, link_inertias, rnea
 from ..model.vec3 import ZERO3
 from .tsm import implicit_unit_scale
 
@@ -178,17 +178,6 @@ def step(trig, seen, pt, state, m, bnd, zp, scratch):
     """
     v, r, ee = zergeroglu_controller(trig, seen.q, seen.qd, pt, m, zp)
     return v, ZERO3, (ee[0], ee[1], 0.0), r
-
-
-@kernel
-def chain_kinematics(chain, data, q):
-    """Frames, j (data.J) and dj/dq (data.dJ) of a chain at q (a planar chain: ``planar_kinematics``)."""
-    if chain.planar:
-        planar_kinematics(chain, data, q)
-    else:
-        forward_kinematics(chain, data, q)
-        frame_jacobian(chain, data)
-        kinematic_hessian(chain, data)
 
 
 @kernel

@@ -45,7 +45,7 @@ from .null_space import (
     reduced_gradient_basis_d2,
 )
 from .orientation import error_map, error_map_transposed, error_quaternion, error_rates
-from .serial import forward_kinematics, frame_jacobian, kinematic_hessian, kinematics_into, planar_kinematics
+from .serial import chain_kinematics, kinematics_into
 from .spatial import ZERO, mat33
 
 PLANAR_POSITION, PLANAR_POSE, SPATIAL_POSITION, SPATIAL_POSE = 0, 1, 2, 3
@@ -160,10 +160,10 @@ def planar_angle(chain, q):
 def task_jacobian(chain, data, task, obj, q, with_objective):
     """The extended task f = (f_e, e^a) and its Jacobian J = [j; d e^a/dq] into ``task``, Eqs (2.8)-(2.10).
 
-    After ``forward_kinematics``, ``frame_jacobian`` and ``kinematic_hessian`` (or ``planar_kinematics``) at q on
-    ``data``. r = 1: e^a = N . grad A with N the generalised cross product of the rows of j (``obj.normalized``:
-    unit N); r > 1: e^a = Z^T grad A with the reduced-gradient basis Z (``model.null_space``). Without the
-    objective only the first m entries of f and rows of J (f_e and j) are written.
+    After ``serial.chain_kinematics`` at q on ``data``. r = 1: e^a = N . grad A with N the generalised cross product
+    of the rows of j (``obj.normalized``: unit N); r > 1: e^a = Z^T grad A with the reduced-gradient basis Z
+    (``model.null_space``). Without the objective only the first m entries of f and rows of J (f_e and j) are
+    written.
     """
     n, m, space = chain.n, obj.m, obj.space
     f, J = task.f, task.J
@@ -236,14 +236,9 @@ def task_jacobian_dq(chain, data, task, obj, qd, with_objective):
 
 @kernel
 def extended_kinematics(chain, data, task, obj, q, with_objective):
-    """Frames, j and dj/dq at q (a planar chain: ``planar_kinematics``), then the extended task and its Jacobian
+    """Frames, j and dj/dq at q (``serial.chain_kinematics``), then the extended task and its Jacobian
     (``task_jacobian``), Eqs (2.8)-(2.10)."""
-    if chain.planar:
-        planar_kinematics(chain, data, q)
-    else:
-        forward_kinematics(chain, data, q)
-        frame_jacobian(chain, data)
-        kinematic_hessian(chain, data)
+    chain_kinematics(chain, data, q)
     task_jacobian(chain, data, task, obj, q, with_objective)
 
 

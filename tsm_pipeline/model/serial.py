@@ -264,6 +264,18 @@ def planar_kinematics(chain, data, q):
 
 
 @kernel
+def chain_kinematics(chain, data, q):
+    """Frames, j (data.J) and dj/dq (data.dJ) of a chain at q: ``forward_kinematics``, ``frame_jacobian`` and
+    ``kinematic_hessian``, or ``planar_kinematics`` of a planar chain (``chain.planar``)."""
+    if chain.planar:
+        planar_kinematics(chain, data, q)
+    else:
+        forward_kinematics(chain, data, q)
+        frame_jacobian(chain, data)
+        kinematic_hessian(chain, data)
+
+
+@kernel
 def link_inertias(chain, data):
     """Each link's centre of mass (data.c) and spatial inertia about the base origin (data.Io), after FK."""
     for i in range(chain.n):
