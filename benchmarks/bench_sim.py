@@ -201,10 +201,16 @@ def panda(repeats: int, n_generic: int, n_pinocchio: int) -> None:
     panda_closed_loop(repeats)
 
 
-def panda_closed_loop(repeats: int) -> None:
+def panda_closed_loop(repeats: int, peer_steps: int = 300) -> None:
     """The Panda's closed loop (plant plus the TSM law (3.13),(3.23) with the boundary layer, exact velocities) at the
     paper's dt = 1e-5 s on the lifted circle: us per step (best of ``repeats`` 1 s runs) and the CPU of a 9 s run,
-    beside the closed-form 3R's same loop."""
+    beside the closed-form 3R's same loop and the same loop from Python through Pinocchio (``_panda_law``: best of
+    ``repeats`` batches of ``peer_steps`` steps), with the peer's oracle (max relative |v_python - v_compiled| of one
+    step from the same states) and the two loops' max |dq| after ``peer_steps`` steps from the start."""
+    import _panda_law
+
+    from tsm_pipeline.sim.serial_run import simulate_serial
+
     law = {"kind": "tsm", "switching": "boundary_layer"}
     short = {"simulation": {"t_final": 1.0}, "evaluation": {"torque_window": [0.0, 1.0], "error_window": [0.5, 1.0]},
              "recording": {"diagnostics": False}, "controller": law}
@@ -214,14 +220,22 @@ def panda_closed_loop(repeats: int) -> None:
         spec = {**short, **({"robot": robot} if robot else {})}
         best = min((lambda r: r.wall_time / r.steps)(simulate(spec)) for _ in range(repeats))
         rows.append((label, best * 1e6))
+    peer = _panda_law.PandaLaw()
+    rows.append(("Panda, the same law from Python through Pinocchio (peer)",
+                 _panda_law.measure(peer, peer_steps, repeats)))
+    oracle = _panda_law.oracle(peer)
+    compiled_q = simulate_serial(peer.run._replace(n_steps=peer_steps, record_every=peer_steps)).recording.q[-1]
+    dq = float(np.abs(peer.steps(peer_steps)[0] - compiled_q).max())
     cpu = time.process_time()
     nine = simulate({"robot": {"kind": "urdf", "model": "panda"}, "controller": law,
                      "recording": {"diagnostics": False}})
     cpu = time.process_time() - cpu
-    print(f"Panda closed loop, dt = 1e-5 s, plant + TSM law, us per step (best of {repeats} 1 s runs); load average "
-          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"Panda closed loop, dt = 1e-5 s, plant + TSM law, wall us per step (best of {repeats} 1 s runs; the peer: "
+          f"of {repeats} batches of {peer_steps} steps); load average {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
     for label, us in rows:
-        print(f"  {label:<40}{us:>8.2f} us/step{us / rows[0][1]:>8.2f} x 3R")
+        print(f"  {label:<58}{us:>9.2f} us/step{us / rows[0][1]:>9.2f} x 3R{us / rows[1][1]:>9.2f} x Panda")
+    print(f"  (the peer is the compiled law: max |v_python - v_compiled| / max |v_compiled| = {oracle:.1e} over 10 "
+          f"states near q(0); after {peer_steps} steps from the start the two loops' max |dq| = {dq:.1e} rad)")
     print(f"  a 9 s Panda run ({nine.steps:,} steps, {nine.status}): {cpu:.2f} s of CPU (the issue's target: 5 s)")
 
 
