@@ -42,5 +42,7 @@ def test_the_hessian_read_from_pinocchio_is_the_jacobians_derivative(peer):
     assert np.abs(_panda_law.hessian(model, data, frame) - fd).max() < 1e-8  # measured 1.3e-10
 
 
+@pytest.mark.slow
 def test_the_python_step_is_the_compiled_law(peer):
-    assert _panda_law.oracle(peer) < 1e-9
+    """Slow: it compiles the step (``control_step_into``), 2 min from a cold numba cache (4 s warm)."""
+    assert _panda_law.oracle(peer) < 1e-9  # measured 1.3e-14
