@@ -146,7 +146,7 @@ class PandaLaw:
         for k in range(n_steps):
             v, w = self.law(q, qd, k * self.Tc, integral)
             integral = integral + self.Tc * w
-            q, qd = pinocchio_steps(self.model, self.plant_data, q, qd, v, run.d, run.q_init, run.substeps)
+            q, qd = pinocchio_steps(self.model, self.plant_data, q, qd, v, run.d, run.q_init, run.h, run.substeps)
         return q, qd
 
 
