@@ -103,7 +103,7 @@ def serial_law(chain_hat, data_hat, task_hat, chain_m, data_m, q, qd, e, ed, pt,
     """
     forward_kinematics(chain_hat, data_hat, q)
     frame_jacobian(chain_hat, data_hat)
-    m = obj.m
+    m = len(obj.rows)
     task_rows(data_hat, task_hat, obj, n)
     J, y = task_hat.J, task_hat.y
     for i in range(m):
@@ -136,4 +136,4 @@ def serial_step(run, work, pt):
     """The jt_pd law as the generic loop calls every controller (``sim.serial_loop``): v into ``work``."""
     serial_law(run.chain_hat, work.data_hat, work.task_hat, run.chain_m, work.data, work.q, work.qd, work.e, work.ed,
                pt, run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
-    shown_rate(work, run.objective.m)
+    shown_rate(work, len(run.objective.rows))

@@ -95,7 +95,7 @@ def serial_law(chain_hat, data_hat, task_hat, chain_m, data_m, q, qd, e, ed, pdd
     ``gains`` the Osc record (its Y_hat is not read: ``chain_m`` is the model), ``obj`` the TaskObjective of A.
     """
     estimated_jacobian(chain_hat, data_hat, q, qd)
-    m = obj.m
+    m = len(obj.rows)
     error_rows(data_hat, task_hat, obj, R_d, n)
     J, y = task_hat.J, task_hat.y
     for i in range(m):  # xdd_r - J_hat-dot qd
@@ -122,4 +122,4 @@ def serial_step(run, work, pt):
     """The osc law as the generic loop calls every controller (``sim.serial_loop``): v into ``work``."""
     serial_law(run.chain_hat, work.data_hat, work.task_hat, run.chain_m, work.data, work.q, work.qd, work.e, work.ed,
                work.pdd, pt[3], run.ctl, run.objective, run.chain.n, work.v, work.u, work.a)
-    shown_rate(work, run.objective.m)
+    shown_rate(work, len(run.objective.rows))

@@ -41,7 +41,7 @@ def shown_rate(work, m):
 @kernel
 def task_rows(data, task, obj, n):
     """task.J[:m] = the task rows j of the frame Jacobian in ``data`` (the kinematic rows), after frame_jacobian."""
-    for i in range(obj.m):
+    for i in range(len(obj.rows)):
         row = obj.rows[i]
         for k in range(n):
             task.J[i, k] = data.J[row, k]
@@ -53,7 +53,7 @@ def error_rows(data, task, obj, R_d, n):
     orientation rows E J_omega against R_d), and task.b = its J-dot qd part, the task rows of data.a_ee (orientation
     rows mapped by E), after ``estimated_jacobian``."""
     task_rows(data, task, obj, n)
-    for i in range(obj.m):
+    for i in range(len(obj.rows)):
         task.b[i] = data.a_ee[obj.rows[i]]
     error_jacobian(data, task, obj, R_d, n)
 

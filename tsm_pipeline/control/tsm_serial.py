@@ -108,7 +108,7 @@ def estimated_jacobian(run, work, R_d):
     error_jacobian(work.data_hat, hat, run.objective, R_d, n)
     if not ctl.true_norms:
         return 0.0, 0.0
-    nt = n if ctl.with_objective else run.objective.m
+    nt = n if ctl.with_objective else len(run.objective.rows)
     extended_dq(run.chain_hat, work.data_hat, hat, run.objective, work.qd, ctl.with_objective)
     nJ = ndJ = 0.0
     for i in range(nt):
@@ -125,4 +125,5 @@ def serial_step(run, work, pt):
     ``work``, Eqs (3.10)-(3.13); the sensor wrote e, e-dot and the task's desired acceleration pdd."""
     norms = estimated_jacobian(run, work, pt[3])
     tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
-                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, run.objective.m, work.v, work.w, work.s)
+                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, len(run.objective.rows), work.v, work.w,
+                   work.s)

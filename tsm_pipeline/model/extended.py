@@ -62,7 +62,8 @@ TaskObjective = namedtuple(
     "TaskObjective",
     [
         "space",  # int: PLANAR_POSITION, PLANAR_POSE, SPATIAL_POSITION or SPATIAL_POSE
-        "m",  # int: the task dimension, TASK_DIMENSION[space]
+        "m",  # int: the task dimension, TASK_DIMENSION[space] (the kernels take len(rows): a compile-time constant,
+        #       so their loops over the m rows unroll; 2x faster for the Panda's reduced-gradient basis)
         "rows",  # (m,) tuple of int: TASK_ROWS[space]; its length, known at compile time, picks the kernels
         "basic",  # (n,) int: the joints in the reduced-gradient basis' order, the m basic ones first (r > 1)
         "q_rest",  # (n,) rest posture of A [rad]
@@ -165,7 +166,7 @@ def task_jacobian(chain, data, task, obj, q, with_objective):
     (``model.null_space``). Without the objective only the first m entries of f and rows of J (f_e and j) are
     written.
     """
-    n, m, space = chain.n, obj.m, obj.space
+    n, m, space = chain.n, len(obj.rows), obj.space
     f, J = task.f, task.J
     for i in range(m):
         row = obj.rows[i]
@@ -207,7 +208,7 @@ def task_jacobian_dq(chain, data, task, obj, qd, with_objective):
     row m + a is the Hessian of e^a_a, d2 e^a/dq_k dq_l = sum_i d2Z_ia/dq_k dq_l g_i + dZ_la/dq_k cK_l +
     dZ_ka/dq_l cK_k. J-dot qd = sum_kl dJ[:, k, l] qd_k qd_l. Without the objective only rows 0..m-1.
     """
-    n, m = chain.n, obj.m
+    n, m = chain.n, len(obj.rows)
     dJ, ad = task.dJ, task.ad
     nt = n if with_objective else m
     for i in range(m):
@@ -272,7 +273,7 @@ def task_error(chain, data, task, obj, qd, pt, e, ed, pdd):
     desired rate, J = de/dq (``error_jacobian``, applied here); pdd = (p_d'' [, phi_d''] [, a_d], 0, ..., 0): the part
     of e-ddot that neither qdd nor J-dot qd makes, p_d'' for the positions (``model.orientation.error_rates``).
     """
-    n, m, space = chain.n, obj.m, obj.space
+    n, m, space = chain.n, len(obj.rows), obj.space
     p, v, a, R_d, w_d, dw_d, phi = pt
     eps, w_err, a_d = orientation_terms(data, task, obj, qd, R_d, w_d, dw_d, n)
     for i in range(n):
@@ -333,7 +334,7 @@ def _null_basis_2(data, task, obj, n):
 
 @kernel
 def _null_basis_any(data, task, obj, n):
-    m = obj.m
+    m = len(obj.rows)
     if n - m == 1:
         gcp_null_row(data, task, obj.rows, m, n)
         gcp_basis(task, obj.normalized, n)
@@ -365,7 +366,7 @@ def _null_basis_d2_2(data, task, obj, n):
 
 @kernel
 def _null_basis_d2_any(data, task, obj, n):
-    m = obj.m
+    m = len(obj.rows)
     if n - m == 1:
         gcp_basis_d2(data, task, obj.rows, obj.normalized, m, n)
     else:
