@@ -7,9 +7,9 @@ description: >
   position; (b) a figure-8 after Nakanishi et al. (2008), 0.2 m wide and 0.1 m high in the vertical plane
   normal to the base x axis through the start position, period 2 s; (c) near a singularity: from a stretched
   posture (joint 4 at -0.497 rad, 0.03 rad from the straight elbow) where sigma_min(j) = 5.6e-3, a vertical
-  circle of 0.15 m inwards; (d) towards joint 4's lower limit: a vertical circle of 0.21 m below the start
-  position, along which the elbow folds to within 0.1 rad of -3.0718 rad. Each under the URDF's torque limits
-  (87 N m on joints 1-4, 12 N m on 5-7), a 1 kHz control loop over an RK4 plant at 5e-5 s, and a paired Monte
+  circle of 0.15 m inside the reach, tangent to its sphere (about joint 2) at the start; (d) towards joint
+  4's lower limit: a vertical circle of 0.21 m below the start position, along which the elbow folds to
+  within 0.1 rad of -3.0718 rad. Each under the URDF's torque limits (87 N m on joints 1-4, 12 N m on 5-7), a 1 kHz control loop over an RK4 plant at 5e-5 s, and a paired Monte
   Carlo of the controllers' model error: each link's mass, centre of mass and inertia off by up to +-20 %, each
   joint placement off by up to +-2 mm in x, y and z (the same draws for every controller and path). The TSM
   controllers use the implicit switching (Acary-Brogliato) with exact velocities ((3.13),(3.23)) or with the
@@ -36,8 +36,8 @@ zip:
          radius: 0.15, omega: 1.0, phase: 3.141592653589793}
       - {kind: figure8, center: [0.30687089849884954, 0.0, 0.48687564566018804], normal: [1.0, 0.0, 0.0],
          a: 0.1, b: 0.05, omega: 3.141592653589793}
-      - {kind: circle3d, center: [0.5478099344963904, 0.0, 0.9736836071160392], normal: [0.0, 1.0, 0.0],
-         radius: 0.15, omega: 1.0, phase: 0.0}
+      - {kind: circle3d, center: [0.5873176530059079, 0.0, 0.8722367947904269], normal: [0.0, 1.0, 0.0],
+         radius: 0.15, omega: 1.0, phase: -0.7427444804357107}
       - {kind: circle3d, center: [0.30687089849884954, 0.0, 0.27687564566018804], normal: [0.0, 1.0, 0.0],
          radius: 0.21, omega: 1.0, phase: -1.5707963267948966}
     robot.q0:

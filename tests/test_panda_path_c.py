@@ -1,12 +1,11 @@
-"""Why the Panda's path (c) fails (issue 22, docs/interpretation.md item 18, path (c)): two measured mechanisms.
+"""Why the TSM fails on the Panda's path (c) (issue 22, docs/interpretation.md item 18, path (c)).
 
-1. The elbow sticks. At q(0) the elbow (joint 4) is 0.03 rad from straight, sigma_min(j) = 5.6e-3, and the path
-   starts along the weak (radial) direction of j. With the yaml's gains the TSM's net torque on joint 4 beyond
-   gravity stays below 1 N m, under the plant's Coulomb + Stribeck friction (5 + 2 N m, Eq. (2.3)): joint 4 does
-   not move for a second and e^e grows. Without friction, or with the switching gain three times larger (c = 4.38),
-   the same law tracks.
-2. The circle leaves the workspace: for t in (4.56, 6.28) s it lies outside the Panda's reach, by up to 45.5 mm at
-   t = 5.42 s, so no controller tracks it there.
+The path is a circle inside the reach (the sphere of radius |p_0 - p_2| about joint 2's origin p_2), tangent to it
+at the start p_0, where the elbow (joint 4) is 0.03 rad from straight and sigma_min(j) = 5.6e-3. Leaving p_0 inwards
+needs the elbow, the weak direction of j. With the yaml's gains the TSM's net torque on joint 4 beyond gravity stays
+below 2 N m, under the plant's Coulomb + Stribeck friction (5 + 2 N m, Eq. (2.3)): joint 4 does not move for a second
+and e^e grows. Without friction the elbow moves, but towards straight, through the singularity; with the
+switching gain three times larger (c = 4.38) the same law tracks.
 
 Nominal model, exact velocities, URDF torque limits, 1 kHz over RK4 at 5e-5 s, as experiments/panda.yaml.
 """
@@ -55,8 +54,8 @@ def test_path_c_starts_on_the_path_near_the_singularity():
     j = se.jacobians(chain, q0, np.zeros(7))[0][:3]
     assert np.linalg.svd(j, compute_uv=False)[-1] == pytest.approx(5.6e-3, abs=1e-4)
     tr = cfg.trajectory
-    assert np.linalg.norm(np.asarray(se.frames(chain, q0)[3]) - (np.array(tr.center) + tr.radius * np.array(
-        [1.0, 0.0, 0.0]))) < 1e-9  # e^e(0) = 0
+    start = np.array(tr.center) + tr.radius * np.array([np.cos(tr.phase), 0.0, -np.sin(tr.phase)])  # u = x, v = -z
+    assert np.linalg.norm(np.asarray(se.frames(chain, q0)[3]) - start) < 1e-9  # e^e(0) = 0
 
 
 def test_the_elbow_sticks_under_friction_and_the_error_grows():
@@ -67,13 +66,20 @@ def test_the_elbow_sticks_under_friction_and_the_error_grows():
     k = np.searchsorted(t, 0.5)
     net = res.series["v"][k] - se.inverse_dynamics(chain, q[k], res.series["qd"][k], np.zeros(7))
     assert abs(net[3]) < 2.0  # the elbow's torque beyond gravity (measured 0.4 N m) < the Coulomb 5 N m
-    assert np.linalg.norm(e[-1, :3]) > 0.1  # measured 0.136 m at 1 s
+    assert np.linalg.norm(e[-1, :3]) > 0.04  # measured 0.061 m at 1 s
 
 
-def test_without_friction_the_same_law_tracks():
+def test_without_friction_the_elbow_moves_but_straightens_through_the_singularity():
+    """Friction is not the whole story: without it the elbow moves at once, but towards straight, and the motion
+    crosses the singular set of j (and of the basic joints' block j_B) within 0.05 s and leaves the path."""
     free = {"friction": {"d0": 0.0, "d1": 0.0, "d2": 0.0, "d3": 0.0, "d4": 0.0}}
-    e = simulate(path_c(1.0, uncertainty=free)).series["e"]
-    assert np.linalg.norm(e[-1, :3]) < 0.02  # measured 7.3 mm at 1 s
+    res = simulate(path_c(0.3, uncertainty=free))
+    t, q, e = res.series["t"], res.series["q"], res.series["e"]
+    chain, _ = true_chain(res.config)
+    k = np.searchsorted(t, 0.05)
+    assert q[k, 3] > q[0, 3] + 0.01  # towards straight (measured -0.497 -> -0.475 rad)
+    assert np.linalg.svd(se.jacobians(chain, q[k], np.zeros(7))[0][:3], compute_uv=False)[-1] < 3e-3  # 1.2e-3
+    assert np.linalg.norm(e[np.searchsorted(t, 0.2), :3]) > 0.1  # measured 0.43 m
 
 
 def test_a_threefold_switching_gain_breaks_the_elbow_free_and_tracks():
@@ -84,18 +90,21 @@ def test_a_threefold_switching_gain_breaks_the_elbow_free_and_tracks():
     # twice the gain (c = 2.92) does not: it fails as the nominal one (0.25 m at 2 s; not run here)
 
 
-def test_the_circle_leaves_the_workspace_after_4_56_s():
+def test_the_circle_stays_inside_the_reach():
+    """Every point of the path is within |p_0 - p_2| of joint 2's origin (the reach with the joint limits ignored),
+    and a posture reaches it (least squares from q(0)). The study's first path (c) left that sphere by 45.5 mm."""
     least_squares = pytest.importorskip("scipy.optimize").least_squares
     cfg = as_config(path_c(1.0))
     chain, _ = true_chain(cfg)
     q0, tr = np.array(cfg.robot.q_init), cfg.trajectory
+    p2, p0 = se.frames(chain, q0)[1][1], np.asarray(se.frames(chain, q0)[3])
 
-    def gap(t: float) -> float:
-        pd = np.array(tr.center) + tr.radius * np.array([np.cos(t), 0.0, -np.sin(t)])
-        rng = np.random.default_rng(0)
-        starts = [q0, *(q0 + rng.uniform(-0.6, 0.6, 7) for _ in range(4))]
-        return min(float(np.linalg.norm(least_squares(lambda q: np.asarray(se.frames(chain, q)[3]) - pd, s,
-                                                      xtol=1e-12, ftol=1e-12).fun)) for s in starts)
+    def p_d(t: float) -> np.ndarray:
+        a = t + tr.phase
+        return np.array(tr.center) + tr.radius * np.array([np.cos(a), 0.0, -np.sin(a)])
 
-    assert gap(4.0) < 1e-6
-    assert gap(5.42) > 0.04  # measured 45.5 mm (13 starts): no posture reaches it
+    reach = np.linalg.norm(p0 - p2)
+    assert all(np.linalg.norm(p_d(t) - p2) <= reach + 1e-12 for t in np.linspace(0.0, 2 * np.pi, 200))
+    for t in (1.0, 2.5, 4.0, 5.5):
+        fit = least_squares(lambda q, t=t: np.asarray(se.frames(chain, q)[3]) - p_d(t), q0, xtol=1e-12, ftol=1e-12)
+        assert np.linalg.norm(fit.fun) < 1e-6
