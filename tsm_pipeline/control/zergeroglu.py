@@ -15,10 +15,12 @@ Euler step of v_R in Delta Sgn(r) (Acary & Brogliato 2010): M r' = -v_R + ..., s
 r_(k+1) = r_k - h b_R v_R + ... and b_R = Lambda_max >= ||M^-1||_F (2.13) (no direction overshoots
 inside the layer), v_R = Delta r / max(||r||, h b_R Delta) (``tsm.implicit_unit_scale``).
 
-On the generic serial core (``serial_law``, any n) the same law on arrays: j and dj/dq of the chain of the
-controller's kinematics, M_hat d/dt(qd_r) + C_hat(q, qd) qd_r + G_hat by the RNEA of the model chain. The RNEA gives
-C(q, u) u only; the Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w) whose B(u, u) = C(q, u) u (its
-symbols are symmetric in the two velocity indices), so by polarisation
+On the generic serial core (``serial_law``, any n) the same law on arrays, for a position task of m rows (the
+planar (x, y), m = 2: the closed-form 2 x 2 P and Pd above; the spatial (x, y, z), m = 3: P by LU, its products
+with vectors, chosen when the loop is compiled): j and dj/dq of the chain of the controller's kinematics,
+M_hat d/dt(qd_r) + C_hat(q, qd) qd_r + G_hat by the RNEA of the model chain. The RNEA gives C(q, u) u only; the
+Christoffel C(q, qd) w is the symmetric bilinear form B(qd, w) whose B(u, u) = C(q, u) u (its symbols are symmetric
+in the two velocity indices), so by polarisation
 M a + C(q, qd) w + G = RNEA(q, (qd + w)/2, a) - RNEA(q, (qd - w)/2, 0) without gravity in the second: two sweeps.
 """
 
@@ -26,10 +28,14 @@ from __future__ import annotations
 
 import math
 
+from numba.extending import overload
+
 from ..model.dynamics import coriolis_times, gravity_entries, mass_entries, trig3
+from ..model.extended import _dimension
 from ..model.jit import kernel, leaf
 from ..model.kinematics import tail_sums
 from ..model.serial import chain_kinematics, forward_kinematics, link_inertias, rnea
+from ..model.small_linalg import lu_factor, lu_solve
 from ..model.vec3 import ZERO3
 from .tsm import implicit_unit_scale
 
@@ -190,16 +196,8 @@ def _jd(dJ, row, k, qd, n):
 
 
 @kernel
-def serial_law(chain_kin, data_kin, chain_m, data_m, q, qd, q_init, pt, zp, d, obj, n, v, qr, ar, r, ee):
-    """Torque v of Eq. (4.5) over n joints on the generic core (module docstring; ``zergeroglu_law``), into ``v``.
-
-    j, dj/dq and f_e of ``chain_kin`` (the controller's kinematics, X or X_hat) at the seen q; Theta Y_hat =
-    M_hat d/dt(qd_r) + C_hat(q, qd) qd_r + G_hat (4.1) by two RNEA sweeps of ``chain_m`` (polarisation, module
-    docstring) plus d0_hat (q - q(0)) + d1_hat qd with ``d`` (5, n) the friction constants (rows d0, d1 read).
-    ``pt`` = (p_d, p_d', p_d''), ``zp`` the Zerg record (its Y_hat and X_model are not read), ``obj`` the
-    TaskObjective of A. Writes v (n,), qd_r and d/dt qd_r into ``qr``, ``ar``, the filtered error r into ``r`` and
-    the e^e it computes into ``ee[0:2]``.
-    """
+def _serial_law_2(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init, pt, zp, d, obj, n, v, qr, ar, r, ee):
+    """``serial_law`` of the planar position task (m = 2): P and Pd in closed form, symmetric 2 x 2."""
     pe, ped, pedd = pt
     chain_kinematics(chain_kin, data_kin, q)
     J, dJ = data_kin.J, data_kin.dJ
@@ -250,10 +248,77 @@ def serial_law(chain_kin, data_kin, chain_m, data_m, q, qd, q_init, pt, zp, d, o
         r[k] = zp.r_sign * (qr[k] - qd[k])
         nr2 += r[k] * r[k]
         v[k] = -(j0 * ee0 + j1 * ee1)  # - j^T e^e
+    ee[0], ee[1] = ee0, ee1
+    _model_terms(chain_m, data_m, q, qd, q_init, zp, d, n, v, qr, ar, r, nr2)
+
+
+@kernel
+def _serial_law_any(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init, pt, zp, d, obj, n, v, qr, ar, r, ee):
+    """``serial_law`` of a position task of any m (the spatial one: m = 3) by LU of j j^T (``model.small_linalg``).
+
+    With c = x - nu k j g and c' = x' - nu k (jd g + j gd), x = p_d' - alpha e^e, (module docstring)
+    qd_r = j# c + nu k g and d/dt qd_r = d/dt(j#) c + j# c' + nu k gd, where with y = P c, P = (j j^T)^-1,
+    d/dt(j#) c = jd^T y + j^T Pd c = jd^T y - j^T P (jd j^T + j jd^T) y: two solves with one LU,
+    d/dt qd_r = jd^T y + j^T P (c' - jd (j^T y) - j (jd^T y)) + nu k gd.
+    """
+    pe, ped, pedd = pt
+    chain_kinematics(chain_kin, data_kin, q)
+    J, dJ, rows, m = data_kin.J, data_kin.dJ, obj.rows, obj.m
+    jd, G, piv, c, cd = task.D2, task.lu, task.piv, task.y, task.b  # the estimated task's scratch, free for (4.5)
+    kn = zp.null_sign * zp.k_null
+    for i in range(m):  # jd = dj/dt, G = j j^T, e^e, c and c'
+        row = rows[i]
+        ee[i] = data_kin.ee_p[row] - pe[row]
+        eed = jg = jdg_jgd = 0.0
+        for k in range(n):
+            jd[i, k] = _jd(dJ, row, k, qd, n)
+            g, gd = obj.cK[k] * (q[k] - obj.q_rest[k]), obj.cK[k] * qd[k]
+            eed += J[row, k] * qd[k]
+            jg += J[row, k] * g
+            jdg_jgd += jd[i, k] * g + J[row, k] * gd
+        for i2 in range(i + 1):
+            acc = 0.0
+            for k in range(n):
+                acc += J[row, k] * J[rows[i2], k]
+            G[i, i2] = acc
+            G[i2, i] = acc
+        c[i] = ped[row] - zp.alpha * ee[i] - kn * jg
+        cd[i] = pedd[row] - zp.alpha * (eed - ped[row]) - kn * jdg_jgd
+    lu_factor(G, piv, m)
+    lu_solve(G, piv, c, m)  # c <- y = P c
+    for k in range(n):  # qr <- j^T y, ar <- jd^T y for now
+        w = u = 0.0
+        for i in range(m):
+            w += J[rows[i], k] * c[i]
+            u += jd[i, k] * c[i]
+        qr[k], ar[k] = w, u
+    for i in range(m):  # cd <- c' - jd (j^T y) - j (jd^T y)
+        acc = 0.0
+        for k in range(n):
+            acc += jd[i, k] * qr[k] + J[rows[i], k] * ar[k]
+        cd[i] -= acc
+    lu_solve(G, piv, cd, m)  # cd <- P (c' - (jd j^T + j jd^T) y)
+    nr2 = 0.0
+    for k in range(n):
+        g, gd = obj.cK[k] * (q[k] - obj.q_rest[k]), obj.cK[k] * qd[k]
+        jpc = jee = 0.0
+        for i in range(m):
+            jpc += J[rows[i], k] * cd[i]
+            jee += J[rows[i], k] * ee[i]
+        qr[k] += kn * g
+        ar[k] += jpc + kn * gd
+        r[k] = zp.r_sign * (qr[k] - qd[k])
+        nr2 += r[k] * r[k]
+        v[k] = -jee  # - j^T e^e
+    _model_terms(chain_m, data_m, q, qd, q_init, zp, d, n, v, qr, ar, r, nr2)
+
+
+@kernel
+def _model_terms(chain_m, data_m, q, qd, q_init, zp, d, n, v, qr, ar, r, nr2):
+    """v += Theta Y_hat + K r + v_R (4.5) onto v = -j^T e^e, ``nr2`` = ||r||^2: M_hat ar + C_hat(q, qd) qd_r + G_hat
+    by polarisation (module docstring) plus d0_hat (q - q(0)) + d1_hat qd, Eq. (4.1)."""
     nr = math.sqrt(nr2)
     rob = robust_scale(nr, zp)
-    ee[0], ee[1] = ee0, ee1
-    # Theta Y_hat: M_hat ar + C_hat(q, qd) qd_r + G_hat by polarisation (module docstring)
     forward_kinematics(chain_m, data_m, q)
     link_inertias(chain_m, data_m)
     half, zero = data_m.vs, data_m.qdd  # the RK4 stages' scratch, free during the control step
@@ -268,12 +333,35 @@ def serial_law(chain_kin, data_kin, chain_m, data_m, q, qd, q_init, pt, zp, d, o
         v[k] += (data_m.tau[k] + d[0, k] * (q[k] - q_init[k]) + d[1, k] * qd[k] + zp.K * r[k] + rob * r[k])
 
 
+def serial_law(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init, pt, zp, d, obj, n, v, qr, ar, r, ee):
+    """Torque v of Eq. (4.5) over n joints on the generic core (module docstring; ``zergeroglu_law``), into ``v``,
+    for a position task (``obj.rows`` all linear rows: the planar (x, y) or the spatial (x, y, z)).
+
+    j (the ``obj.rows`` of the frame Jacobian), dj/dq and f_e of ``chain_kin`` (the controller's kinematics, X or
+    X_hat) at the seen q; Theta Y_hat = M_hat d/dt(qd_r) + C_hat(q, qd) qd_r + G_hat (4.1) by two RNEA sweeps of
+    ``chain_m`` (polarisation, module docstring) plus d0_hat (q - q(0)) + d1_hat qd with ``d`` (5, n) the friction
+    constants (rows d0, d1 read). ``task`` a TaskData of m rows whose D2, lu, piv, y, b are scratch (m > 2), ``pt``
+    = (p_d, p_d', p_d''), ``zp`` the Zerg record (its Y_hat and X_model are not read), ``obj`` the TaskObjective of
+    the task and of A. Writes v (n,), qd_r and d/dt qd_r into ``qr``, ``ar``, the filtered error r into ``r`` and
+    the e^e it computes into ``ee[0:m]``. m = 2 takes the closed-form 2 x 2 P and Pd (``_serial_law_2``), any other
+    m the LU solves (``_serial_law_any``), chosen when the loop is compiled (``model.extended._dimension``).
+    """
+    (_serial_law_2 if obj.m == 2 else _serial_law_any)(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init,
+                                                        pt, zp, d, obj, n, v, qr, ar, r, ee)
+
+
+@overload(serial_law, inline="always")
+def _serial_law_typed(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init, pt, zp, d, obj, n, v, qr, ar, r, ee):
+    return _serial_law_2.py_func if _dimension(obj) == 2 else _serial_law_any.py_func
+
+
 @kernel
 def serial_step(run, work, pt):
     """The baseline (4.5) as the generic loop calls every controller (``sim.serial_loop``): on the seen q and qd
     only, with the kinematics of ``run.chain_hat`` (X, or X_hat with ``kinematics: estimated``) and the model of
-    ``run.chain_m``; v, r (as s) and its e^e (as e_hat, in work.e) into ``work``; no state (w = 0)."""
-    motion = (pt[0], pt[1], pt[2])  # p_d, p_d', p_d'' of desired_task (z = 0: the planar position task only)
-    serial_law(run.chain_hat, work.data_hat, run.chain_m, work.data, work.q, work.qd, run.q_init, motion, run.ctl,
-               run.d, run.objective, run.chain.n, work.v, work.u, work.a, work.s, work.e)
+    ``run.chain_m``; v, r (as s) and its e^e (as e_hat, in work.e) into ``work``; no state (w = 0). ``work.task_hat``
+    (which (4.5) does not otherwise use) is its scratch."""
+    motion = (pt[0], pt[1], pt[2])  # p_d, p_d', p_d'' of desired_task (the position rows of the task read)
+    serial_law(run.chain_hat, work.data_hat, work.task_hat, run.chain_m, work.data, work.q, work.qd, run.q_init,
+               motion, run.ctl, run.d, run.objective, run.chain.n, work.v, work.u, work.a, work.s, work.e)
     work.w[0] = work.w[1] = 0.0

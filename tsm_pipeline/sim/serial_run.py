@@ -26,7 +26,15 @@ from ..controllers.registry import declaration, declarations
 from ..controllers.tsm import Tsm, record
 from ..model import serial as se
 from ..model.chain import Chain, chain_data, friction_coefficients
-from ..model.extended import PLANAR_POSITION, TASK_POSITIONS, basic_joints, extended_task, task_data, task_objective
+from ..model.extended import (
+    PLANAR_POSITION,
+    SPATIAL_POSITION,
+    TASK_POSITIONS,
+    basic_joints,
+    extended_task,
+    task_data,
+    task_objective,
+)
 from ..model.records import STATUS_NAMES, STATUS_REASONS, Bounds, Diff, Hardware, vec
 from ..model.trajectories import N_PARAMS
 from .arm_chain import controller_chain, hat_chain, model_chain, true_chain
@@ -132,8 +140,9 @@ def serial_run_from_config(config: RunConfig | dict[str, Any]) -> tuple[SerialRu
     refused = [
         (decl.serial_law is None, f"controller.kind = {ctl.kind!r}: the generic loop runs "
          f"{', '.join(generic_kinds())} (the other controllers run on the paper's arm)"),
-        (ctl.kind == "zergeroglu" and task_space(cfg) != PLANAR_POSITION, "task: (4.5) on the generic core tracks "
-         "the planar position task (x, y) only; use task: {kind: position} on a planar arm"),
+        (ctl.kind == "zergeroglu" and task_space(cfg) not in (PLANAR_POSITION, SPATIAL_POSITION), "task: (4.5) on "
+         "the generic core tracks a position task only (x, y on a planar arm, x, y, z on a spatial one), not a pose; "
+         "use task: {kind: position}"),
         (ctl.kind != "tsm" and cfg.uncertainty.Y_hat is not None, "uncertainty.Y_hat: the baselines on the "
          "generic core take their model from link parameters, which the paper arm's regressor estimate does not "
          "give; omit it (a planar arm's inertial estimate is uncertainty.inertial_error)"),
