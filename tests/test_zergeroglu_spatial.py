@@ -6,7 +6,8 @@
   differences of qd_r(q, t) along (q + tau qd, t + tau) to 1e-7; v = M ar + C(q, qd) qd_r + G + d0 (q - q(0)) +
   d1 qd + K r - j^T e^e + v_R with M by the CRBA and the Christoffel C of its central differences, to 1e-9; for the
   defaults and for the options as printed with the implicit v_R.
-- (slow) (4.5) tracks the lifted circle from 0.15 m off it (``circle_around``) on arm7's spatial position task.
+- (slow) (4.5) tracks the lifted circle from 0.15 m off it (``circle_around``) on arm7's spatial position task, to
+  2e-5 m after 0.5 s (measured 8.9e-6 m; under the friction (2.3), whose viscous part d0, d1 it models).
 - A pose task is still refused, with the field to change.
 """
 
@@ -129,4 +130,5 @@ def test_zergeroglu_tracks_the_lifted_circle_on_a_spatial_7r():
     res = simulate_serial(zerg_run(3.0), kind="zergeroglu")
     assert res.status == "ok"
     assert np.abs(late(res, 0.0)[0, :3]).max() == pytest.approx(0.15)
-    assert np.abs(late(res, 2.5)[:, :3]).max() < 1e-3  # measured
+    assert np.abs(late(res, 0.5)[:, :3]).max() < 2e-5  # measured 8.9e-6 m over [0.5, 3] s, 3.8e-6 over [2.5, 3]
+    assert np.abs(res.recording.v[res.recording.t >= 0.5]).max() < 100.0  # measured 58 N m
