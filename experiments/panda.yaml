@@ -14,8 +14,9 @@ description: >
   joint placement off by up to +-2 mm in x, y and z (the same draws for every controller and path). The TSM
   controllers use the implicit switching (Acary-Brogliato) with exact velocities ((3.13),(3.23)) or with the
   implicit Levant differentiators ((3.29)-(3.30)); the baselines osc and jt_pd get the same differentiators and
-  their gains from experiments/tuning_osc_panda.yaml and tuning_jt_pd_panda.yaml. (4.5) is not here: on the
-  generic core it tracks the planar position task only.
+  their gains from experiments/tuning_osc_panda.yaml and tuning_jt_pd_panda.yaml. (4.5) is not here: the generic
+  core runs it on the spatial position task, but it has no Panda tuning study yet (with the paper's gains at
+  1 kHz it sits at the 87 N m limit).
 seed: 20261221
 base:
   robot: {kind: urdf, model: panda}
