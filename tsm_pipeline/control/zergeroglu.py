@@ -263,7 +263,7 @@ def _serial_law_any(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init, p
     """
     pe, ped, pedd = pt
     chain_kinematics(chain_kin, data_kin, q)
-    J, dJ, rows, m = data_kin.J, data_kin.dJ, obj.rows, obj.m
+    J, dJ, rows, m = data_kin.J, data_kin.dJ, obj.rows, len(obj.rows)
     jd, G, piv, c, cd = task.D2, task.lu, task.piv, task.y, task.b  # the estimated task's scratch, free for (4.5)
     kn = zp.null_sign * zp.k_null
     for i in range(m):  # jd = dj/dt, G = j j^T, e^e, c and c'
