@@ -47,15 +47,19 @@ def path_c(t_final: float, **sections) -> dict:
     return spec
 
 
+def circle_point(tr, t: float) -> np.ndarray:
+    """p_d(t) of the path's circle3d, normal along y: c + r (cos(t + phase) u + sin(t + phase) v), u = x, v = -z."""
+    a = tr.omega * t + tr.phase
+    return np.array(tr.center) + tr.radius * np.array([np.cos(a), 0.0, -np.sin(a)])
+
+
 def test_path_c_starts_on_the_path_near_the_singularity():
     cfg = as_config(path_c(1.0))
     chain, _ = true_chain(cfg)
     q0 = np.array(cfg.robot.q_init)
     j = se.jacobians(chain, q0, np.zeros(7))[0][:3]
     assert np.linalg.svd(j, compute_uv=False)[-1] == pytest.approx(5.6e-3, abs=1e-4)
-    tr = cfg.trajectory
-    start = np.array(tr.center) + tr.radius * np.array([np.cos(tr.phase), 0.0, -np.sin(tr.phase)])  # u = x, v = -z
-    assert np.linalg.norm(np.asarray(se.frames(chain, q0)[3]) - start) < 1e-9  # e^e(0) = 0
+    assert np.linalg.norm(np.asarray(se.frames(chain, q0)[3]) - circle_point(cfg.trajectory, 0.0)) < 1e-9  # e^e(0) = 0
 
 
 def test_the_elbow_sticks_under_friction_and_the_error_grows():
@@ -85,9 +89,9 @@ def test_without_friction_the_elbow_moves_but_straightens_through_the_singularit
 def test_a_threefold_switching_gain_breaks_the_elbow_free_and_tracks():
     res = simulate(path_c(2.0, controller={"c": 4.38}))
     q, e = res.series["q"], res.series["e"]
-    assert np.abs(q[:, 3] - q[0, 3]).max() > 0.5  # the elbow folds (to -1.4 rad)
-    assert np.linalg.norm(e[-1, :3]) < 1e-3  # measured 0.3 mm at 2 s
-    # twice the gain (c = 2.92) does not: it fails as the nominal one (0.25 m at 2 s; not run here)
+    assert np.abs(q[:, 3] - q[0, 3]).max() > 0.5  # the elbow folds (to -1.31 rad at 2 s)
+    assert np.linalg.norm(e[-1, :3]) < 1e-3  # measured 8.2e-4 m at 2 s
+    # on the study's first path twice the gain (c = 2.92) failed as the nominal one (0.25 m at 2 s; not run here)
 
 
 def test_the_circle_stays_inside_the_reach():
@@ -97,14 +101,12 @@ def test_the_circle_stays_inside_the_reach():
     cfg = as_config(path_c(1.0))
     chain, _ = true_chain(cfg)
     q0, tr = np.array(cfg.robot.q_init), cfg.trajectory
-    p2, p0 = se.frames(chain, q0)[1][1], np.asarray(se.frames(chain, q0)[3])
-
-    def p_d(t: float) -> np.ndarray:
-        a = t + tr.phase
-        return np.array(tr.center) + tr.radius * np.array([np.cos(a), 0.0, -np.sin(a)])
+    _, p, _, p0 = se.frames(chain, q0)
+    p2 = p[1]
 
     reach = np.linalg.norm(p0 - p2)
-    assert all(np.linalg.norm(p_d(t) - p2) <= reach + 1e-12 for t in np.linspace(0.0, 2 * np.pi, 200))
+    assert all(np.linalg.norm(circle_point(tr, t) - p2) <= reach + 1e-12 for t in np.linspace(0.0, 2 * np.pi, 200))
     for t in (1.0, 2.5, 4.0, 5.5):
-        fit = least_squares(lambda q, t=t: np.asarray(se.frames(chain, q)[3]) - p_d(t), q0, xtol=1e-12, ftol=1e-12)
+        fit = least_squares(lambda q, t=t: np.asarray(se.frames(chain, q)[3]) - circle_point(tr, t), q0, xtol=1e-12,
+                            ftol=1e-12)
         assert np.linalg.norm(fit.fun) < 1e-6
