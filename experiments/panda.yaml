@@ -14,9 +14,10 @@ description: >
   joint placement off by up to +-2 mm in x, y and z (the same draws for every controller and path). The TSM
   controllers use the implicit switching (Acary-Brogliato) with exact velocities ((3.13),(3.23)) or with the
   implicit Levant differentiators ((3.29)-(3.30)); the baselines osc and jt_pd get the same differentiators and
-  their gains from experiments/tuning_osc_panda.yaml and tuning_jt_pd_panda.yaml. (4.5) is not here: the generic
-  core runs it on the spatial position task, but it has no Panda tuning study yet (with the paper's gains at
-  1 kHz it sits at the 87 N m limit).
+  their gains from experiments/tuning_osc_panda.yaml and tuning_jt_pd_panda.yaml. The robust baseline (4.5)
+  (Zergeroglu et al.) gets the same differentiators, the implicit robust term and its gains K, alpha from
+  experiments/tuning_zergeroglu_panda.yaml (the paper's K = 245 holds the command at a torque limit for more than
+  half of a run on this arm).
 seed: 20261221
 base:
   robot: {kind: urdf, model: panda}
@@ -54,6 +55,9 @@ cases:
   osc:
     controller: {kind: osc, velocities: differentiator, differentiator: {discretization: implicit},
                  K_p: 1.0e+5, K_d: 100.0}
+  eq4.5+implicit:
+    controller: {kind: zergeroglu, robust_term: implicit, velocities: differentiator,
+                 differentiator: {discretization: implicit}, K: 3.0, alpha: 1000.0}
   jt_pd:
     controller: {kind: jt_pd, velocities: differentiator, differentiator: {discretization: implicit},
                  K_p: 1.0e+5, K_v: 300.0}

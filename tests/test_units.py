@@ -80,7 +80,8 @@ def test_a_header_shows_the_unit_of_the_rows_it_heads():
 
 @pytest.mark.parametrize("grid", GRIDS, ids=lambda g: g.study)
 def test_the_tuning_grids_read_their_units_from_the_schema(grid):
-    expected = {"osc": ("1/s^2", "1/s"), "jt_pd": ("N/m", "N s/m")}[grid.controller.model_fields["kind"].default]
+    expected = {"osc": ("1/s^2", "1/s"), "jt_pd": ("N/m", "N s/m"), "zergeroglu": ("N m s/rad", "1/s")}[
+        grid.controller.model_fields["kind"].default]
     assert grid.units == expected
 
 

@@ -205,6 +205,10 @@ STUDIES = (
     StudyInfo("tuning_jt_pd_panda", "Tuning jt_pd on the Panda",
               "its gains K_p, K_v on the Panda's circle under the URDF's torque limits at 1 kHz with differentiated "
               "velocities: the gains of the jt_pd case of experiments/panda.yaml"),
+    StudyInfo("tuning_zergeroglu_panda", "Tuning (4.5) on the Panda",
+              "its gains K, alpha on the Panda's circle under the URDF's torque limits at 1 kHz with differentiated "
+              "velocities and the implicit robust term: the gains of the eq4.5+implicit case of "
+              "experiments/panda.yaml"),
     StudyInfo("worst_case", "The worst case: a falsification search over the uncertainty set",
               "differential evolution and random search look for the model error within Theorem 1's admissible set "
               f"that breaks the {paper.TRACKING_TOLERANCE:g} m tracking of each controller (issue 23)"),

@@ -1,4 +1,4 @@
-"""Fair tuning of the task-space baselines osc and jt_pd (issue 11): the grid, the selection rule, the gains.
+"""Fair tuning of the baselines osc, jt_pd and (4.5) (issues 11, 22): the grid, the selection rule, the gains.
 
 Each baseline's two main gains are chosen on a grid at the paper's nominal setting
 (experiments/tuning_osc.yaml, experiments/tuning_jt_pd.yaml) by ``select_gains``: the smallest L2
@@ -20,6 +20,7 @@ import pandas as pd
 from ..config.fields import unit_of
 from ..controllers.jt_pd import JtPdController
 from ..controllers.osc import OSCController
+from ..controllers.zergeroglu import ZergerogluController
 from ..paper import TRACKING_TOLERANCE
 from .catalog import EW, TOL, TW
 from .doc import Block, Figure, Para, Table
@@ -40,7 +41,7 @@ class TuningGrid:
     """
 
     study: str
-    controller: type[OSCController] | type[JtPdController]
+    controller: type[OSCController] | type[JtPdController] | type[ZergerogluController]
     gains: tuple[str, str]
     ships_defaults: bool = True
     used_by: tuple[str, str] | None = None
@@ -54,6 +55,7 @@ class TuningGrid:
 
 _OSC = (OSCController, ("controller.K_p", "controller.K_d"))
 _JT_PD = (JtPdController, ("controller.K_p", "controller.K_v"))
+_EQ45 = (ZergerogluController, ("controller.K", "controller.alpha"))
 GRIDS = (
     TuningGrid("tuning_osc", *_OSC),
     TuningGrid("tuning_jt_pd", *_JT_PD),
@@ -63,6 +65,7 @@ GRIDS = (
     # issue 22: the grids on the Panda select the Panda study's baselines' gains
     TuningGrid("tuning_osc_panda", *_OSC, ships_defaults=False, used_by=("panda", "osc")),
     TuningGrid("tuning_jt_pd_panda", *_JT_PD, ships_defaults=False, used_by=("panda", "jt_pd")),
+    TuningGrid("tuning_zergeroglu_panda", *_EQ45, ships_defaults=False, used_by=("panda", "eq4.5+implicit")),
     TuningGrid("tuning_fine_osc", *_OSC, ships_defaults=False),  # benchmarks/
     TuningGrid("tuning_fine_jt_pd", *_JT_PD, ships_defaults=False),
 )
