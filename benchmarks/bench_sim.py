@@ -237,6 +237,16 @@ def panda_closed_loop(repeats: int, peer_steps: int = 300) -> None:
     print(f"  (the peer is the compiled law: max |v_python - v_compiled| / max |v_compiled| = {oracle:.1e} over 10 "
           f"states near q(0); after {peer_steps} steps from the start the two loops' max |dq| = {dq:.1e} rad)")
     print(f"  a 9 s Panda run ({nine.steps:,} steps, {nine.status}): {cpu:.2f} s of CPU (the issue's target: 5 s)")
+    # the setting of experiments/panda.yaml: the law at 1 kHz over an RK4 plant at 5e-5 s, the URDF's torque limits
+    study = {"robot": {"kind": "urdf", "model": "panda"}, "controller": {"kind": "tsm", "switching": "implicit"},
+             "hardware": {"torque_limit": "urdf"}, "recording": {"diagnostics": False},
+             "simulation": {"dt": 5e-5, "control_period": 1e-3}}
+    simulate({**study, "simulation": {**study["simulation"], "t_final": 0.01}})  # compile this variant first
+    cpu = time.process_time()
+    nine = simulate(study)
+    cpu = time.process_time() - cpu
+    print(f"  a 9 s Panda run in the Panda study's setting (law at 1 kHz, RK4 at 5e-5 s, implicit switching; "
+          f"{nine.steps:,} steps, {nine.status}): {cpu:.2f} s of CPU")
 
 
 def main() -> None:

@@ -15,6 +15,7 @@ stored run need no Pinocchio; the chain itself is built by Pinocchio at compile 
 
 from __future__ import annotations
 
+import functools
 import importlib.metadata
 import importlib.util
 import math
@@ -81,18 +82,22 @@ def packaged_files(name: str) -> tuple[Path, Path]:
     distribution is not installed."""
     spec = PACKAGED[name]
     try:
-        dist = importlib.metadata.distribution(spec.distribution)
+        root = str(importlib.metadata.distribution(spec.distribution).locate_file(""))
     except importlib.metadata.PackageNotFoundError:
         raise MissingExtra(f"the model files of {spec.distribution}") from None
-    out = []
-    for rel in (spec.urdf, spec.srdf):
-        hits = [f for f in dist.files or () if str(f).replace(os.sep, "/").endswith(f"/{rel}")]
-        paths = [Path(dist.locate_file(f)) for f in hits]
-        found = [p for p in paths if p.is_file()]
-        if not found:
-            raise MissingExtra(f"{rel} of {spec.distribution} (the distribution is installed, the file is not)")
-        out.append(found[0])
-    return out[0], out[1]
+    return _installed_file(spec.distribution, root, spec.urdf), _installed_file(spec.distribution, root, spec.srdf)
+
+
+@functools.cache
+def _installed_file(distribution: str, root: str, rel: str) -> Path:
+    """The installed file of ``distribution`` (at ``root``) whose path ends in ``rel``. Cached per install: its list
+    of 58k files takes 0.1 s to read, and validating one config of a packaged arm asks for its files 28 times."""
+    dist = importlib.metadata.distribution(distribution)
+    hits = [f for f in dist.files or () if str(f).replace(os.sep, "/").endswith(f"/{rel}")]
+    found = [p for p in (Path(dist.locate_file(f)) for f in hits) if p.is_file()]
+    if not found:
+        raise MissingExtra(f"{rel} of {distribution} (the distribution is installed, the file is not)")
+    return found[0]
 
 
 @dataclass(frozen=True)

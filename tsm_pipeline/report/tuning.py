@@ -182,12 +182,14 @@ def tuning_section(ctx: Context, study: str) -> list[Block]:
              "chattering index": float(r["metrics.chattering_index"]), "mean A": float(r["metrics.mean_A"]),
              "selected": r["run_id"] == sel.run_id, "run": f"`{r['run_id']}`"}
             for _, r in df.sort_values(list(grid.gains)).iterrows()]
+    done = df.loc[df["status"] == "ok", TORQUE].astype(float)
+    spread = (f"Over the {len(done)} finished runs the torque spans {done.min():.4g}-{done.max():.4g} N m s^1/2, the "
+              f"largest {100 * (done.max() / done.min() - 1):.0f} % above the least." if len(done) else "")
     return [
         Para(f"Selected: **{chosen}** (run `{sel.run_id}`): {rule}; torque {sel.torque:.4g} N m s^1/2, "
              f"max |e^e| {sel.error:.3g} m. {verdict}"),
         Figure([_grid_figure(ctx, df, grid, sel)], f"L2 torque norm over {TW} s on the grid of `{study}` (value in "
                                                    "each cell); crosses: max |e^e| beyond the tolerance; the star "
-                                                   "is the selected pair. The torque varies by a few per cent only: "
-                                                   "gravity dominates it.", key=f"{study}_grid"),
+                                                   f"is the selected pair. {spread}", key=f"{study}_grid"),
         Table(list(rows[0]), rows, f"Every run of `{study}`", key=f"{study}_runs"),
     ]
