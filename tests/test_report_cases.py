@@ -443,3 +443,16 @@ def test_the_monte_carlo_title_and_key_fit_a_one_scenario_figure():
     fig.canvas.draw()
     box = fig._suptitle.get_window_extent()
     assert box.x0 >= 0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1
+
+
+def test_a_study_of_variants_only_restates_the_claims_on_its_variants():
+    """The Panda study has no case labelled (3.29)-(3.30) or (4.5) as such (every case carries the servo loop's
+    options); its claims compare the variants of the two controllers, and a variant of a third is left out."""
+    labels = {"tsm": f"{C329} switching=implicit", "zerg": f"{C45} with (3.27) robust_term=implicit",
+              "other": f"{C323} switching=implicit"}
+    df = frame({case: {k: 100.0 + k + (case == "zerg") for k in range(3)} for case in labels}, labels=labels)
+    table = mc.claims_table(df, pd.Series("P1", index=df.index), "c")
+    pairs = {re.match(r"(.*) minus (.*?), [a-z]", r["paired difference"]).groups() for r in table.rows}
+    assert pairs == {(labels["tsm"], labels["zerg"])}
+    torque = next(r for r in table.rows if "L2" in r["claim"])
+    assert torque["claim"].startswith("(3.29)-(3.30) beats (4.5) on torque") and torque["verdict"] == "held"

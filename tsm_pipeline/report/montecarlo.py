@@ -27,7 +27,7 @@ from collections.abc import Callable
 import numpy as np
 import pandas as pd
 
-from .catalog import C45, TOL, case_names
+from .catalog import C45, TOL, case_names, family
 from .claims import bound_claim, paired_claims
 from .doc import Block, Figure, Para, Table
 from .runs import Context
@@ -180,11 +180,20 @@ def verdict(iv: Interval) -> str:
 def claims_table(df: pd.DataFrame, scen: pd.Series, key: str,
                  comparable: Callable[[str, str], bool] = lambda a, b: True) -> Table | None:
     """The paper's claims re-stated per scenario over the samples, for each pair of cases (``better``, ``worse``)
-    whose labels are the claim's two controllers and that are ``comparable`` (differ in nothing else)."""
+    whose labels are the claim's two controllers and that are ``comparable`` (differ in nothing else).
+
+    A study without both of a claim's controllers as such (the Panda's: every case with the servo loop's options)
+    restates it on their variants (``catalog.family``), named by their whole labels in the row."""
     label = df.drop_duplicates("case").set_index("case")["label"]
+    fam = label.map(family)
     names = case_names(df)
+
+    def cases_of(p) -> tuple:
+        exact = (label.index[label == p.better], label.index[label == p.worse])
+        return exact if all(len(x) for x in exact) else (fam.index[fam == p.better], fam.index[fam == p.worse])
+
     pairs = [(f"{c.text} ({p.reading})", c.source, p, b, w) for c, p in paired_claims()
-             for b in label.index[label == p.better] for w in label.index[label == p.worse] if comparable(b, w)]
+             for better, worse in [cases_of(p)] for b in better for w in worse if comparable(b, w)]
     metrics = list(dict.fromkeys(p.metric for *_, p, _, _ in pairs))
     by = {scenario: samples(df[scen == scenario], metrics) for scenario in dict.fromkeys(scen)} if pairs else {}
     rows = []
