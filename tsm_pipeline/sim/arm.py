@@ -14,6 +14,12 @@ gradient-based optimiser can work on it (docs/interpretation.md, "Torque floors"
 model's own scalar expressions of M, C, G (Eqs 4.2-4.4) and of the tail sums (2.5) on arrays (their
 plain Python bodies, which numpy broadcasts), so no equation is written twice; only the friction (2.3)
 is written here again, vectorised, because its sign is smoothed.
+
+``ChainArm`` is the adapter for any chain of the generic core (``model.chain.Chain``: a planar n-R, a URDF
+arm): the position of the end effector, planar (x, y) or spatial (x, y, z), and the torque by a batched
+Newton-Euler recursion in numpy, written from the chain's constants with vectors of the base frame and
+moments about each joint's origin. It shares no code with the compiled kernels of ``model.serial`` (spatial
+vectors about the base origin), so each is the other's oracle (tests/test_chain_arm.py).
 """
 
 from __future__ import annotations
@@ -26,7 +32,10 @@ import numpy as np
 from ..config.schemas import RunConfig, as_config
 from ..model import dynamics as dyn
 from ..model import kinematics as kin
-from .compile import friction_vector, true_regressor
+from ..model.chain import Chain
+from ..model.extended import PLANAR_POSITION, SPATIAL_POSITION
+from .arm_chain import true_chain
+from .compile import friction_vector, task_space, true_regressor
 
 
 class SerialArm(Protocol):
@@ -138,3 +147,106 @@ class PaperArm:
         q1 = np.unwrap(np.arctan2(w[:, 1], w[:, 0])
                        - np.arctan2(self.X[1] * np.sin(q2), self.X[0] + self.X[1] * np.cos(q2)))
         return np.column_stack([q1, q2, phi - q1 - q2])
+
+
+def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """Rot(axis, angle) (K, 3, 3) for the unit ``axis`` (3,) at the angles (K,), Rodrigues."""
+    x, y, z = axis
+    S = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    c, s = np.cos(angle)[:, None, None], np.sin(angle)[:, None, None]
+    return np.eye(3) + s * S + (1.0 - c) * (S @ S)
+
+
+@dataclass(frozen=True)
+class ChainArm:
+    """A chain of the generic core on arrays: the end effector's position (planar (x, y), m = 2, or spatial
+    (x, y, z), m = 3) of the forward kinematics (2.5), its Jacobian, the torque of (2.1) by Newton-Euler and the
+    friction (2.3) with constants per joint; d (5, n), q(0) the reference of the friction's d0 term."""
+
+    chain: Chain
+    d: np.ndarray  # (5, n) d0..d4 of Eq. (2.3) per joint
+    q_init: np.ndarray  # (n,) q(0) [rad]
+    m: int = 2  # 2: planar position (x, y); 3: spatial position (x, y, z)
+
+    @property
+    def n(self) -> int:
+        return self.chain.n
+
+    @classmethod
+    def from_config(cls, config: RunConfig | dict) -> ChainArm:
+        """The true arm of a run on the generic core (``arm_chain.true_chain``) for its position task."""
+        cfg = as_config(config)
+        space = task_space(cfg)
+        if space not in (PLANAR_POSITION, SPATIAL_POSITION):
+            raise ValueError("ChainArm tracks the end effector's position (a planar or a spatial position task), "
+                             f"not this run's {cfg.task.kind!r} task")
+        chain, d = true_chain(cfg)
+        return cls(chain=chain, d=d, q_init=np.asarray(cfg.robot.q_init, float), m=2 if space == PLANAR_POSITION else 3)
+
+    def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(R (K, n, 3, 3), p (K, n, 3), z (K, n, 3), p_e (K, 3)): every joint frame, axis and the end effector's
+        position, base_T_i = base_T_(i-1) placement_i Rot(axis_i, q_i) (``model.chain``), Eq. (2.5)."""
+        ch, q = self.chain, np.asarray(q, float)
+        K = q.shape[0]
+        R, p = np.broadcast_to(np.eye(3), (K, 3, 3)), np.zeros((K, 3))
+        Rs, ps, zs = np.empty((K, ch.n, 3, 3)), np.empty((K, ch.n, 3)), np.empty((K, ch.n, 3))
+        for i in range(ch.n):
+            p = p + R @ ch.joint_p[i]
+            B = R @ ch.joint_R[i]
+            zs[:, i] = B @ ch.axis[i]  # the joint's rotation fixes its axis
+            R = B @ _rotations(ch.axis[i], q[:, i])
+            Rs[:, i], ps[:, i] = R, p
+        return Rs, ps, zs, p + R @ ch.ee_p
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """f_e(q): the end effector's position, its first m coordinates, Eq. (2.5); q (K, n) -> (K, m) [m]."""
+        return self.frames(q)[3][:, :self.m]
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """j[:, :, k] = (z_k x (p_e - p_k)), its first m rows: the Jacobian of Eq. (2.5); (K, m, n) [m/rad]."""
+        _, p, z, pe = self.frames(q)
+        return np.transpose(np.cross(z, pe[:, None, :] - p), (0, 2, 1))[:, :self.m]
+
+    def friction(self, q: np.ndarray, qd: np.ndarray, smooth: float = 0.0) -> np.ndarray:
+        """D_i = d0_i (q_i - q_i(0)) + d1_i qd_i + (d2_i + d3_i exp(-d4_i ||qd||^2)) sign(qd_i), Eq. (2.3), the sign
+        smoothed by ``smooth``."""
+        d0, d1, d2, d3, d4 = self.d
+        fs = d2 + d3 * np.exp(-d4 * np.einsum("ki,ki->k", qd, qd)[:, None])
+        return d0 * (q - self.q_init) + d1 * qd + fs * smooth_sign(qd, smooth)
+
+    def torque(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, smooth: float = 0.0) -> np.ndarray:
+        """v = M qdd + C qd + G + D, Eq. (2.1) with (2.3), by recursive Newton-Euler; (K, n) each -> (K, n) [N m].
+
+        From the base, with a_0 = -g (gravity as an acceleration of the base): w_i = w_(i-1) + z_i qd_i,
+        alpha_i = alpha_(i-1) + z_i qdd_i + w_(i-1) x z_i qd_i, the joint origin's acceleration
+        a_i = a_(i-1) + alpha_(i-1) x d_i + w_(i-1) x (w_(i-1) x d_i) (d_i = p_i - p_(i-1)) and the centre of
+        mass's a_i + alpha_i x r_i + w_i x (w_i x r_i) (r_i = c_i - p_i); the link's force F_i = m_i a_c and
+        moment about c_i N_i = I_i alpha_i + w_i x I_i w_i. From the tip, f_i = F_i + f_(i+1) and the moment
+        about p_i n_i = N_i + r_i x F_i + n_(i+1) + d_(i+1) x f_(i+1); tau_i = z_i . n_i.
+        """
+        ch = self.chain
+        q, qd, qdd = (np.asarray(a, float) for a in (q, qd, qdd))
+        Rs, ps, zs, _ = self.frames(q)
+        K = q.shape[0]
+        w, al, a, prev = np.zeros((K, 3)), np.zeros((K, 3)), np.broadcast_to(-ch.gravity, (K, 3)), np.zeros((K, 3))
+        F, N, r = np.empty((K, ch.n, 3)), np.empty((K, ch.n, 3)), np.empty((K, ch.n, 3))
+        for i in range(ch.n):
+            d = ps[:, i] - prev
+            a = a + np.cross(al, d) + np.cross(w, np.cross(w, d))
+            z = zs[:, i]
+            al = al + z * qdd[:, i, None] + np.cross(w, z) * qd[:, i, None]
+            w = w + z * qd[:, i, None]
+            R = Rs[:, i]
+            r[:, i] = R @ ch.com[i]
+            F[:, i] = ch.mass[i] * (a + np.cross(al, r[:, i]) + np.cross(w, np.cross(w, r[:, i])))
+            I = R @ ch.inertia[i] @ np.transpose(R, (0, 2, 1))
+            N[:, i] = np.einsum("kab,kb->ka", I, al) + np.cross(w, np.einsum("kab,kb->ka", I, w))
+            prev = ps[:, i]
+        tau = np.empty((K, ch.n))
+        f, nm = np.zeros((K, 3)), np.zeros((K, 3))
+        for i in range(ch.n - 1, -1, -1):
+            lever = ps[:, i + 1] - ps[:, i] if i + 1 < ch.n else np.zeros((K, 3))
+            nm = N[:, i] + np.cross(r[:, i], F[:, i]) + nm + np.cross(lever, f)
+            f = F[:, i] + f
+            tau[:, i] = np.einsum("ka,ka->k", zs[:, i], nm)
+        return tau + self.friction(q, qd, smooth)
