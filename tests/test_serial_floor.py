@@ -1,8 +1,11 @@
 """The A-optimal perfect tracker on the generic core (sim.serial_floor): for n = 3 the closed form's, and for
 any n a motion that tracks the circle exactly with e^a = 0 under the torque it reports."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
+import yaml
 
 from tsm_pipeline.config.schemas import RunConfig
 from tsm_pipeline.model import serial as se
@@ -51,9 +54,9 @@ def test_for_a_planar_arm_the_motion_tracks_exactly_with_ea_zero_under_its_torqu
     assert np.max(np.abs((fl.qd[2:] - fl.qd[:-2]) / (2 * h) - fl.qdd[1:-1])) < 1e-3
 
 
-def test_the_perfect_tracker_is_refused_outside_the_planar_position_task():
-    """The A-optimal tracker covers the planar position task (the paper's arm, a planar arm); a pose task gets a
-    clear error (the runner asks ``has_floor`` first and stores no floor for it)."""
+def test_the_perfect_tracker_is_refused_outside_the_position_tasks():
+    """The A-optimal tracker covers the position tasks (the paper's arm, a planar arm, a URDF arm); a pose task gets
+    a clear error (the runner asks ``has_floor`` first and stores no floor for it)."""
     from tsm_pipeline.config.schemas import RunConfig
     from tsm_pipeline.sim.serial_floor import has_floor, serial_torque_floor
 
@@ -61,5 +64,69 @@ def test_the_perfect_tracker_is_refused_outside_the_planar_position_task():
     assert has_floor(RunConfig.model_validate(planar)) and has_floor(RunConfig())
     pose = RunConfig.model_validate({**planar, "task": {"kind": "pose"}})
     assert not has_floor(pose)
-    with pytest.raises(ValueError, match="planar position task"):
+    with pytest.raises(ValueError, match="position tasks"):
         serial_torque_floor(pose)
+
+
+def panda_path_a(**overrides) -> RunConfig:
+    """The Panda on its path (a) of experiments/panda.yaml (the paper's circle in the horizontal plane through the
+    hand's start position), the study's base with ``overrides``."""
+    pytest.importorskip("pinocchio")
+    from tsm_pipeline.config import urdf as urdf_info
+
+    try:
+        urdf_info.packaged_files("panda")
+    except urdf_info.MissingExtra:
+        pytest.skip("the Panda needs example-robot-data (the extra [robots])")
+    study = yaml.safe_load((Path(__file__).parents[1] / "experiments" / "panda.yaml").read_text())
+    return RunConfig.model_validate({**study["base"], "trajectory": study["zip"][0]["trajectory"][0], **overrides})
+
+
+def test_for_the_panda_the_motion_tracks_path_a_with_ea_zero_under_its_torque():
+    """The spatial position task (m = 3, r = 4, the reduced-gradient basis of the run's basic joints): q* is on the
+    path (by ChainArm's own forward kinematics) with e^a = 0, J qd* = (p_d', 0), and the plant (2.1) under tau*
+    accelerates as qdd*."""
+    from tsm_pipeline.model.trajectories import desired_pose
+    from tsm_pipeline.sim.arm import ChainArm
+    from tsm_pipeline.sim.compile import run_objective, task_trajectory
+    from tsm_pipeline.sim.serial_floor import has_floor
+
+    cfg = panda_path_a(simulation={"t_final": 2.0, "dt": 5.0e-5, "control_period": 1.0e-3},
+                       evaluation={"torque_window": [0.5, 2.0], "error_window": [1.0, 2.0]})
+    assert has_floor(cfg)
+    fl = serial_torque_floor(cfg)
+    chain, d = true_chain(cfg)
+    arm, obj = ChainArm.from_config(cfg), run_objective(cfg, chain)
+    kind, params = task_trajectory(cfg, chain)
+    p_d = np.array([desired_pose(kind, params, float(ti))["p"] for ti in fl.t])
+    assert np.linalg.norm(arm.forward(fl.q) - p_d, axis=1).max() < 1e-9
+    for i in range(0, fl.t.size, 100):
+        task = extended_task(chain, fl.q[i], obj.q_rest, obj.cK, obj.normalized, space=obj.space, basic=obj.basic)
+        assert np.abs(task.f[3:]).max() < 1e-9
+        v = desired_pose(kind, params, float(fl.t[i]))["v"]
+        assert np.allclose(task.J @ fl.qd[i], np.r_[v, np.zeros(4)], atol=1e-10)
+        qdd = se.accelerations(chain, fl.q[i], fl.qd[i], fl.tau[i], d, cfg.robot.q_init)
+        assert np.allclose(qdd, fl.qdd[i], rtol=1e-9, atol=1e-9)
+        assert np.allclose(arm.torque(fl.q[i:i + 1], fl.qd[i:i + 1], fl.qdd[i:i + 1])[0], fl.tau[i], atol=1e-9)
+    h = fl.t[1] - fl.t[0]
+    assert np.max(np.abs((fl.q[2:] - fl.q[:-2]) / (2 * h) - fl.qd[1:-1])) < 1e-4
+    assert np.max(np.abs((fl.qd[2:] - fl.qd[:-2]) / (2 * h) - fl.qdd[1:-1])) < 1e-3
+
+
+@pytest.mark.slow
+def test_a_stored_panda_run_gets_its_floor_columns():
+    """``pipeline.runner.execute_run`` fills metrics.floor_* for the Panda (a short jt_pd run on path (a)): the
+    spatial position task has its A-optimal tracker now, and the run's torque is of its size."""
+    from tsm_pipeline.config.identity import run_id
+    from tsm_pipeline.pipeline.runner import execute_run
+
+    cfg = panda_path_a(simulation={"t_final": 1.0, "dt": 5.0e-5, "control_period": 1.0e-3},
+                       evaluation={"torque_window": [0.2, 1.0], "error_window": [0.5, 1.0]},
+                       controller={"kind": "jt_pd", "K_p": 1.0e5, "K_v": 300.0})
+    rec = execute_run(run_id(cfg), cfg.model_dump(mode="json"))
+    assert rec["status"] == "ok" and "floor_error" not in rec, rec.get("floor_error")
+    window = tuple(cfg.evaluation.torque_window)
+    ref = serial_floor_metrics(cfg, window)
+    for key, value in ref.items():
+        assert rec["metrics"][key] == pytest.approx(value, rel=1e-12)
+    assert 0.5 < rec["metrics"]["torque_norm_l2"] / ref["floor_torque_norm_l2"] < 2.0

@@ -145,7 +145,7 @@ def execute_run(run_id: str, config: dict[str, Any], simulate_fn: Callable | Non
                 rec["diagnostics"] = {k: np.ascontiguousarray(v) for k, v in diagnostics.items()}
             except Exception as exc:  # diagnostics are extras: keep the run
                 rec["diagnostics_error"] = f"{type(exc).__name__}: {exc}"
-        if floor and has_floor(cfg):  # the spatial and pose tasks have no perfect tracker yet
+        if floor and has_floor(cfg):  # the pose tasks have no perfect tracker yet
             try:
                 with first_compile("floor"):
                     extra = cached_floor_metrics(cfg)

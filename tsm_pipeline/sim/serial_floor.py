@@ -6,9 +6,11 @@ e^a = 0: the r components of the objective's gradient in the null space vanish),
     qd*  = J^-1 (pd_dot, 0),   qdd* = J^-1 ((pd_ddot, 0) - Jdot qd*),
     tau* = M qdd* + C qd* + G + D(q*, qd*)
 
-with the true chain and its friction (2.3) per joint. For n = 3 with the paper arm's physical parameters this
-is ``sim.floor``'s closed form (tests/test_serial_floor.py). Its metrics are the ``metrics.floor_*`` of every
-run; the least-torque floors (``sim.least_torque``) are the paper's arm's only.
+with the true chain and its friction (2.3) per joint, for a position task: the planar (x, y), m = 2 (the paper's
+arm, a planar arm), or the spatial (x, y, z), m = 3 (a URDF arm), whose r = n - 3 > 1 components take the run's
+reduced-gradient basis Z (``compile.run_objective``: its basic joints at q(0)). For n = 3 with the paper arm's
+physical parameters this is ``sim.floor``'s closed form (tests/test_serial_floor.py). Its metrics are the
+``metrics.floor_*`` of every run of a position task.
 """
 
 from __future__ import annotations
@@ -18,19 +20,24 @@ import numpy as np
 from ..config.schemas import RunConfig, as_config
 from ..model import serial as se
 from ..model.chain import Chain
-from ..model.extended import PLANAR_POSITION, extended_task, task_objective
-from ..model.trajectories import desired_motion
+from ..model.extended import PLANAR_POSITION, SPATIAL_POSITION, TaskObjective, extended_task
+from ..model.trajectories import desired_pose
 from ..paper import TORQUE_WINDOW
 from .arm_chain import true_chain
-from .compile import q_rest, task_space, trajectory_params
+from .compile import run_objective, task_space, task_trajectory
 from .floor import TorqueFloor
 
 
-def _newton(chain: Chain, obj, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, bool, float]:
+def _extended(chain: Chain, obj: TaskObjective, q: np.ndarray, qd: np.ndarray | None = None):
+    """``model.extended.extended_task`` of the run's objective (its task space and basic joints)."""
+    return extended_task(chain, q, obj.q_rest, obj.cK, obj.normalized, qd, obj.space, obj.basic)
+
+
+def _newton(chain: Chain, obj: TaskObjective, q: np.ndarray, target: np.ndarray) -> tuple[np.ndarray, bool, float]:
     """Solve f(q) = target, Eq. (2.10), by damped Newton steps (at most 0.2 rad per iteration), as ``sim.floor``."""
     residual = np.inf
     for _ in range(50):
-        task = extended_task(chain, q, obj.q_rest, obj.cK, obj.normalized)
+        task = _extended(chain, obj, q)
         r = task.f - target
         residual = float(np.linalg.norm(r))
         if residual < 1e-12:
@@ -41,41 +48,40 @@ def _newton(chain: Chain, obj, q: np.ndarray, target: np.ndarray) -> tuple[np.nd
 
 
 def has_floor(cfg: RunConfig) -> bool:
-    """Whether the run has an A-optimal perfect tracker here: the planar position task (the paper's arm, a planar
-    arm); the spatial and pose tasks have none yet."""
-    return task_space(cfg) == PLANAR_POSITION
+    """Whether the run has an A-optimal perfect tracker here: a position task, planar or spatial; the pose tasks
+    have none yet."""
+    return task_space(cfg) in (PLANAR_POSITION, SPATIAL_POSITION)
 
 
 def serial_torque_floor(config: RunConfig | dict) -> TorqueFloor:
     """The A-optimal perfect tracker's torque tau*(t) of a run on the generic core, on its recording grid."""
     cfg = as_config(config)
     if not has_floor(cfg):
-        raise ValueError("the A-optimal perfect tracker covers the planar position task (x, y) only: this run's "
-                         f"task is {cfg.task.kind!r} on a {cfg.robot.kind!r} arm")
+        raise ValueError("the A-optimal perfect tracker covers the position tasks (x, y) and (x, y, z) only: this "
+                         f"run's task is {cfg.task.kind!r} on a {cfg.robot.kind!r} arm")
     sim = cfg.simulation
     chain, d = true_chain(cfg)
     n = chain.n
-    obj = task_objective(q_rest(cfg), cfg.objective.c_A * np.array(cfg.objective.K_A, float),
-                         cfg.objective.null_space == "normalized")
-    kind, params = trajectory_params(cfg)
-    params = tuple(float(x) for x in params)
+    obj = run_objective(cfg, chain)
+    m = obj.m
+    kind, params = task_trajectory(cfg, chain)
     t = np.arange(sim.n_steps // sim.record_every + 1) * sim.record_period
     out = {k: np.empty((t.size, n)) for k in ("q", "qd", "qdd", "tau")}
     q_init = np.array(cfg.robot.q_init, float)
     q, qd = q_init.copy(), np.zeros(n)
     target = np.zeros(n)
     for i, ti in enumerate(t):
-        p, pd, pdd = desired_motion(kind, params, float(ti))
-        target[:2] = p[0], p[1]
+        des = desired_pose(kind, params, float(ti))
+        target[:m] = des["p"][:m]
         # predictor: continue along the previous velocity, then correct on the manifold
         q, converged, residual = _newton(chain, obj, q + sim.record_period * qd, target)
         if not converged:
             raise RuntimeError(f"extended inverse kinematics did not converge at t = {ti:.6g} s "
                                f"(residual {residual:.3e})")
-        J = extended_task(chain, q, obj.q_rest, obj.cK, obj.normalized).J
-        qd = np.linalg.solve(J, np.concatenate([(pd[0], pd[1]), np.zeros(n - 2)]))
-        Jdot_qd = extended_task(chain, q, obj.q_rest, obj.cK, obj.normalized, qd=qd).ad
-        qdd = np.linalg.solve(J, np.concatenate([(pdd[0], pdd[1]), np.zeros(n - 2)]) - Jdot_qd)
+        J = _extended(chain, obj, q).J
+        qd = np.linalg.solve(J, np.concatenate([des["v"][:m], np.zeros(n - m)]))
+        Jdot_qd = _extended(chain, obj, q, qd).ad
+        qdd = np.linalg.solve(J, np.concatenate([des["a"][:m], np.zeros(n - m)]) - Jdot_qd)
         tau = se.inverse_dynamics(chain, q, qd, qdd) + se.friction_torque(q, qd, d, q_init)
         out["q"][i], out["qd"][i], out["qdd"][i], out["tau"][i] = q, qd, qdd, tau
     return TorqueFloor(t=t, **out)
