@@ -61,3 +61,24 @@ def test_no_two_controllers_share_a_colour_in_the_figure():
     colors = distinct_colors(labels)
     assert len(set(colors.values())) == len(labels)
     assert colors["(3.13),(3.23)"] == controller_color("(3.13),(3.23)")  # the catalog's where it is free
+
+
+def test_each_planar_arm_gets_its_floors_only_when_asked():
+    """The least-torque floors of each planar arm (report.floors.arm_floors_blocks): one setting per arm, not the
+    closed-form 3R (the paper's section has it); without ``--compute-floors`` a sentence says how to get them."""
+    from types import SimpleNamespace
+
+    from tsm_pipeline.config.schemas import RunConfig
+    from tsm_pipeline.report.doc import Para
+    from tsm_pipeline.report.floors import arm_floors_blocks, settings
+
+    df = pd.concat([FRAME, index([{**planar_row(5), "label": "osc", "sim_wall_time": 0.01}])], ignore_index=True)
+    df = df.assign(run_id=["paper", "3r", "5r", "5r-osc"], study="planar_arms")
+    assert [r["run_id"] for r in settings(df)] == ["3r", "5r"]
+    link = {"length": 0.2, "mass": 1.0, "com": 0.1, "inertia": 0.01}
+    source = SimpleNamespace(cache_dir=None, config=lambda rid: RunConfig.model_validate(
+        {"robot": {"kind": "planar", "links": [link] * {"3r": 3, "5r": 5}[rid]}}))
+    ctx = SimpleNamespace(study=lambda name: df, source=source, compute_floors=False)
+    (para,) = arm_floors_blocks(ctx, "planar_arms")
+    assert isinstance(para, Para) and "the planar 3R, the planar 5R are not computed" in para.text
+    assert "--compute-floors" in para.text

@@ -22,7 +22,7 @@ from .data import RunSource, open_source, unless_unstored
 from .doc import Block, Bullets, Heading, Para, Table, render_html, render_markdown, slug
 from .experiments import experiment_section
 from .findings import summary_section
-from .floors import floors_section
+from .floors import arm_floors_blocks, floors_section
 from .floors import heading as floors_heading
 from .montecarlo import montecarlo_blocks
 from .output import publish, staging
@@ -53,6 +53,7 @@ SECTIONS: dict[str, Callable[[Context], list[Block]]] = {
     **{g.study: (lambda ctx, s=g.study: tuning_section(ctx, s)) for g in GRIDS},  # issue 11: the baselines' gains
     "servo_rate": servo_section,
     "planar_arms": planar_section,
+    "panda": lambda ctx: arm_floors_blocks(ctx, "panda"),  # the Panda's least-torque floors (--compute-floors)
 }
 # The parts of each paper study's section generated from its structure (``studies.PARTS``; every other study
 # gets them all): Figs 2-11 are the experiments' time series, and the objective ablation's figure has the

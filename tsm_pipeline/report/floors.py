@@ -11,7 +11,8 @@ not the stored one (another robot, friction, q(0), path or torque window) is opt
 (``FALLBACK_LEVELS``, about 80 s of CPU) only when the report is asked to (``tsm report --compute-floors``),
 then cached on disk beside the figures; otherwise the section says that its floors are not computed, and how
 to compute them, and Table 1 leaves their columns empty: a report build never starts minutes of optimisation
-unasked.
+unasked. The same holds for the arms of the planar-arms study and the Panda (``arm_floors_blocks``: each arm's
+sets (a), (c), (d) of ``torque_floors.set_keys``, computed only with ``--compute-floors``).
 """
 
 from __future__ import annotations
@@ -69,10 +70,10 @@ def _verified(cfg: RunConfig, records: list[dict], arrays: dict[str, np.ndarray]
     """Every record with ``check``: its finest motion evaluated again (exact sign(qd), 1 ms grid), both readings,
     the largest task error and whether it stays inside its set; and the figure's arrays (the L2 optima and the
     A-optimal tracker on a 5 ms grid). This is where the report evaluates the compiled model's expressions."""
-    from ..sim.arm import PaperArm
     from ..sim.floor import torque_floor
+    from ..sim.serial_floor import serial_torque_floor
 
-    arm, target = PaperArm.from_config(cfg), tf.paper_target(cfg)
+    arm, target = tf.arm_of(cfg), tf.path_target(cfg)
     checked, figure = [], {}
     for rec in records:
         motion = tf.motion_of(rec, arrays[tf.record_name(rec)])
@@ -83,7 +84,7 @@ def _verified(cfg: RunConfig, records: list[dict], arrays: dict[str, np.ndarray]
             t, v, *_ = evaluate(arm, motion, target, dt=0.005)
             figure.update({f"{rec['set']}/t": t, f"{rec['set']}/q": motion(t),
                            f"{rec['set']}/tau": np.linalg.norm(v, axis=1)})
-    a = torque_floor(cfg)
+    a = torque_floor(cfg) if tf.is_paper_arm(cfg) else serial_torque_floor(cfg)
     w = tuple(cfg.evaluation.torque_window)
     sel = (a.t >= w[0] - 1e-12) & (a.t <= w[1] + 1e-9)
     figure.update({"a-optimal/t": a.t[sel], "a-optimal/q": a.q[sel],
@@ -118,9 +119,10 @@ def setting_floors(cfg: RunConfig, cache_dir: Path | None = None, compute: bool 
             return None
         else:
             records, arrays = _computed(cfg)
+            cpu = sum(r["cpu_seconds"] for r in records)
             origin = (f"computed for this setting on {FALLBACK_LEVELS[-1]} intervals (not the stored study of the "
                       "paper's setting; coarser: 1-3 % higher, and missing p_d by up to a few mm between its "
-                      "collocation points, 78 s of CPU once, then cached)")
+                      f"collocation points, {cpu:.0f} s of CPU once, then cached)")
         fl = _verified(cfg, records, arrays, origin)
         _save(path, fl)
     _MEMO[key] = fl
@@ -189,8 +191,9 @@ def applicable_set(ctx: Context, run_id: str, cfg: RunConfig) -> str:
     w = tuple(cfg.evaluation.torque_window)
     sel = (t >= w[0] - 1e-12) & (t <= w[1] + 1e-9)
     q, qd = group(ts, "q")[sel], group(ts, "qd")[sel]
-    best = tf.SET_KEYS[0]
-    for key in tf.SET_KEYS[1:]:
+    keys = tf.set_keys(cfg)
+    best = keys[0]
+    for key in keys[1:]:
         if not tf.constraints(cfg, key).holds(q, qd):
             break
         best = key
@@ -447,6 +450,85 @@ def least_torque_sentence(ctx: Context, below: list[dict]) -> str:
         text += (f"; {', '.join(over)} lies above it, so in that reading it would need a self-motion far from "
                  "the A-optimal one, which (3.12)-(3.13) does not take (e^a -> 0)")
     return text + "."
+
+
+# --- the floors of another arm (a planar n-R, the Panda) ------------------------------------------
+
+
+def settings(df: pd.DataFrame) -> list[pd.Series]:
+    """One run per arm of a study that is not the paper's closed-form 3R (a planar n-R, a URDF arm) and has a
+    position task: the first run of each distinct robot (its first path), whose setting the floors are computed for."""
+    robot = [c for c in df.columns if c.startswith("robot.") and c not in ("robot.q0",)]
+    out: list[pd.Series] = []
+    runs = df.drop_duplicates("run_id")
+    chains = runs[runs["robot.kind"].isin(("planar", "urdf"))] if "robot.kind" in runs else runs.iloc[:0]
+    if "task.kind" in chains:
+        chains = chains[chains["task.kind"].fillna("position") == "position"]
+    for _, g in chains.groupby(robot, dropna=False, sort=False):
+        out.append(g.iloc[0])
+    return out
+
+
+def arm_floors_blocks(ctx: Context, study: str) -> list[Block]:
+    """The least-torque floors of each arm of ``study`` other than the paper's 3R (``settings``), under its
+    constraint sets (``torque_floors.set_keys``: (a), (c), (d)), with the A-optimal tracker over each and every
+    tracking run of that setting against the floor of the tightest set it respects; computed only with
+    ``tsm report --compute-floors`` (then cached), else a sentence that says so."""
+    refs = settings(ctx.study(study))
+    if not refs:
+        return []
+    blocks: list[Block] = []
+    missing = []
+    for ref in refs:
+        cfg = ctx.source.config(ref["run_id"])
+        fl = setting_floors(cfg, ctx.source.cache_dir, ctx.compute_floors)
+        name = _arm_name(cfg)
+        if fl is None:
+            missing.append(name)
+            continue
+        blocks.append(_arm_floors_table(ctx, cfg, ref, fl, name))
+    if missing:
+        blocks.append(Para(f"The least-torque floors of {', '.join(missing)} are not computed here: `tsm report "
+                           f"--compute-floors` optimises them (the sets (a), (c), (d) of the section Torque floors, "
+                           f"on {FALLBACK_LEVELS[-1]} intervals; minutes of CPU for each arm, then cached beside the "
+                           "figures)."))
+    return blocks
+
+
+def _arm_name(cfg: RunConfig) -> str:
+    robot = cfg.robot
+    if robot.kind == "urdf":
+        return f"the {getattr(robot, 'model', None) or 'URDF arm'} ({len(robot.q_init)} joints)"
+    return f"the planar {len(robot.q_init)}R"
+
+
+def _arm_floors_table(ctx: Context, cfg: RunConfig, ref: pd.Series, fl: Floors, name: str) -> Table:
+    runs = tracking_runs(ctx, ref)
+    dist = distances(ctx, runs, fl, cfg) if len(runs) else pd.DataFrame()
+    rows = []
+    for key in tf.set_keys(cfg):
+        row = {"constraint set": SETS[key].label, "adds": tf.set_label(cfg, key)}
+        for reading in ("l2", "integral"):
+            rname = READING_NAMES[reading]
+            row[f"floor, {rname}"] = fl.value(key, reading)
+            aopt = float(ref.get(A_OPTIMAL[reading], math.nan))
+            row[f"A-optimal / floor ({rname})"] = aopt / fl.value(key, reading)
+        row["max |f_e(q) - p_d| [m]"] = max(fl.record(key, r)["check"]["task_error"] for r in READING_NAMES)
+        row["inside its set"] = "yes" if all(fl.record(key, r)["check"]["inside"] for r in READING_NAMES) else "NO"
+        row["CPU of the search [s]"] = sum(fl.record(key, r).get("cpu_seconds", math.nan) for r in READING_NAMES)
+        sel = dist[dist["set"] == key] if len(dist) else dist
+        row["tracking runs whose tightest set it is"] = len(sel)
+        row["least run / floor (L2)"] = float(sel["over_l2"].min()) if len(sel) else math.nan
+        rows.append(row)
+    return Table(list(rows[0]), rows, f"The least-torque floors of {name} over {tuple(cfg.evaluation.torque_window)} "
+                 f"s ({fl.origin}), both readings, the A-optimal perfect tracker over each, how exactly each optimal "
+                 "motion tracks p_d on a 1 ms grid, and the stored runs of this setting that meet the tolerance, each "
+                 "against the floor of the tightest set its motion respects (< 1 would be below it).",
+                 key=f"least_torque_{slug_of(name)}")
+
+
+def slug_of(text: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in text).strip("_").lower()
 
 
 def heading() -> Heading:

@@ -21,6 +21,7 @@ import pandas as pd
 
 from .catalog import TOL, controller_color
 from .doc import Block, Bullets, Figure, Para, Table
+from .floors import arm_floors_blocks
 from .runs import Context
 from .tables import metric_header
 
@@ -142,7 +143,7 @@ def planar_section(ctx: Context) -> list[Block]:
         blocks.append(Figure([png], "Max |e^e|, the L2 torque norm, the chattering index and the cost per step "
                              "against n, per controller; open squares: the closed-form 3R.", key="planar_arms"))
     blocks.append(Bullets(findings(df)))
-    return blocks
+    return blocks + arm_floors_blocks(ctx, STUDY)  # each planar arm's least-torque floors (--compute-floors)
 
 
 def findings(df: pd.DataFrame) -> list[str]:

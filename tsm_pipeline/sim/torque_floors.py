@@ -8,10 +8,16 @@ For the paper's planar 3R (``arm.PaperArm``) on the run's torque window (``evalu
     (d) speed        and every joint speed within +-SPEED_LIMIT
 
 Each set adds a constraint to the one before, so the sets shrink and the floors rise from (a) to (d); a motion
-that respects a set is bounded by its floor and by those of the sets before it. The problem is not convex:
-``floors`` starts the optimiser from several motions (``starts``) on a coarse knot grid, keeps the best, and
-refines it (``least_torque.refine``). The numbers are the least torque found, not a proof that none is lower
-(docs/interpretation.md, "Torque floors").
+that respects a set is bounded by its floor and by those of the sets before it.
+
+Any other arm of the generic core (a planar n-R, a URDF arm: ``arm.ChainArm``, its position task) gets (a), (c)
+and (d) (``set_keys``): the elbow branch is the 3R's; the joint range is the URDF's position limits, else
++-JOINT_LIMIT, and the speed limit the URDF's velocity limits, else SPEED_LIMIT. Its start is the run's A-optimal
+perfect tracker (``serial_floor``); the 3R's mirror and fixed-last-link motions have no counterpart on it.
+
+The problem is not convex: ``floors`` starts the optimiser from several motions (``starts``) on a coarse knot
+grid, keeps the best, and refines it (``least_torque.refine``). The numbers are the least torque found, not a
+proof that none is lower (docs/interpretation.md, "Torque floors").
 """
 
 from __future__ import annotations
@@ -25,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..config.identity import keyed_dump
-from ..config.schemas import RunConfig, as_config
+from ..config.schemas import PaperArm as PaperArmSpec
+from ..config.schemas import RunConfig, UrdfArm, as_config
 from .least_torque import READINGS, Constraints, Motion, Tracker, fit_motion, refine, uniform_knots
 
 # The arm, the path and the A-optimal tracker import the compiled model: they are imported where they are used,
@@ -54,6 +61,34 @@ CONSTRAINT_SETS = (
     ConstraintSet("speed", "(d) joint-speed limit", f"|qd_i| <= {SPEED_LIMIT:.4g} rad/s (180 deg/s)"),
 )
 SET_KEYS = tuple(c.key for c in CONSTRAINT_SETS)
+CHAIN_SET_KEYS = ("kinematics", "range", "speed")  # any other arm: the elbow set is the 3R's (module docstring)
+
+
+def is_paper_arm(cfg: RunConfig) -> bool:
+    """Whether the run's arm is the paper's closed-form 3R (``arm.PaperArm``), else a chain (``arm.ChainArm``)."""
+    return isinstance(cfg.robot, PaperArmSpec)
+
+
+def set_keys(config: RunConfig | dict) -> tuple[str, ...]:
+    """The constraint sets of the run's arm: all four for the paper's 3R, (a), (c), (d) for any other."""
+    return SET_KEYS if is_paper_arm(as_config(config)) else CHAIN_SET_KEYS
+
+
+def joint_limits(cfg: RunConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(lower, upper, speed) of the sets (c) and (d): a URDF arm's position and velocity limits, else +-JOINT_LIMIT
+    and SPEED_LIMIT at every joint [rad, rad/s]."""
+    if isinstance(cfg.robot, UrdfArm):
+        lower, upper = cfg.robot.position_limits
+        return np.array(lower, float), np.array(upper, float), np.array(cfg.robot.velocity_limits, float)
+    n = len(cfg.robot.q_init)
+    return np.full(n, -JOINT_LIMIT), np.full(n, JOINT_LIMIT), np.full(n, SPEED_LIMIT)
+
+
+def set_label(config: RunConfig | dict, key: str) -> str:
+    """What the set ``key`` adds for the run's arm (``ConstraintSet.adds`` of the paper's 3R)."""
+    if not isinstance(as_config(config).robot, UrdfArm) or key == "kinematics":
+        return next(c.adds for c in CONSTRAINT_SETS if c.key == key)
+    return "q_i within the URDF's position limits" if key == "range" else "|qd_i| within the URDF's velocity limits"
 
 
 def elbow_sign(cfg: RunConfig) -> float:
@@ -64,8 +99,13 @@ def elbow_sign(cfg: RunConfig) -> float:
 def constraints(config: RunConfig | dict, key: str) -> Constraints:
     """The ``Constraints`` of the set ``key`` (module docstring), with the sets before it."""
     cfg = as_config(config)
-    if key not in SET_KEYS:
-        raise ValueError(f"constraint set must be one of {SET_KEYS}, got {key!r}")
+    keys = set_keys(cfg)
+    if key not in keys:
+        raise ValueError(f"constraint set must be one of {keys} for this arm, got {key!r}")
+    if not is_paper_arm(cfg):
+        level = keys.index(key)
+        lower, upper, speed = joint_limits(cfg)
+        return Constraints(key, lower if level else None, upper if level else None, speed if level >= 2 else None)
     level = SET_KEYS.index(key)
     lo, hi = np.full(3, -np.inf), np.full(3, np.inf)
     if level >= 1:
@@ -92,13 +132,46 @@ def paper_target(config: RunConfig | dict) -> Callable[[np.ndarray], np.ndarray]
     return target
 
 
+def path_target(config: RunConfig | dict) -> Callable[[np.ndarray], np.ndarray]:
+    """p_d(t) of the run's position task at many t, (K, m) [m]: ``paper_target`` on a planar arm, the 3-D path of
+    the generic core (``compile.task_trajectory``) on a spatial one."""
+    cfg = as_config(config)
+    if not isinstance(cfg.robot, UrdfArm):
+        return paper_target(cfg)
+    from ..model.trajectories import desired_pose
+    from .arm_chain import true_chain
+    from .compile import task_trajectory
+
+    kind, params = task_trajectory(cfg, true_chain(cfg)[0])
+
+    def target(t: np.ndarray) -> np.ndarray:
+        return np.array([desired_pose(kind, params, ti)["p"] for ti in np.atleast_1d(np.asarray(t, float))])
+
+    return target
+
+
+def arm_of(config: RunConfig | dict):
+    """The run's true arm as a ``SerialArm``: ``PaperArm`` for the paper's 3R, else ``ChainArm``."""
+    from .arm import ChainArm, PaperArm
+
+    cfg = as_config(config)
+    return PaperArm.from_config(cfg) if is_paper_arm(cfg) else ChainArm.from_config(cfg)
+
+
 def starts(config: RunConfig | dict, window: tuple[float, float], dt: float = 0.01) -> dict[str, np.ndarray]:
-    """Initial motions on a grid of step ``dt`` over ``window``: the A-optimal tracker, its mirror on the other
-    elbow branch, and the motions that hold the last link at phi = k pi/4 on either branch where reachable."""
+    """Initial motions on a grid of step ``dt`` over ``window``: the A-optimal tracker, and for the paper's 3R its
+    mirror on the other elbow branch and the motions that hold the last link at phi = k pi/4 on either branch where
+    reachable."""
     from .arm import PaperArm
     from .floor import torque_floor
 
     cfg = as_config(config)
+    if not is_paper_arm(cfg):
+        from .serial_floor import serial_torque_floor
+
+        fl = serial_torque_floor(cfg)
+        t = np.linspace(window[0], window[1], int(round((window[1] - window[0]) / dt)) + 1)
+        return {"A-optimal": np.column_stack([np.interp(t, fl.t, fl.q[:, i]) for i in range(fl.q.shape[1])])}
     arm = PaperArm.from_config(cfg)
     fl = torque_floor(cfg)
     t = np.linspace(window[0], window[1], int(round((window[1] - window[0]) / dt)) + 1)
@@ -135,20 +208,19 @@ def _admissible(q: np.ndarray, t: np.ndarray, cons: Constraints) -> bool:
     return bool(np.all(np.abs(np.gradient(q, t, axis=0)) < 0.95 * np.asarray(cons.qd_max)))
 
 
-def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Sequence[str] = SET_KEYS,
+def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Sequence[str] | None = None,
            readings: Sequence[str] = READINGS, keep: int = 2,
            log: Callable[[str], None] | None = None) -> list[Floor]:
-    """The least-torque floor of every constraint set and reading of the run's arm and path.
+    """The least-torque floor of every constraint set (default: ``set_keys``) and reading of the run's arm and path.
 
     Every admissible start (``starts``) is optimised on ``levels[0]`` intervals; the ``keep`` best go on to
     ``levels[1]``, the best of those through the remaining levels. The integral reading starts, besides,
     from the L2 reading's coarse optima. ``log`` receives a line per finished floor.
     """
-    from .arm import PaperArm
-
     cfg = as_config(config)
+    keys = set_keys(cfg) if keys is None else keys
     window = tuple(cfg.evaluation.torque_window)
-    arm, target = PaperArm.from_config(cfg), paper_target(cfg)
+    arm, target = arm_of(cfg), path_target(cfg)
     t = np.linspace(window[0], window[1], int(round((window[1] - window[0]) / 0.01)) + 1)
     initial = {name: fit_motion(t, q, window, levels[0], DEGREE) for name, q in starts(cfg, window).items()}
     out = []
