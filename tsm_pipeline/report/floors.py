@@ -458,7 +458,7 @@ def least_torque_sentence(ctx: Context, below: list[dict]) -> str:
 def settings(df: pd.DataFrame) -> list[pd.Series]:
     """One run per arm of a study that is not the paper's closed-form 3R (a planar n-R, a URDF arm) and has a
     position task: the first run of each distinct robot (its first path), whose setting the floors are computed for."""
-    robot = [c for c in df.columns if c.startswith("robot.") and c not in ("robot.q0",)]
+    robot = [c for c in df.columns if c.startswith("robot.") and not c.startswith("robot.q0")]  # the arm, not q(0)
     out: list[pd.Series] = []
     runs = df.drop_duplicates("run_id")
     chains = runs[runs["robot.kind"].isin(("planar", "urdf"))] if "robot.kind" in runs else runs.iloc[:0]

@@ -215,21 +215,27 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
 
     Every admissible start (``starts``) is optimised on ``levels[0]`` intervals; the ``keep`` best go on to
     ``levels[1]``, the best of those through the remaining levels. The integral reading starts, besides,
-    from the L2 reading's coarse optima. ``log`` receives a line per finished floor.
+    from the L2 reading's coarse optima. An arm other than the paper's 3R has one start only (``starts``), so its
+    sets are searched from the tightest, and each looser set starts, besides, from the tighter sets' best coarse
+    optima, which lie inside it (a single start lands in another local optimum for each set, and a looser floor
+    above a tighter one would be a plain miss). ``log`` receives a line per finished floor.
     """
     cfg = as_config(config)
-    keys = set_keys(cfg) if keys is None else keys
+    keys = tuple(set_keys(cfg) if keys is None else keys)
+    nested = not is_paper_arm(cfg)  # the 3R's search is the stored study's, set by set from (a)
     window = tuple(cfg.evaluation.torque_window)
     arm, target = arm_of(cfg), path_target(cfg)
     t = np.linspace(window[0], window[1], int(round((window[1] - window[0]) / 0.01)) + 1)
     initial = {name: fit_motion(t, q, window, levels[0], DEGREE) for name, q in starts(cfg, window).items()}
     out = []
-    for key in keys:
+    tighter: dict[str, dict[str, Motion]] = {reading: {} for reading in readings}  # coarse optima of tighter sets
+    for key in sorted(keys, key=SET_KEYS.index, reverse=True) if nested else keys:
         cons = constraints(cfg, key)
         coarse_l2: dict[str, Motion] = {}
         for reading in readings:
             clock = time.process_time()
             pool = {name: m for name, m in initial.items() if _admissible(m(t), t, cons)}
+            pool.update(tighter[reading])
             if reading != "l2":
                 pool.update({f"{name} (L2 optimum)": m for name, m in coarse_l2.items()})
             tried: list[tuple[float, str, list[Tracker]]] = []
@@ -242,6 +248,9 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
             tried.sort(key=lambda item: item[0])
             if reading == "l2":
                 coarse_l2 = {name: tr[-1].motion for _, name, tr in tried[:keep]}
+            if nested:
+                tighter[reading].update({f"{name}, then the ({key}) optimum": tr[-1].motion
+                                         for _, name, tr in tried[:1]})
             finer = [(name, tr + refine(arm, target, tr[-1].motion, cons, reading, levels[1:2]))
                      for _, name, tr in tried[:keep]]
             name, trs = min(finer, key=lambda item: item[1][-1].value)
@@ -250,7 +259,7 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
             if log is not None:
                 log(f"{key:10s} {reading:8s} {trs[-1].value:9.4f} from {name!r} "
                     f"({len(tried)} starts; by level: {', '.join(f'{tr.value:.4f}' for tr in trs)})")
-    return out
+    return sorted(out, key=lambda fl: keys.index(fl.key)) if nested else out
 
 
 def floors_key(config: RunConfig | dict) -> str:
