@@ -74,7 +74,7 @@ def test_on_a_planar_4r_the_floor_tracks_and_bounds_the_runs():
         assert tf.constraints(cfg, fl.key).holds(tr.motion(tr.t), tr.motion(tr.t, 1), slack=1e-9)
     floor = {(fl.key, fl.reading): fl.best for fl in fls}
     coarse = {(fl.key, fl.reading): fl.levels[0] for fl in fls}
-    for reading in lt.READINGS:  # on the coarse level (a) starts from (d)'s optimum, so its smoothed optimum is lower
+    for reading in lt.READINGS:  # on the coarse level (a) also starts from (d)'s optimum and descends from it
         assert coarse[("kinematics", reading)].smoothed <= coarse[("speed", reading)].smoothed * (1 + 1e-9)
     from tsm_pipeline.sim.serial_floor import serial_floor_metrics
 
