@@ -82,3 +82,26 @@ def test_each_planar_arm_gets_its_floors_only_when_asked():
     (para,) = arm_floors_blocks(ctx, "planar_arms")
     assert isinstance(para, Para) and "the planar 3R, the planar 5R are not computed" in para.text
     assert "--compute-floors" in para.text
+
+
+def test_an_arms_floors_table_has_its_three_sets_and_the_a_optimal_tracker_over_each():
+    from types import SimpleNamespace
+
+    from tsm_pipeline.config.schemas import RunConfig
+    from tsm_pipeline.report import floors
+
+    cfg = RunConfig.model_validate({"robot": {"kind": "planar", "links": [
+        {"length": 0.2, "mass": 1.0, "com": 0.1, "inertia": 0.01}] * 4}})
+    value = {"kinematics": 10.0, "range": 11.0, "speed": 12.0}
+    records = tuple({"set": k, "reading": r, "cpu_seconds": 1.5, "check": {r: v * (3 if r == "integral" else 1),
+                                                                          "inside": True, "task_error": 1e-4}}
+                    for k, v in value.items() for r in ("l2", "integral"))
+    fl = floors.Floors("k", records, "a test", {})
+    ref = pd.Series({"run_id": "4r", "metrics.floor_torque_norm_l2": 15.0, "metrics.floor_torque_norm_integral": 45.0})
+    ctx = SimpleNamespace(runs=pd.DataFrame(columns=["run_id", "status", "metrics.max_abs_ee"]))
+    table = floors._arm_floors_table(ctx, cfg, ref, fl, "the planar 4R")
+    assert [r["constraint set"] for r in table.rows] == ["(a) kinematics only", "(c) joint range",
+                                                         "(d) joint-speed limit"]
+    assert [r["A-optimal / floor (L2)"] for r in table.rows] == pytest.approx([1.5, 15 / 11, 1.25])
+    assert [r["CPU of the search [s]"] for r in table.rows] == [3.0] * 3
+    assert all(r["tracking runs whose tightest set it is"] == 0 for r in table.rows)
