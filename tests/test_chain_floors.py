@@ -90,3 +90,23 @@ def test_on_a_planar_4r_the_floor_tracks_and_bounds_the_runs():
         assert m["torque_norm_l2"] >= floor[("kinematics", "l2")].l2, controller
         assert m["torque_norm_integral"] >= floor[("kinematics", "integral")].integral, controller
     assert tracking >= 1  # jt_pd tracks to 7.6e-4 m
+
+
+@pytest.mark.slow
+def test_the_report_computes_and_verifies_a_chains_floors_when_asked(monkeypatch, tmp_path):
+    """``report.floors.setting_floors`` with ``--compute-floors`` on the 4R (one coarse level here): the three sets'
+    records, each re-evaluated by ChainArm (inside its set, on p_d), the A-optimal tracker's figure from
+    ``serial_floor``, cached on disk and read back without computing."""
+    from tsm_pipeline.report import floors
+
+    monkeypatch.setattr(floors, "FALLBACK_LEVELS", (16,))
+    monkeypatch.setattr(floors, "_MEMO", {})
+    cfg = RunConfig.model_validate(SHORT)
+    assert floors.setting_floors(cfg, tmp_path) is None  # not asked: nothing is optimised
+    fl = floors.setting_floors(cfg, tmp_path, compute=True)
+    assert {(r["set"], r["reading"]) for r in fl.records} == {(k, r) for k in tf.CHAIN_SET_KEYS for r in lt.READINGS}
+    assert all(r["check"]["inside"] and r["check"]["task_error"] < 2e-3 for r in fl.records)
+    assert fl.figure["a-optimal/q"].shape[1] == N and "s of CPU once" in fl.origin
+    monkeypatch.setattr(floors, "_MEMO", {})
+    again = floors.setting_floors(cfg, tmp_path)  # from the disk cache
+    assert again is not None and again.records == fl.records
