@@ -490,8 +490,8 @@ def arm_floors_blocks(ctx: Context, study: str) -> list[Block]:
     if missing:
         blocks.append(Para(f"The least-torque floors of {', '.join(missing)} are not computed here: `tsm report "
                            f"--compute-floors` optimises them (the sets (a), (c), (d) of the section Torque floors, "
-                           f"on {FALLBACK_LEVELS[-1]} intervals; minutes of CPU for each arm, then cached beside the "
-                           "figures)."))
+                           f"on {FALLBACK_LEVELS[-1]} intervals, then cached beside the figures; measured: 6 min "
+                           "of CPU for a planar 4R, 55 min for the Panda)."))
     return blocks
 
 
