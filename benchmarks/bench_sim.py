@@ -241,7 +241,8 @@ def panda_closed_loop(repeats: int, peer_steps: int = 300) -> None:
     study = {"robot": {"kind": "urdf", "model": "panda"}, "controller": {"kind": "tsm", "switching": "implicit"},
              "hardware": {"torque_limit": "urdf"}, "recording": {"diagnostics": False},
              "simulation": {"dt": 5e-5, "control_period": 1e-3}}
-    simulate({**study, "simulation": {**study["simulation"], "t_final": 0.01}})  # compile this variant first
+    warm = {**study, "evaluation": short["evaluation"], "simulation": {**study["simulation"], "t_final": 1.0}}
+    simulate(warm)  # compiles this variant
     cpu = time.process_time()
     nine = simulate(study)
     cpu = time.process_time() - cpu
