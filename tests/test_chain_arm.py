@@ -87,21 +87,13 @@ def test_for_a_random_spatial_chain_it_is_the_compiled_cores_rnea_and_pinocchios
 
 def test_for_the_panda_it_is_the_compiled_cores_rnea_and_pinocchios():
     pin = pytest.importorskip("pinocchio")
-    from tsm_pipeline.config import urdf as urdf_info
+    from test_urdf import reference  # skips without example-robot-data
 
-    try:
-        urdf, srdf = urdf_info.packaged_files("panda")
-    except urdf_info.MissingExtra:
-        pytest.skip("the Panda needs example-robot-data (the extra [robots])")
     cfg = RunConfig.model_validate({"robot": PANDA, **FRICTION})
     arm = ChainArm.from_config(cfg)
     assert (arm.n, arm.m) == (7, 3)
-    # Pinocchio's own reduced Panda, built from the file as tests/test_urdf.py builds it (fingers locked)
-    full = pin.buildModelFromUrdf(str(urdf))
-    pin.loadReferenceConfigurations(full, str(srdf), False)
-    model = pin.buildReducedModel(full, [full.getJointId(f"panda_finger_joint{i}") for i in (1, 2)],
-                                  full.referenceConfigurations["default"])
-    pdata, frame = model.createData(), model.getFrameId("panda_hand_tcp")
+    model, frame = reference()  # Pinocchio's own reduced Panda (fingers locked), built from the file
+    pdata = model.createData()
     rng = np.random.default_rng(22)
     count = 100
     q = rng.uniform(model.lowerPositionLimit, model.upperPositionLimit, (count, 7))

@@ -35,7 +35,7 @@ from ..sim import torque_floors as tf
 from ..sim.least_torque import evaluate
 from .catalog import C323, C325, EW, FLOOR_COLOR, JOINT_COLORS, OKABE_ITO, TOL, TRACK_TOL, TW, label_order
 from .data import SeriesNotStored, group
-from .doc import Block, Figure, Heading, Para, Table
+from .doc import Block, Figure, Heading, Para, Table, slug
 from .runs import Context
 
 STUDY_FILE = Path(__file__).with_name("least_torque_paper.json")  # every level's numbers
@@ -524,11 +524,7 @@ def _arm_floors_table(ctx: Context, cfg: RunConfig, ref: pd.Series, fl: Floors, 
                  f"s ({fl.origin}), both readings, the A-optimal perfect tracker over each, how exactly each optimal "
                  "motion tracks p_d on a 1 ms grid, and the stored runs of this setting that meet the tolerance, each "
                  "against the floor of the tightest set its motion respects (< 1 would be below it).",
-                 key=f"least_torque_{slug_of(name)}")
-
-
-def slug_of(text: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in text).strip("_").lower()
+                 key=f"least_torque_{slug(name).replace('-', '_')}")
 
 
 def heading() -> Heading:
