@@ -59,9 +59,10 @@ def test_a_urdf_arm_gets_its_urdf_limits():
 def test_on_a_planar_4r_the_floor_tracks_and_bounds_the_runs():
     """Floors (a) and (d) on 16 -> 32 intervals (h = 62.5 ms on the 2 s window) track p_d exactly on their
     collocation points and to 0.5 mm between them, stay inside their sets, are nested on the coarse level in the
-    minimised (smoothed) reading ((a) starts from (d)'s coarse optimum too; refined apart, (a) may end above (d):
-    7.92 against 7.77 here), lie below the A-optimal tracker and below every short run of the setting that
-    tracks within the tolerance."""
+    minimised (smoothed) reading ((a) starts from (d)'s coarse optimum too) and on the finest in the exact one
+    (refined apart, (a)'s own search ends above (d) here, 7.92 against 7.77, and (d)'s motion, inside (a), is then
+    (a)'s floor), lie
+    below the A-optimal tracker and below every short run of the setting that tracks within the tolerance."""
     cfg = RunConfig.model_validate(SHORT)
     fls = tf.floors(cfg, (16, 32), keys=("kinematics", "speed"))
     assert [(fl.key, fl.reading) for fl in fls] == [(k, r) for k in ("kinematics", "speed") for r in lt.READINGS]
@@ -76,6 +77,7 @@ def test_on_a_planar_4r_the_floor_tracks_and_bounds_the_runs():
     coarse = {(fl.key, fl.reading): fl.levels[0] for fl in fls}
     for reading in lt.READINGS:  # on the coarse level (a) also starts from (d)'s optimum and descends from it
         assert coarse[("kinematics", reading)].smoothed <= coarse[("speed", reading)].smoothed * (1 + 1e-9)
+        assert floor[("kinematics", reading)].value <= floor[("speed", reading)].value
     from tsm_pipeline.sim.serial_floor import serial_floor_metrics
 
     aopt = serial_floor_metrics(cfg, tuple(cfg.evaluation.torque_window))

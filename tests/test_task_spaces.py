@@ -27,15 +27,21 @@ from arms import arm7  # noqa: E402
 from pin_chains import chain_from_pinocchio, pin_spatial  # noqa: E402
 
 from tsm_pipeline.model import serial as se  # noqa: E402
-from tsm_pipeline.model.chain import RX, RY, RZ, UNALIGNED, planar_chain  # noqa: E402
+from tsm_pipeline.model.chain import RX, RY, RZ, UNALIGNED, chain_data, planar_chain  # noqa: E402
 from tsm_pipeline.model.extended import (  # noqa: E402
     PLANAR_POSE,
+    PLANAR_POSITION,
     SPATIAL_POSE,
     SPATIAL_POSITION,
     TASK_DIMENSION,
     basic_joints,
     extended_task,
+    task_data,
+    task_error_into,
+    task_objective,
+    transpose_times_into,
 )
+from tsm_pipeline.model.trajectories import CIRCLE_3D, N_PARAMS, desired_task  # noqa: E402
 
 ROWS = {PLANAR_POSE: [0, 1, 5], SPATIAL_POSITION: [0, 1, 2], SPATIAL_POSE: [0, 1, 2, 3, 4, 5]}
 
@@ -176,3 +182,36 @@ def test_the_basic_joints_are_the_best_conditioned_partition_not_a_singular_shou
     np.testing.assert_allclose(t.J[:3] @ t.Z, 0.0, atol=1e-13)
     np.testing.assert_array_equal(t.Z[basic[3:]], np.eye(4))
     assert np.abs(t.Z).max() < 10.0
+
+
+RATE_CASES = {"planar5_position": (_planar(5), PLANAR_POSITION), "planar6_pose": CASES["planar6_pose"],
+              "spatial7_position": CASES["spatial7_position"],
+              "spatial8_pose": (_spatial(5, [RZ, RY, RX, UNALIGNED, RZ, RX, RY, UNALIGNED]), SPATIAL_POSE)}
+
+
+@pytest.mark.parametrize("case", list(RATE_CASES))
+def test_the_basis_operators_are_the_extended_jacobian_without_forming_its_rows(case, rng):
+    """r > 1: the sensor's e^a-dot and the transpose law's J^T y act through Z, h = j_B^-T g_B and the frames
+    (``null_space.reduced_gradient_rate``, ``reduced_gradient_transpose``, ``serial.jacobian_derivative_along``),
+    without dZ or the kinematic Hessian. Oracle: the same products with the extended Jacobian formed row by row from
+    dZ over the Hessian (its rows match finite differences, above), to 1e-12 of their scale, with the kernels' dZ
+    (``full``) formed or not."""
+    chain, space = RATE_CASES[case]
+    n, m = chain.n, TASK_DIMENSION[space]
+    pt = desired_task(CIRCLE_3D, np.zeros(N_PARAMS), 0.0)
+    checked = 0
+    for q, qd, q_rest, cK in states(rng, n, 30):
+        J = extended_task(chain, q, q_rest, cK, space=space).J.copy()  # rows d e^a/dq from dZ
+        if np.abs(extended_task(chain, q, q_rest, cK, space=space).Z).max() > 1e3:
+            continue  # det j_B near 0: both sides lose their digits
+        obj = task_objective(q_rest, cK, space=space)
+        e, ed, pdd = np.zeros(n), np.zeros(n), np.zeros(n)
+        task_error_into(chain, chain_data(chain), task_data(n, m), obj, q, qd, pt, e, ed, pdd)
+        np.testing.assert_allclose(ed[m:], J[m:] @ qd, rtol=0, atol=1e-12 * np.abs(J).max() * np.abs(qd).max())
+        y = rng.standard_normal(n)
+        for full in (True, False):
+            out = np.zeros(n)
+            transpose_times_into(chain, chain_data(chain), task_data(n, m), obj, q, y, n, full, out)
+            np.testing.assert_allclose(out, J.T @ y, rtol=0, atol=1e-12 * np.abs(J).max() * np.abs(y).max())
+        checked += 1
+    assert checked >= 20

@@ -19,9 +19,9 @@ from ..model.small_linalg import gram_solve
 
 
 @kernel
-def extended(chain, data, task, obj, q, with_objective):
-    """``model.extended.extended_kinematics`` (the sensor's and J_hat's)."""
-    extended_kinematics(chain, data, task, obj, q, with_objective)
+def extended(chain, data, task, obj, q, with_objective, full):
+    """``model.extended.extended_kinematics`` (the sensor's and J_hat's; ``full``: the rows d e^a/dq also for r > 1)."""
+    extended_kinematics(chain, data, task, obj, q, with_objective, full)
 
 
 @kernel

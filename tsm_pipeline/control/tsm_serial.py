@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 
-from ..model.extended import error_jacobian
+from ..model.extended import error_jacobian, transpose_times
 from ..model.jit import kernel, leaf
 from .redundancy_serial import extended, extended_dq
 from .tsm import sig, switching_scale
@@ -55,12 +55,14 @@ def bound_E(q, qd, q_init, bnd, n):
 
 
 @kernel
-def tsm_serial_law(q, qd, e, ed, pdd, integral, J_hat, norms, q_init, q_rest, ctl, bnd, n, m, v, w, s):
+def tsm_serial_law(q, qd, e, ed, pdd, integral, data_hat, task_hat, obj, norms, q_init, q_rest, ctl, bnd, n, m, v, w,
+                   s):
     """Torque v = J_hat^T u of an n-joint chain, Eqs (3.10), (3.12)/(3.23), (3.13); objective off (3.25)-(3.26).
 
     ``e``, ``ed`` the task error and its rate, ``pdd`` the task's desired acceleration (p_d^e'' of the m task rows,
-    ``model.extended.task_error``, then zeros for e^a), ``integral`` the integral term of s (3.10), ``J_hat`` the
-    estimated task Jacobian (its first nt rows),
+    ``model.extended.task_error``, then zeros for e^a), ``integral`` the integral term of s (3.10), J_hat the
+    estimated task Jacobian (its first nt rows) in ``task_hat`` (``model.extended.transpose_times``: for r > 1 its
+    rows d e^a/dq act through the basis of ``data_hat``, ``task_hat``),
     ``norms`` = (||J_hat||_F, ||dJ_hat/dq||_F) (read with ``ctl.true_norms``), otherwise the bounds (2.15)
     c3 + c4 ||q - q_rest||, c5 + c6 ||q - q_rest|| (without objective c3, c5, Remark 8). nt = n with the objective,
     m without. Writes v (n,), w (nt,) = lambda0 sig(e)^alpha1 + lambda1 sig(e-dot)^alpha2 and s (nt,).
@@ -90,11 +92,9 @@ def tsm_serial_law(q, qd, e, ed, pdd, integral, J_hat, norms, q_init, q_rest, ct
     gain = ctl.c / bnd.a * (V + W + ctl.c_prime)
     scale = switching_scale(math.sqrt(ns2), gain, ctl)  # u = scale s, (3.12)/(3.23)
     # v = J_hat^T u, Eq. (3.13)
+    transpose_times(data_hat, task_hat, obj, s, nt, n, v)
     for k in range(n):
-        acc = 0.0
-        for i in range(nt):
-            acc += J_hat[i, k] * s[i]
-        v[k] = scale * acc
+        v[k] *= scale
 
 
 @kernel
@@ -104,7 +104,8 @@ def estimated_jacobian(run, work, R_d):
     of the kinematic rows: E's own q-derivative is left out, ||E||_2 = 1)."""
     ctl, hat = run.ctl, work.task_hat
     n = run.chain.n
-    extended(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective)
+    # v = J_hat^T u needs the rows d e^a/dq as a matrix only for ||J_hat||_F (``model.extended.transpose_times``)
+    extended(run.chain_hat, work.data_hat, hat, run.objective, work.q, ctl.with_objective, ctl.true_norms)
     error_jacobian(work.data_hat, hat, run.objective, R_d, n)
     if not ctl.true_norms:
         return 0.0, 0.0
@@ -124,6 +125,6 @@ def serial_step(run, work, pt):
     """The TSM law as the generic loop calls every controller (``sim.serial_loop``): J_hat, then v, w and s into
     ``work``, Eqs (3.10)-(3.13); the sensor wrote e, e-dot and the task's desired acceleration pdd."""
     norms = estimated_jacobian(run, work, pt[3])
-    tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.task_hat.J, norms, run.q_init,
-                   run.objective.q_rest, run.ctl, run.bounds, run.chain.n, len(run.objective.rows), work.v, work.w,
-                   work.s)
+    tsm_serial_law(work.q, work.qd, work.e, work.ed, work.pdd, work.integral, work.data_hat, work.task_hat,
+                   run.objective, norms, run.q_init, run.objective.q_rest, run.ctl, run.bounds, run.chain.n,
+                   len(run.objective.rows), work.v, work.w, work.s)

@@ -199,7 +199,7 @@ def _jd(dJ, row, k, qd, n):
 def _serial_law_2(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init, pt, zp, d, obj, n, v, qr, ar, r, ee):
     """``serial_law`` of the planar position task (m = 2): P and Pd in closed form, symmetric 2 x 2."""
     pe, ped, pedd = pt
-    chain_kinematics(chain_kin, data_kin, q)
+    chain_kinematics(chain_kin, data_kin, q, True)
     J, dJ = data_kin.J, data_kin.dJ
     ee0, ee1 = data_kin.ee_p[0] - pe[0], data_kin.ee_p[1] - pe[1]
     # j qd, A = j j^T, B = jd j^T + j jd^T, and j g, jd g, j gd with g = dA/dq, gd = d/dt dA/dq
@@ -262,7 +262,7 @@ def _serial_law_any(chain_kin, data_kin, task, chain_m, data_m, q, qd, q_init, p
     d/dt qd_r = jd^T y + j^T P (c' - jd (j^T y) - j (jd^T y)) + nu k gd.
     """
     pe, ped, pedd = pt
-    chain_kinematics(chain_kin, data_kin, q)
+    chain_kinematics(chain_kin, data_kin, q, True)
     J, dJ, rows, m = data_kin.J, data_kin.dJ, obj.rows, len(obj.rows)
     jd, G, piv, c, cd = task.D2, task.lu, task.piv, task.y, task.b  # the estimated task's scratch, free for (4.5)
     kn = zp.null_sign * zp.k_null

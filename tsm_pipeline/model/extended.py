@@ -43,6 +43,8 @@ from .null_space import (
     reduced_gradient_basis_2,
     reduced_gradient_basis_2_d2,
     reduced_gradient_basis_d2,
+    reduced_gradient_rate,
+    reduced_gradient_transpose,
 )
 from .orientation import error_map, error_map_transposed, error_quaternion, error_rates
 from .serial import chain_kinematics, kinematics_into
@@ -90,6 +92,7 @@ TaskData = namedtuple(
         "D2",  # (m, n) d2 j / dq_l dq_p of one pair (l, p)
         "lu", "piv", "G",  # (m, m) LU factors, (m,) pivots, (m, m) j j^T or J J^T + mu^2 I
         "y", "b",  # (m,) vectors: a solve's right-hand side, a task-space vector
+        "h", "u",  # (m,) h = j_B^-T g_B and (n,) the work vector of the basis' operators (r > 1, model.null_space)
     ],
 )
 
@@ -102,7 +105,8 @@ def task_data(n: int, m: int = 2) -> TaskData:
     r, z = n - m, np.zeros
     return TaskData(f=z(n), J=z((n, n)), Z=z((n, r)), dZ=z((n, r, n)), d2Z=z((n, r, n, n)), g=z(n), dJ=z((n, n, n)),
                     ad=z(n), nu=z(n + 1), N=z(n), dN=z((n, n)), P=z((n, m)), T=z(n), V=z((n, m)), B=z((n, m, m)),
-                    D2=z((m, n)), lu=z((m, m)), piv=np.zeros(m, dtype=np.int64), G=z((m, m)), y=z(m), b=z(m))
+                    D2=z((m, n)), lu=z((m, m)), piv=np.zeros(m, dtype=np.int64), G=z((m, m)), y=z(m), b=z(m),
+                    h=z(m), u=z(n))
 
 
 def task_objective(q_rest, cK, normalized: bool = True, space: int = PLANAR_POSITION, basic=None) -> TaskObjective:
@@ -158,13 +162,14 @@ def planar_angle(chain, q):
 
 
 @kernel
-def task_jacobian(chain, data, task, obj, q, with_objective):
+def task_jacobian(chain, data, task, obj, q, with_objective, full):
     """The extended task f = (f_e, e^a) and its Jacobian J = [j; d e^a/dq] into ``task``, Eqs (2.8)-(2.10).
 
     After ``serial.chain_kinematics`` at q on ``data``. r = 1: e^a = N . grad A with N the generalised cross product
     of the rows of j (``obj.normalized``: unit N); r > 1: e^a = Z^T grad A with the reduced-gradient basis Z
     (``model.null_space``). Without the objective only the first m entries of f and rows of J (f_e and j) are
-    written.
+    written. For r > 1 without ``full`` the rows d e^a/dq (and dZ) are not formed: Z and h = j_B^-T g_B are what
+    ``task_error``'s e^a-dot and ``transpose_times`` read (the sensor, the TSM law without ``true_norms``).
     """
     n, m, space = chain.n, len(obj.rows), obj.space
     f, J = task.f, task.J
@@ -184,7 +189,8 @@ def task_jacobian(chain, data, task, obj, q, with_objective):
     for i in range(n):
         g[i] = cK[i] * (q[i] - obj.q_rest[i])
     r = n - m
-    null_basis(data, task, obj, n)
+    full = full or r == 1
+    null_basis(data, task, obj, n, full)
     Z, dZ = task.Z, task.dZ
     rows = n if r == 1 else m  # the reduced-gradient basis: rows basic[m:] of Z are the identity, of dZ zero
     basic = obj.basic
@@ -193,6 +199,8 @@ def task_jacobian(chain, data, task, obj, q, with_objective):
         for i in range(rows):
             ea += Z[basic[i], a] * g[basic[i]]
         f[m + a] = ea
+        if not full:
+            continue
         for k in range(n):
             acc = Z[k, a] * cK[k]
             for i in range(rows):
@@ -236,11 +244,28 @@ def task_jacobian_dq(chain, data, task, obj, qd, with_objective):
 
 
 @kernel
-def extended_kinematics(chain, data, task, obj, q, with_objective):
+def extended_kinematics(chain, data, task, obj, q, with_objective, full):
     """Frames, j and dj/dq at q (``serial.chain_kinematics``), then the extended task and its Jacobian
-    (``task_jacobian``), Eqs (2.8)-(2.10)."""
-    chain_kinematics(chain, data, q)
-    task_jacobian(chain, data, task, obj, q, with_objective)
+    (``task_jacobian``; ``full``: its rows d e^a/dq also for r > 1), Eqs (2.8)-(2.10)."""
+    # dj/dq (the kinematic Hessian) only for dZ: r = 1, or full (r > 1 acts through the frames otherwise)
+    chain_kinematics(chain, data, q, with_objective and (full or chain.n - len(obj.rows) == 1))
+    task_jacobian(chain, data, task, obj, q, with_objective, full)
+
+
+@kernel
+def transpose_times(data, task, obj, y, nt, n, out):
+    """out = J^T y for the first nt rows of the extended Jacobian (2.10) in ``task`` (after ``task_jacobian``, full
+    or not): the rows of task.J, except the rows d e^a/dq of r > 1, which act through the basis
+    (``model.null_space.reduced_gradient_transpose``)."""
+    m = len(obj.rows)
+    nj = m if nt > m and n - m > 1 else nt
+    for k in range(n):
+        acc = 0.0
+        for i in range(nj):
+            acc += task.J[i, k] * y[i]
+        out[k] = acc
+    if nj < nt:
+        reduced_gradient_transpose(data, task, obj.rows, obj.basic, obj.cK, y, m, n, out)
 
 
 @kernel
@@ -276,13 +301,17 @@ def task_error(chain, data, task, obj, qd, pt, e, ed, pdd):
     n, m, space = chain.n, len(obj.rows), obj.space
     p, v, a, R_d, w_d, dw_d, phi = pt
     eps, w_err, a_d = orientation_terms(data, task, obj, qd, R_d, w_d, dw_d, n)
+    nj = n if n - m == 1 else m  # r > 1: e^a-dot through the basis (``model.null_space.reduced_gradient_rate``)
     for i in range(n):
         acc = 0.0
-        for k in range(n):
-            acc += task.J[i, k] * qd[k]
+        if i < nj:
+            for k in range(n):
+                acc += task.J[i, k] * qd[k]
         ed[i] = acc
         e[i] = task.f[i]
         pdd[i] = 0.0
+    if nj < n:
+        reduced_gradient_rate(data, task, obj.rows, obj.basic, obj.cK, qd, m, n, ed, m)
     for i in range(m):
         row = obj.rows[i]
         if row < 3:
@@ -325,32 +354,32 @@ def _dimension(obj) -> int:
 
 
 @kernel
-def _null_basis_2(data, task, obj, n):
+def _null_basis_2(data, task, obj, n, full):
     if n == 3:
         cross_null_row(data, task, obj.normalized)
     else:
-        reduced_gradient_basis_2(data, task, n)
+        reduced_gradient_basis_2(data, task, n, full)
 
 
 @kernel
-def _null_basis_any(data, task, obj, n):
+def _null_basis_any(data, task, obj, n, full):
     m = len(obj.rows)
     if n - m == 1:
         gcp_null_row(data, task, obj.rows, m, n)
         gcp_basis(task, obj.normalized, n)
     else:
-        reduced_gradient_basis(data, task, obj.rows, obj.basic, m, n)
+        reduced_gradient_basis(data, task, obj.rows, obj.basic, m, n, full)
 
 
-def null_basis(data, task, obj, n):
+def null_basis(data, task, obj, n, full):
     """Z and dZ of the task rows j in ``task`` (``model.null_space``): for m = 2 the closed forms (N = j_row0 x
     j_row1, or the reduced-gradient basis with the 2 x 2 inverse), else the generalised cross product (r = 1) or the
-    reduced-gradient basis by LU (r > 1)."""
-    (_null_basis_2 if obj.m == 2 else _null_basis_any)(data, task, obj, n)
+    reduced-gradient basis by LU (r > 1: also h = j_B^-T g_B, and dZ only if ``full``)."""
+    (_null_basis_2 if obj.m == 2 else _null_basis_any)(data, task, obj, n, full)
 
 
 @overload(null_basis, inline="always")
-def _null_basis_typed(data, task, obj, n):
+def _null_basis_typed(data, task, obj, n, full):
     return _null_basis_2.py_func if _dimension(obj) == 2 else _null_basis_any.py_func
 
 
@@ -460,7 +489,7 @@ def _error_transposed_typed(data, obj, R_d, b):
 @entry
 def extended_into(chain, data, task, obj, q, qd, with_objective, second):
     """``extended_kinematics`` at q, and with ``second`` dJ/dq and J-dot qd at (q, qd) (``task_jacobian_dq``)."""
-    extended_kinematics(chain, data, task, obj, q, with_objective)
+    extended_kinematics(chain, data, task, obj, q, with_objective, True)
     if second:
         task_jacobian_dq(chain, data, task, obj, qd, with_objective)
 
@@ -468,8 +497,16 @@ def extended_into(chain, data, task, obj, q, qd, with_objective, second):
 @entry
 def task_error_into(chain, data, task, obj, q, qd, pt, e, ed, pdd):
     """``extended_kinematics`` at q with the objective, then ``task_error`` at qd against pt (Python's)."""
-    extended_kinematics(chain, data, task, obj, q, True)
+    extended_kinematics(chain, data, task, obj, q, True, True)
     task_error(chain, data, task, obj, qd, pt, e, ed, pdd)
+
+
+@entry
+def transpose_times_into(chain, data, task, obj, q, y, nt, full, out):
+    """``extended_kinematics`` at q with the objective (the rows d e^a/dq formed if ``full``), then out = J^T y of
+    its first nt rows (``transpose_times``)."""
+    extended_kinematics(chain, data, task, obj, q, True, full)
+    transpose_times(data, task, obj, y, nt, chain.n, out)
 
 
 def extended_task(chain: Chain, q, q_rest, cK, normalized: bool = True, qd=None,

@@ -17,6 +17,10 @@ the six rows, linear then angular); r = n - m is the degree of redundancy.
   Z(q) = [-j_B^-1 j_R; I_r] (n, r; rows in the joints' order), so j Z = 0 and Z has rank r wherever det j_B != 0
   (its singular set). dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] and
   d2Z/dq_l dq_p = [-j_B^-1 (dj_B/dq_p dZ_B/dq_l + dj_B/dq_l dZ_B/dq_p + d2j/dq_l dq_p Z); 0] (Z_B the top m rows).
+  With h = j_B^-T g_B (g = grad A), the extended task's rows d e^a/dq act on a vector without dZ: g_B . dZ_B[:, a] x =
+  -h . D(x) Z[:, a] with D(x) = sum_l (dj/dq_l) x_l, so e^a-dot = Z^T (cK qd - D(qd)^T h) for the sensor and
+  ((d e^a/dq)^T y)_k = cK_k (Z y)_k - h . (dj/dq_k) Z y for the transpose law (``reduced_gradient_rate``,
+  ``reduced_gradient_transpose``); dZ itself (``full``) only where d e^a/dq is read as a matrix.
 
 The second derivative of j for revolute joints, with lo = min(k, l), hi = max(k, l), ``model.serial``'s
 dJ_lin[:, k, l] = z_lo x J_lin[:, hi] and dz_k/dq_l = [l < k] z_l x z_k:
@@ -35,7 +39,8 @@ from __future__ import annotations
 import math
 
 from .jit import kernel
-from .small_linalg import lu_factor, lu_solve
+from .serial import jacobian_derivative_along
+from .small_linalg import lu_factor, lu_solve, lu_solve_transposed
 from .spatial import ZERO, add, cross, row3
 
 
@@ -112,9 +117,10 @@ def cross_null_row(data, task, normalized):
 
 
 @kernel
-def reduced_gradient_basis_2(data, task, n):
-    """Z = [-j_B^-1 j_R; I] and dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (m = 2, r = n - 2 > 1, module docstring)."""
-    J, dJ, Z, dZ = data.J, data.dJ, task.Z, task.dZ
+def reduced_gradient_basis_2(data, task, n, full):
+    """Z = [-j_B^-1 j_R; I], h = j_B^-T g_B and, if ``full``, dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (m = 2,
+    r = n - 2 > 1, module docstring); g = task.g."""
+    J, dJ, Z, dZ, g, h = data.J, data.dJ, task.Z, task.dZ, task.g, task.h
     r = n - 2
     det = J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]
     b00, b01, b10, b11 = J[1, 1] / det, -J[0, 1] / det, -J[1, 0] / det, J[0, 0] / det
@@ -124,6 +130,9 @@ def reduced_gradient_basis_2(data, task, n):
         Z[1, a] = -(b10 * c0 + b11 * c1)
         for i in range(2, n):
             Z[i, a] = 1.0 if i == 2 + a else 0.0
+    h[0], h[1] = b00 * g[0] + b10 * g[1], b01 * g[0] + b11 * g[1]
+    if not full:
+        return
     for l in range(n):
         for a in range(r):
             # (dj/dq_l) Z[:, a] = dj_B Z_B + dj_R[:, a]
@@ -327,11 +336,11 @@ def gcp_basis_d2(data, task, rows, normalized, m, n):
 
 
 @kernel
-def reduced_gradient_basis(data, task, rows, basic, m, n):
-    """Z = [-j_B^-1 j_R; I] and dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (r = n - m > 1, module docstring), j_B's LU in
-    task.lu; the basic joints are basic[:m] (j_B = j[:, basic[:m]]), the others basic[m:] (row basic[m + a] of Z
-    is e_a)."""
-    J, A, piv, Z, dZ, y = task.J, task.lu, task.piv, task.Z, task.dZ, task.y
+def reduced_gradient_basis(data, task, rows, basic, m, n, full):
+    """Z = [-j_B^-1 j_R; I], h = j_B^-T g_B and, if ``full``, dZ/dq_l = [-j_B^-1 (dj/dq_l) Z; 0] (r = n - m > 1,
+    module docstring), j_B's LU in task.lu; the basic joints are basic[:m] (j_B = j[:, basic[:m]]), the others
+    basic[m:] (row basic[m + a] of Z is e_a); g = task.g."""
+    J, A, piv, Z, dZ, y, h = task.J, task.lu, task.piv, task.Z, task.dZ, task.y, task.h
     r = n - m
     for i in range(m):
         for c in range(m):
@@ -345,6 +354,11 @@ def reduced_gradient_basis(data, task, rows, basic, m, n):
             Z[basic[i], a] = -y[i]
         for i in range(m, n):
             Z[basic[i], a] = 1.0 if i == m + a else 0.0
+    for i in range(m):
+        h[i] = task.g[basic[i]]
+    lu_solve_transposed(A, piv, h, m)
+    if not full:
+        return
     for l in range(n):
         for a in range(r):
             for i in range(m):  # (dj/dq_l) Z[:, a] = dj_B Z_B + dj_R[:, a]
@@ -356,6 +370,73 @@ def reduced_gradient_basis(data, task, rows, basic, m, n):
             lu_solve(A, piv, y, m)
             for i in range(m):
                 dZ[basic[i], a, l] = -y[i]  # the rows basic[m:] stay 0 (``task_data`` allocates zeros)
+
+
+@kernel
+def _row_weights(h, rows, m):
+    """(wl, wa): h spread on the frame Jacobian's linear and angular rows (h_i on row rows[i])."""
+    l0 = l1 = l2 = a0 = a1 = a2 = 0.0
+    for i in range(m):
+        r, hi = rows[i], h[i]
+        if r == 0:
+            l0 += hi
+        elif r == 1:
+            l1 += hi
+        elif r == 2:
+            l2 += hi
+        elif r == 3:
+            a0 += hi
+        elif r == 4:
+            a1 += hi
+        else:
+            a2 += hi
+    return (l0, l1, l2), (a0, a1, a2)
+
+
+@kernel
+def reduced_gradient_rate(data, task, rows, basic, cK, x, m, n, out, at):
+    """out[at + a] = (d e^a_a/dq) x of the reduced-gradient basis (r = n - m > 1) without dZ, after
+    ``reduced_gradient_basis``: with D(x) = sum_l (dj/dq_l) x_l, so that g_B . dZ_B[:, a] x = -h . D(x) Z[:, a],
+
+        (d e^a/dq) x = Z^T (cK x - D(x)^T h),   cK x the diagonal Hessian of A times x (Eq. (2.9)).
+
+    For x = qd this is the e^a-dot of Eq. (2.10); D(x)^T h in O(n m) from the frames
+    (``serial.jacobian_derivative_along``), instead of dZ's n r solves over the kinematic Hessian.
+    """
+    u, h, Z = task.u, task.h, task.Z
+    wl, wa = _row_weights(h, rows, m)
+    jacobian_derivative_along(data, wl, wa, x, n, False, u)
+    for c in range(n):
+        u[c] = cK[c] * x[c] - u[c]
+    for a in range(n - m):
+        acc = u[basic[m + a]]
+        for i in range(m):
+            acc += Z[basic[i], a] * u[basic[i]]
+        out[at + a] = acc
+
+
+@kernel
+def reduced_gradient_transpose(data, task, rows, basic, cK, y, m, n, out):
+    """out += (d e^a/dq)^T y[m:] of the reduced-gradient basis (r = n - m > 1) without dZ, after
+    ``reduced_gradient_basis``: with z = Z y[m:] (the r components of y after its m task rows),
+
+        ((d e^a/dq)^T y)_k = cK_k z_k - h . (dj/dq_k) z,
+
+    the e^a rows of the transpose law v = J^T u (3.13) without forming them (``model.extended.transpose_times``);
+    h . (dj/dq_k) z in O(n m) from the frames (``serial.jacobian_derivative_along``). out is not z's array.
+    """
+    z, h, Z, d = task.u, task.h, task.Z, task.T
+    for i in range(m, n):
+        z[basic[i]] = y[i]
+    for i in range(m):
+        acc = 0.0
+        for a in range(n - m):
+            acc += Z[basic[i], a] * y[m + a]
+        z[basic[i]] = acc
+    wl, wa = _row_weights(h, rows, m)
+    jacobian_derivative_along(data, wl, wa, z, n, True, d)
+    for k in range(n):
+        out[k] += cK[k] * z[k] - d[k]
 
 
 @kernel

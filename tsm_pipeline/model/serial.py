@@ -224,8 +224,9 @@ def kinematic_hessian(chain, data):
 
 
 @kernel
-def planar_kinematics(chain, data, q):
-    """``forward_kinematics``, ``frame_jacobian`` and ``kinematic_hessian`` of a planar chain (``chain.planar``).
+def planar_kinematics(chain, data, q, hessian):
+    """``forward_kinematics``, ``frame_jacobian`` and (if ``hessian``) ``kinematic_hessian`` of a planar chain
+    (``chain.planar``).
 
     Every axis is z = (0, 0, 1) and no placement rotates, so joint i's frame turns by theta_i = q_1 + ... + q_i
     about z: p_i = p_(i-1) + Rot(theta_(i-1)) pj_i, the linear Jacobian column is z x (p_e - p_k) =
@@ -253,6 +254,8 @@ def planar_kinematics(chain, data, q):
     for k in range(n):
         J[0, k], J[1, k], J[2, k] = -(pey - data.p[k, 1]), pex - data.p[k, 0], 0.0
         J[3, k], J[4, k], J[5, k] = 0.0, 0.0, 1.0
+    if not hessian:
+        return
     for k in range(n):
         for l in range(n):
             hi = max(k, l)
@@ -264,15 +267,43 @@ def planar_kinematics(chain, data, q):
 
 
 @kernel
-def chain_kinematics(chain, data, q):
-    """Frames, j (data.J) and dj/dq (data.dJ) of a chain at q: ``forward_kinematics``, ``frame_jacobian`` and
-    ``kinematic_hessian``, or ``planar_kinematics`` of a planar chain (``chain.planar``)."""
+def chain_kinematics(chain, data, q, hessian):
+    """Frames, j (data.J) and, if ``hessian``, dj/dq (data.dJ) of a chain at q: ``forward_kinematics``,
+    ``frame_jacobian`` and ``kinematic_hessian``, or ``planar_kinematics`` of a planar chain (``chain.planar``)."""
     if chain.planar:
-        planar_kinematics(chain, data, q)
+        planar_kinematics(chain, data, q, hessian)
     else:
         forward_kinematics(chain, data, q)
         frame_jacobian(chain, data)
-        kinematic_hessian(chain, data)
+        if hessian:
+            kinematic_hessian(chain, data)
+
+
+@kernel
+def jacobian_derivative_along(data, wl, wa, x, n, transpose, out):
+    """out[c] = (wl, wa) . sum_l dJ[:, c, l] x_l, the derivative of the frame Jacobian's column c along x weighted by
+    the 3-vectors wl (linear rows) and wa (angular rows); with ``transpose`` out[k] = (wl, wa) . sum_c dJ[:, c, k] x_c.
+
+    After frame_jacobian, in O(n) and without the Hessian (``kinematic_hessian``): its linear rows
+    dJ_lin[:, c, l] = z_min(c,l) x J_lin[:, max(c,l)] are symmetric in (c, l), so both sums are
+    W_<c x J_lin[:, c] + z_c x U_>=c with W_<c = sum_(l<c) x_l z_l and U_>=c = sum_(l>=c) x_l J_lin[:, l]; its
+    angular rows [l < c] z_l x z_c give W_<c x z_c, and transposed z_k x Y_>k with Y_>k = sum_(c>k) x_c z_c.
+    """
+    U, Y, W = ZERO, ZERO, ZERO
+    for l in range(n):
+        U = axpy(U, x[l], (data.J[0, l], data.J[1, l], data.J[2, l]))
+        Y = axpy(Y, x[l], row3(data.z, l))
+    for c in range(n):
+        z, Jc = row3(data.z, c), (data.J[0, c], data.J[1, c], data.J[2, c])
+        lin = add(cross(W, Jc), cross(z, U))
+        if transpose:
+            Y = axpy(Y, -x[c], z)
+            ang = cross(z, Y)
+        else:
+            ang = cross(W, z)
+        out[c] = dot(wl, lin) + dot(wa, ang)
+        W = axpy(W, x[c], z)
+        U = axpy(U, -x[c], Jc)
 
 
 @kernel

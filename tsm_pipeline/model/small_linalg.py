@@ -1,8 +1,9 @@
 """Dense linear algebra of the task's small matrices (m x m, m <= 6), in place and allocation-free.
 
 LU with partial pivoting for the determinants of the generalised cross product and the solves with j_B of the
-reduced-gradient basis (``model.null_space``), and the solve with J J^T + mu^2 I of the baselines' pseudo-inverse
-(``control.redundancy_serial``), whose 2 x 2 case keeps the closed form of the planar position task.
+reduced-gradient basis (``model.null_space``; its h = j_B^-T g_B by the transposed solve), and the solve with
+J J^T + mu^2 I of the baselines' pseudo-inverse (``control.redundancy_serial``), whose 2 x 2 case keeps the closed
+form of the planar position task.
 """
 
 from __future__ import annotations
@@ -56,6 +57,26 @@ def lu_solve(A, piv, b, m):
         for k in range(i + 1, m):
             acc -= A[i, k] * b[k]
         b[i] = acc / A[i, i]
+
+
+@kernel
+def lu_solve_transposed(A, piv, b, m):
+    """b <- A^-T b after ``lu_factor(A, piv, m)``: P A = L U, so A^T = U^T L^T P; solve U^T, then L^T, then undo the
+    row swaps in reverse order."""
+    for i in range(m):
+        acc = b[i]
+        for k in range(i):
+            acc -= A[k, i] * b[k]
+        b[i] = acc / A[i, i]
+    for i in range(m - 1, -1, -1):
+        acc = b[i]
+        for k in range(i + 1, m):
+            acc -= A[k, i] * b[k]
+        b[i] = acc
+    for c in range(m - 1, -1, -1):
+        r = piv[c]
+        if r != c:
+            b[c], b[r] = b[r], b[c]
 
 
 @kernel

@@ -90,7 +90,7 @@ SerialRecording = namedtuple("SerialRecording", ["t", "q", "qd", "v", "e", "e_ha
 def sense(chain, data, task, obj, q, qd, pt, e, ed, pdd):
     """Step 1: e = f(q, X) - (p_d, 0), e-dot = J qd - (p_d', 0) and the task's desired acceleration into e, ed, pdd
     (``model.extended.task_error``), Eq. (2.10)."""
-    extended(chain, data, task, obj, q, True)
+    extended(chain, data, task, obj, q, True, False)  # e-dot needs no d e^a/dq as a matrix (model.extended)
     task_error(chain, data, task, obj, qd, pt, e, ed, pdd)
 
 

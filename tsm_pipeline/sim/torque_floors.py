@@ -218,7 +218,10 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
     from the L2 reading's coarse optima. An arm other than the paper's 3R has one start only (``starts``), so its
     sets are searched from the tightest, and each looser set starts, besides, from the tighter sets' best coarse
     optima, which lie inside it (a single start lands in another local optimum for each set, and a looser floor
-    above a tighter one would be a plain miss). ``log`` receives a line per finished floor.
+    above a tighter one would be a plain miss). Refined apart, the looser set's search can still end above a
+    tighter set's floor; that floor's motion lies inside the looser set too, so it is then the looser set's floor
+    (its ``start`` says so), and the floors are nested at the finest level. ``log`` receives a line per finished
+    floor.
     """
     cfg = as_config(config)
     keys = tuple(set_keys(cfg) if keys is None else keys)
@@ -229,6 +232,7 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
     initial = {name: fit_motion(t, q, window, levels[0], DEGREE) for name, q in starts(cfg, window).items()}
     out = []
     tighter: dict[str, dict[str, Motion]] = {reading: {} for reading in readings}  # coarse optima of tighter sets
+    inside: dict[str, Floor] = {}  # per reading, the least floor of the tighter sets (nested only)
     for key in sorted(keys, key=SET_KEYS.index, reverse=True) if nested else keys:
         cons = constraints(cfg, key)
         coarse_l2: dict[str, Motion] = {}
@@ -255,7 +259,15 @@ def floors(config: RunConfig | dict, levels: Sequence[int] = LEVELS, keys: Seque
                      for _, name, tr in tried[:keep]]
             name, trs = min(finer, key=lambda item: item[1][-1].value)
             trs = trs + refine(arm, target, trs[-1].motion, cons, reading, levels[2:])
-            out.append(Floor(key, reading, name, tuple(trs), time.process_time() - clock))
+            fl = Floor(key, reading, name, tuple(trs), time.process_time() - clock)
+            if nested and reading in inside and inside[reading].best.value < fl.best.value:
+                low = inside[reading]
+                fl = Floor(key, reading, f"the ({low.key}) floor, inside this set (this set's search: "
+                           f"{fl.best.value:.4f} from {name!r})", low.levels, fl.cpu_seconds)
+                name, trs = fl.start, list(fl.levels)
+            if nested and (reading not in inside or fl.best.value < inside[reading].best.value):
+                inside[reading] = fl
+            out.append(fl)
             if log is not None:
                 log(f"{key:10s} {reading:8s} {trs[-1].value:9.4f} from {name!r} "
                     f"({len(tried)} starts; by level: {', '.join(f'{tr.value:.4f}' for tr in trs)})")
