@@ -238,7 +238,7 @@ def test_the_planar_short_path_is_the_3d_sweep(rng):
     for q, qd, _ in random_states(rng, n, count=20):  # and its kinematics: frames, J, dJ/dq (the task's short path)
         se.kinematics_into(spatial, data3, q, qd)
         se.forward_kinematics(spatial, data3, q)
-        se.planar_kinematics(chain, data, q)
+        se.planar_kinematics(chain, data, q, True)
         for name in ("p", "z", "ee_p", "ee_R", "J", "dJ"):
             ours, theirs = getattr(data, name), getattr(data3, name)
             np.testing.assert_allclose(ours, theirs, rtol=0, atol=1e-14 * max(1.0, np.abs(theirs).max()), err_msg=name)

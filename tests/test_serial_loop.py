@@ -56,6 +56,7 @@ OPTIONS = {
     "no_objective": {"kind": "tsm", "objective": False},
     "no_objective_bl": {"kind": "tsm", "objective": False, "switching": "boundary_layer"},
     "true_norms": {"kind": "tsm", "norms": "true_norms"},
+    "no_objective_true_norms": {"kind": "tsm", "objective": False, "norms": "true_norms"},
 }
 
 

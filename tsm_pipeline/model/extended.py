@@ -247,8 +247,9 @@ def task_jacobian_dq(chain, data, task, obj, qd, with_objective):
 def extended_kinematics(chain, data, task, obj, q, with_objective, full):
     """Frames, j and dj/dq at q (``serial.chain_kinematics``), then the extended task and its Jacobian
     (``task_jacobian``; ``full``: its rows d e^a/dq also for r > 1), Eqs (2.8)-(2.10)."""
-    # dj/dq (the kinematic Hessian) only for dZ: r = 1, or full (r > 1 acts through the frames otherwise)
-    chain_kinematics(chain, data, q, with_objective and (full or chain.n - len(obj.rows) == 1))
+    # dj/dq (the kinematic Hessian) where it is read: full (dZ, task_jacobian_dq), or the basis of r = 1; r > 1
+    # without full acts through the frames
+    chain_kinematics(chain, data, q, full or (with_objective and chain.n - len(obj.rows) == 1))
     task_jacobian(chain, data, task, obj, q, with_objective, full)
 
 
